@@ -1,0 +1,454 @@
+"""The batched reference engine: state, force evaluation, stepping, exits and the trial protocol.
+
+The state carries a leading trial axis: positions are ``[k, n, 2]`` for k independent trials of
+n droplets each. Every trial evolves as if it were alone: pair lists never mix trials, forces of a
+trial are summed in a fixed order, the velocity solve stops on each trial's own residual, and the
+protocol decisions (open the exit, declare a clog) are taken per trial at fixed step counts. Hence
+k trials in one batch equal the same trials run one by one, bit for bit.
+
+Protocol of one trial (paper, simulation section; ``physics.md`` section 5):
+
+1. draw radii and place the droplets at random, without overlap, in the hopper closed by a floor;
+2. let them settle until every droplet above the exit moves slower than ``settle_speed * g_s``;
+3. open the exit; a droplet is *discharged* when its centre first crosses y = 0 (its exit time is
+   interpolated within the step) and *removed* below y = -channel_length;
+4. stop when all droplets are discharged (``"empty"``), when every droplet above the exit moves
+   slower than ``clog_speed * g_s`` (``"clogged"``), or at ``max_time`` (``"timeout"``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time as _time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from . import forces, geometry, integrators, neighbors
+from .params import Params
+from .velocity import Coupling, make_solver
+
+SETTLING, DISCHARGING, DONE = 0, 1, 2
+
+
+class NumericalInstabilityError(RuntimeError):
+    """The integration blew up (non-finite or runaway velocities); dt is too large."""
+
+
+@dataclass(frozen=True)
+class State:
+    """Batched simulation state (immutable; :meth:`Simulator.advance` returns a new one).
+
+    Attributes:
+        pos: droplet centres [k, n, 2] [length].
+        vel: velocities of the last evaluation [k, n, 2] [length / time].
+        radius: radii [k, n] [length].
+        alive: droplet still in the system (not removed below the channel) [k, n].
+        exited: centre has crossed below the exit (counted once) [k, n].
+        exit_time: time of that crossing, NaN if none [k, n] [time].
+        time: simulated time of each trial [k] [time].
+        g: current effective gravity of each trial [k].
+        floor: exit closed by the temporary floor [k].
+        phase: SETTLING, DISCHARGING or DONE [k].
+        steps: steps taken [k]; settle_steps, settle_time: at the opening [k].
+        seed: the seed of each trial [k].
+        status: "" while running, then "empty", "clogged" or "timeout" [k].
+        pairs: the batch's Verlet list (internal).
+    """
+
+    pos: np.ndarray
+    vel: np.ndarray
+    radius: np.ndarray
+    alive: np.ndarray
+    exited: np.ndarray
+    exit_time: np.ndarray
+    time: np.ndarray
+    g: np.ndarray
+    floor: np.ndarray
+    phase: np.ndarray
+    steps: np.ndarray
+    settle_steps: np.ndarray
+    settle_time: np.ndarray
+    seed: np.ndarray
+    status: np.ndarray
+    pairs: neighbors.PairList | None = field(default=None, repr=False)
+
+    @property
+    def k(self) -> int:
+        """Number of trials in the batch."""
+        return self.pos.shape[0]
+
+    @property
+    def n(self) -> int:
+        """Droplets per trial."""
+        return self.pos.shape[1]
+
+    @property
+    def n_exited(self) -> np.ndarray:
+        """Droplets discharged so far [k]."""
+        return self.exited.sum(axis=1)
+
+    @property
+    def in_hopper(self) -> np.ndarray:
+        """Droplets alive and above the exit [k, n]."""
+        return self.alive & (self.pos[..., 1] > 0.0)
+
+    def select(self, idx: np.ndarray | Sequence[int]) -> State:
+        """Sub-batch of the trials ``idx`` (their pair list is rebuilt on the next step)."""
+        idx = np.asarray(idx)
+        kw = {f.name: getattr(self, f.name)[idx] for f in dataclasses.fields(self)
+              if f.name != "pairs"}
+        return State(**kw, pairs=None)
+
+    def replace(self, **kw: Any) -> State:
+        """Copy with fields replaced (e.g. ``state.replace(g=new_g)`` to tilt)."""
+        return dataclasses.replace(self, **kw)
+
+
+@dataclass(frozen=True)
+class TrialResult:
+    """Outcome of one trial.
+
+    Attributes:
+        seed: the trial's seed.
+        status: "empty" (all discharged), "clogged", or "timeout".
+        clogged: status == "clogged".
+        avalanche: droplets discharged before the clog (s); n if the hopper emptied.
+        left: droplets not discharged.
+        exit_times: exit time of every discharged droplet, sorted, measured from the opening
+            [time].
+        settle_time, discharge_time: simulated time of the two phases [time].
+        settle_steps, discharge_steps: steps of the two phases.
+        wall_time: seconds of computing (the batch's wall time shared equally).
+    """
+
+    seed: int
+    status: str
+    clogged: bool
+    avalanche: int
+    left: int
+    exit_times: np.ndarray
+    settle_time: float
+    discharge_time: float
+    settle_steps: int
+    discharge_steps: int
+    wall_time: float = 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict."""
+        d = dataclasses.asdict(self)
+        d["exit_times"] = [float(x) for x in self.exit_times]
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> TrialResult:
+        """Inverse of :meth:`to_dict`."""
+        d = dict(d)
+        d["exit_times"] = np.asarray(d["exit_times"], float)
+        return cls(**d)
+
+
+class Simulator:
+    """The reference (NumPy) engine for one :class:`Params`, decided once.
+
+    Choices (solver, integrator, wall law) are bound when the simulator is built; the step only
+    runs them. Use :meth:`init` for a new batch, :meth:`advance` to integrate, and
+    :func:`run_trials` for the whole protocol.
+    """
+
+    backend = "numpy"
+
+    def __init__(self, params: Params) -> None:
+        self.params = params
+        self.walls = geometry.hopper_walls(params)
+        num = params.numerics
+        self.tableau = integrators.get(num.integrator)
+        self.solver = make_solver(num.solver, num.sweeps, num.cg_tol)
+        inter = params.interactions
+        self.pressure = inter.osmotic_pressure
+        r_max = params.droplets.radius * (1 + 3 * params.droplets.polydispersity)
+        self.range = forces.interaction_range(r_max, inter)
+        self.skin = num.skin * params.droplets.radius
+        self.dt = params.dt
+        # a speed above this means the step blew up: in a sound step no droplet moves faster than
+        # a full-overlap spring force over the drag
+        self.v_runaway = 10.0 * inter.f0 / (inter.c * params.droplets.radius)
+        self.solve_iterations = 0
+
+    # -- construction -----------------------------------------------------------------------
+    def init(self, seeds: Sequence[int]) -> State:
+        """A new batch: radii and random non-overlapping placement from each trial's seed."""
+        seeds = [int(s) for s in seeds]
+        if not seeds:
+            raise ValueError("seeds must hold at least one seed")
+        k, n = len(seeds), self.params.droplets.n
+        pos = np.empty((k, n, 2))
+        rad = np.empty((k, n))
+        for t, s in enumerate(seeds):
+            rng = np.random.default_rng(s)
+            rad[t] = geometry.draw_radii(self.params, rng)
+            pos[t] = geometry.place_droplets(self.params, rad[t], rng)
+        return State(
+            pos=pos,
+            vel=np.zeros((k, n, 2)),
+            radius=rad,
+            alive=np.ones((k, n), bool),
+            exited=np.zeros((k, n), bool),
+            exit_time=np.full((k, n), np.nan),
+            time=np.zeros(k),
+            g=np.full(k, self.params.gravity.g_s),
+            floor=np.ones(k, bool),
+            phase=np.zeros(k, np.int8),
+            steps=np.zeros(k, np.int64),
+            settle_steps=np.zeros(k, np.int64),
+            settle_time=np.zeros(k),
+            seed=np.asarray(seeds, np.int64),
+            status=np.full(k, "", dtype="<U8"),
+        )
+
+    # -- physics ------------------------------------------------------------------------------
+    def forces(self, pos: np.ndarray, radius: np.ndarray, alive: np.ndarray, floor: np.ndarray,
+               g: np.ndarray, pairs: neighbors.PairList) -> tuple[np.ndarray, Coupling]:
+        """Conservative forces and the viscous coupling at positions ``pos``.
+
+        Returns:
+            (F, coupling): F flat [k * n, 2]; the coupling for the velocity solve.
+        """
+        k, n, _ = pos.shape
+        m = k * n
+        inter = self.params.interactions
+        flat = pos.reshape(m, 2)
+        rflat = radius.reshape(m)
+        i, j = pairs.i, pairs.j
+        d = flat[i] - flat[j]
+        r = np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2)
+        f, wv = forces.pair_kernel(r, rflat[i], rflat[j], inter, self.pressure)
+        scale = f / np.maximum(r, 1e-12)
+        fx = scale * d[:, 0]
+        fy = scale * d[:, 1]
+        F = np.empty((m, 2))
+        F[:, 0] = np.bincount(i, fx, minlength=m) - np.bincount(j, fx, minlength=m)
+        F[:, 1] = np.bincount(i, fy, minlength=m) - np.bincount(j, fy, minlength=m)
+        nb = (np.bincount(i, wv, minlength=m) + np.bincount(j, wv, minlength=m)).astype(float)
+        # walls: one closest point per wall object; the floor only where the exit is closed
+        sep, dist = geometry.closest_points(pos, self.walls)  # [k,n,3,2], [k,n,3]
+        fw, wvw = forces.wall_kernel(dist, radius[..., None], inter, self.pressure)
+        on = alive[..., None] & np.stack(
+            [np.ones_like(floor), np.ones_like(floor), floor], axis=-1
+        )[:, None, :]
+        fw = np.where(on, fw, 0.0)
+        wvw = np.where(on, wvw, 0.0)
+        fwv = np.sum((fw / np.maximum(dist, 1e-12))[..., None] * sep, axis=2)  # [k,n,2]
+        F += fwv.reshape(m, 2)
+        nb += wvw.sum(axis=2).reshape(m)
+        F[:, 1] -= (g[:, None] * radius**3).reshape(m)
+        af = alive.reshape(m)
+        F[~af] = 0.0
+        drag = inter.c * rflat**2
+        cp = Coupling(i=i, j=j, w=inter.b * wv, diag=drag + inter.b * nb * af, drag=drag, k=k,
+                      n=n)
+        return F, cp
+
+    def velocity(self, pos: np.ndarray, v_guess: np.ndarray, state: State,
+                 pairs: neighbors.PairList) -> np.ndarray:
+        """Overdamped velocities [k, n, 2] at ``pos`` (warm start ``v_guess``)."""
+        k, n, _ = pos.shape
+        F, cp = self.forces(pos, state.radius, state.alive, state.floor, state.g, pairs)
+        v, it = self.solver(F, cp, v_guess.reshape(k * n, 2))
+        self.solve_iterations += it
+        return v.reshape(k, n, 2)
+
+    # -- stepping -----------------------------------------------------------------------------
+    def _pairs(self, state: State) -> neighbors.PairList:
+        p = state.pairs
+        if p is None or p.needs_rebuild(state.pos, state.alive):
+            p = neighbors.build(state.pos, state.alive, self.range, self.skin)
+        return p
+
+    def advance(self, state: State, n_steps: int, dt: float | None = None) -> State:
+        """Integrate every trial of ``state`` by ``n_steps`` steps of ``dt`` (default params.dt).
+
+        Trials whose phase is DONE are carried along unchanged. Exits and removals are recorded
+        after every step. Raises :class:`NumericalInstabilityError` if positions or velocities
+        become non-finite or run away.
+        """
+        h = self.dt if dt is None else float(dt)
+        if not h > 0:
+            raise ValueError(f"dt must be > 0, got {dt!r}")
+        L = self.params.hopper.channel_length
+        run = state.phase != DONE
+        hvec = np.where(run, h, 0.0)
+        pos, vel = state.pos, state.vel
+        alive, exited = state.alive.copy(), state.exited.copy()
+        exit_time, t = state.exit_time.copy(), state.time.copy()
+        steps = state.steps.copy()
+        pairs = self._pairs(state)
+        cur = dataclasses.replace(state, alive=alive)
+        field_fn: Callable[[np.ndarray, np.ndarray], np.ndarray] = (
+            lambda x, vg: self.velocity(x, vg, cur, pairs)
+        )
+        for _ in range(n_steps):
+            if pairs.needs_rebuild(pos, alive):
+                pairs = neighbors.build(pos, alive, self.range, self.skin)
+            new_pos, vel = integrators.rk_step(pos, vel, hvec, field_fn, self.tableau)
+            new_pos = np.where(alive[..., None], new_pos, pos)
+            # discharge: first crossing of y = 0 with the exit open, time interpolated
+            y0, y1 = pos[..., 1], new_pos[..., 1]
+            cross = (~exited) & alive & (y1 < 0.0) & (~state.floor[:, None]) & run[:, None]
+            if cross.any():
+                frac = np.where(cross, y0 / np.where(cross, y0 - y1, 1.0), 0.0)
+                exit_time = np.where(cross, t[:, None] + np.clip(frac, 0, 1) * hvec[:, None],
+                                     exit_time)
+                exited = exited | cross
+            gone = alive & (y1 < -L)
+            pos = new_pos
+            t = t + hvec
+            steps = steps + run
+            if gone.any():
+                alive = alive & ~gone
+                vel = np.where(alive[..., None], vel, 0.0)
+                cur = dataclasses.replace(state, alive=alive)
+                pairs = neighbors.build(pos, alive, self.range, self.skin)
+        self._check_finite(pos, vel, h)
+        return dataclasses.replace(state, pos=pos, vel=vel, alive=alive, exited=exited,
+                                   exit_time=exit_time, time=t, steps=steps, pairs=pairs)
+
+    def _check_finite(self, pos: np.ndarray, vel: np.ndarray, h: float) -> None:
+        vmax = float(np.max(np.abs(vel), initial=0.0))
+        if not (np.isfinite(pos).all() and np.isfinite(vmax)) or vmax > self.v_runaway:
+            raise NumericalInstabilityError(
+                f"numerical instability: velocities reached {vmax:.3g} (limit "
+                f"{self.v_runaway:.3g}) at dt = {h:.4g} ({h / self.params.t0:.3g} t0, "
+                f"integrator {self.tableau.name}, solver {self.params.numerics.solver}); "
+                f"reduce numerics.dt"
+            )
+
+    # -- protocol decisions ------------------------------------------------------------------
+    def max_speed_in_hopper(self, state: State) -> np.ndarray:
+        """Largest droplet speed above the exit, per trial [k] (0 if none)."""
+        sp = np.sqrt(state.vel[..., 0] ** 2 + state.vel[..., 1] ** 2)
+        return np.where(state.in_hopper, sp, 0.0).max(axis=1, initial=0.0)
+
+    def open_exit(self, state: State, which: np.ndarray) -> State:
+        """Remove the floor of the trials ``which`` (bool [k]) and start their discharge."""
+        which = np.asarray(which, bool) & (state.phase == SETTLING)
+        return dataclasses.replace(
+            state,
+            floor=state.floor & ~which,
+            phase=np.where(which, DISCHARGING, state.phase).astype(np.int8),
+            settle_steps=np.where(which, state.steps, state.settle_steps),
+            settle_time=np.where(which, state.time, state.settle_time),
+        )
+
+    def update_protocol(self, state: State) -> State:
+        """Apply the protocol's criteria: open settled trials, end empty/clogged/timed-out ones."""
+        pr = self.params.protocol
+        vmax = self.max_speed_in_hopper(state)
+        settled = (state.phase == SETTLING) & (vmax < pr.settle_speed * state.g)
+        state = self.open_exit(state, settled) if settled.any() else state
+        dis = state.phase == DISCHARGING
+        n_ex = state.n_exited
+        empty = dis & (n_ex == state.n)
+        vmax = self.max_speed_in_hopper(state)
+        clog = dis & ~empty & (vmax < pr.clog_speed * state.g) & (~settled)
+        timeout = (state.phase != DONE) & ~empty & ~clog & (state.time >= pr.max_time)
+        status = state.status.copy()
+        status[empty] = "empty"
+        status[clog] = "clogged"
+        status[timeout] = "timeout"
+        done = empty | clog | timeout
+        if not done.any():
+            return state
+        return dataclasses.replace(state, status=status,
+                                   phase=np.where(done, DONE, state.phase).astype(np.int8))
+
+    def result(self, state: State, t: int, wall_time: float = 0.0) -> TrialResult:
+        """The :class:`TrialResult` of trial ``t`` of a finished batch."""
+        ex = state.exited[t]
+        times = np.sort(state.exit_time[t][ex] - state.settle_time[t])
+        n_ex = int(ex.sum())
+        status = str(state.status[t])
+        return TrialResult(
+            seed=int(state.seed[t]),
+            status=status,
+            clogged=status == "clogged",
+            avalanche=n_ex,
+            left=state.n - n_ex,
+            exit_times=times,
+            settle_time=float(state.settle_time[t]),
+            discharge_time=float(state.time[t] - state.settle_time[t]),
+            settle_steps=int(state.settle_steps[t]),
+            discharge_steps=int(state.steps[t] - state.settle_steps[t]),
+            wall_time=wall_time,
+        )
+
+
+def make_simulator(params: Params, backend: str = "numpy") -> Simulator:
+    """The engine of ``backend`` for ``params`` (``"numpy"``: the reference)."""
+    if backend == "numpy":
+        return Simulator(params)
+    raise ValueError(f"backend must be one of numpy; got {backend!r}")
+
+
+def run_batch(params: Params, seeds: Sequence[int], backend: str = "numpy",
+              progress: Callable[[TrialResult], None] | None = None) -> list[TrialResult]:
+    """Run the whole protocol for the trials ``seeds`` in one batch.
+
+    Trials leave the batch as they finish (so finished trials cost nothing);
+    ``progress(result)`` is called for each as it ends. Results come back in seed order.
+    """
+    sim = make_simulator(params, backend)
+    state = sim.init(seeds)
+    every = params.protocol.check_every
+    slot = np.arange(len(seeds))
+    out: list[TrialResult | None] = [None] * len(seeds)
+    t_start = _time.perf_counter()
+    while state.k:
+        state = sim.advance(state, every)
+        state = sim.update_protocol(state)
+        done = state.phase == DONE
+        if done.any():
+            wall = (_time.perf_counter() - t_start) / len(seeds)
+            for t in np.flatnonzero(done):
+                res = sim.result(state, t, wall)
+                out[slot[t]] = res
+                if progress is not None:
+                    progress(res)
+            keep = np.flatnonzero(~done)
+            state = state.select(keep)
+            slot = slot[keep]
+    return [r for r in out if r is not None]
+
+
+def run_trials(params: Params, seeds: Sequence[int], batch_size: int = 8,
+               backend: str = "numpy",
+               progress: Callable[[TrialResult], None] | None = None) -> list[TrialResult]:
+    """Run trials with the given seeds, ``batch_size`` at a time; same results for any batch size.
+
+    Args:
+        params: the scene.
+        seeds: one seed per trial (see :func:`trial_seed`).
+        batch_size: trials integrated together in one array.
+        backend: engine backend name.
+        progress: called with each :class:`TrialResult` as it finishes.
+    """
+    if isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1:
+        raise ValueError(f"batch_size must be an integer >= 1, got {batch_size!r}")
+    seeds = list(seeds)
+    out: list[TrialResult] = []
+    for s in range(0, len(seeds), batch_size):
+        out.extend(run_batch(params, seeds[s:s + batch_size], backend, progress))
+    return out
+
+
+def trial_seed(root: int, *key: int) -> int:
+    """Seed of one trial derived from a root seed and the trial's integer key (e.g. its index).
+
+    Uses :class:`numpy.random.SeedSequence` (entropy ``root``, spawn key ``key``), so each trial
+    is reproducible on its own whatever runs it and in whatever order.
+    """
+    ss = np.random.SeedSequence(int(root), spawn_key=tuple(int(x) for x in key))
+    return int(ss.generate_state(1, np.uint64)[0] >> np.uint64(1))
+

@@ -1,0 +1,369 @@
+"""Model parameters as frozen, validated dataclasses.
+
+Units follow the paper's simulation section (Hoggarth, Illing, Weeks, Dalnoki-Veress, "Clogging of
+cohesive particles in a two-dimensional hopper"): lengths in the mean droplet radius R = 1 (so the
+diameter d = 2 and ``w/d = 3`` means an opening w = 6), forces in units where the contact spring
+constant is f0, and time in simulation units (the droplet push-apart time is t0 = B R / f0 = 0.1
+with the paper's f0 = 10, B = 1).
+
+Every value is validated in ``__post_init__``; a bad value raises :class:`ValueError` naming the
+parameter and its allowed range before any work starts. Derived quantities (t0, the opening w, the
+absolute time step, the tilt angle) are properties, never stored, so they cannot drift from the
+values they derive from.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+INTEGRATORS = ("euler", "heun", "rk4", "bs32")
+SOLVERS = ("exact", "lagged", "jacobi", "none")
+WALL_LAWS = ("durian", "linear")
+
+
+def _check(name: str, value: Any, lo: float | None = None, hi: float | None = None, *,
+           lo_open: bool = False, hi_open: bool = False) -> None:
+    """Raise ValueError naming ``name`` unless ``lo (<|<=) value (<|<=) hi`` and finite."""
+    rng = (
+        f"{'(' if lo_open else '['}{'-inf' if lo is None else lo}, "
+        f"{'inf' if hi is None else hi}{')' if hi_open else ']'}"
+    )
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number in {rng}, got {value!r}") from None
+    if not math.isfinite(v):
+        raise ValueError(f"{name} must be a finite number in {rng}, got {value!r}")
+    if lo is not None and (v < lo or (lo_open and v == lo)):
+        raise ValueError(f"{name} must lie in {rng}, got {value!r}")
+    if hi is not None and (v > hi or (hi_open and v == hi)):
+        raise ValueError(f"{name} must lie in {rng}, got {value!r}")
+
+
+def _check_choice(name: str, value: str, choices: tuple[str, ...]) -> None:
+    if value not in choices:
+        raise ValueError(f"{name} must be one of {', '.join(choices)}; got {value!r}")
+
+
+@dataclass(frozen=True)
+class Droplets:
+    """The droplet population.
+
+    Attributes:
+        n: number of droplets [-]; the paper uses 190.
+        radius: mean radius R [length unit]; 1 by definition of the unit.
+        polydispersity: relative standard deviation of the radii [-]. Radii are drawn from a
+            Gaussian clipped at +-3 sigma and rescaled so their mean is exactly ``radius``.
+            The paper uses 0.01.
+    """
+
+    n: int = 190
+    radius: float = 1.0
+    polydispersity: float = 0.01
+
+    def __post_init__(self) -> None:
+        if isinstance(self.n, bool) or not isinstance(self.n, (int,)) or not 1 <= self.n <= 100_000:
+            raise ValueError(f"n (droplet count) must be an integer in [1, 100000], got {self.n!r}")
+        _check("radius", self.radius, 0.0, None, lo_open=True)
+        _check("polydispersity", self.polydispersity, 0.0, 0.3, hi_open=False)
+
+
+@dataclass(frozen=True)
+class Interactions:
+    """Contact, depletion and viscous interactions.
+
+    Attributes:
+        f0: contact spring constant [force unit]; Durian repulsion
+            F = f0 (1/d_ij - 1/(R_i + R_j)) r_ij. Paper: 10.
+        b: contact viscosity between droplets (and droplet-wall) [force * time / length]. Paper: B=1.
+        c: plate drag coefficient; drag on droplet i is -c R_i^2 v_i. Paper: B = 1.
+        phi_c: effective micelle volume fraction [-], the cohesion strength. Paper: 7.5e-5 ... 2e-4.
+        a: micelle radius [R]; sets the depletion range 2a.
+        kT: thermal energy [force * length]; with ``a`` it sets the osmotic pressure
+            Pi = phi_c kT / (4/3 pi a^3).
+        wall_law: droplet-wall repulsion for centre-to-wall distance s < R_i: ``"durian"``
+            F = f0 (1/s - 1/R_i) (the original code's form, s clamped at ``wall_clamp``), or
+            ``"linear"`` F = f0 (1 - s/R_i). Both have stiffness f0/R at contact.
+        wall_clamp: smallest centre-to-wall distance used by the durian wall law [R].
+        wall_attraction: whether walls attract droplets by depletion (spherical-cap overlap with
+            the wall's excluded slab of thickness a).
+        visc_range: viscous coupling acts between droplets with centre distance
+            < visc_range (R_i + R_j), and with a wall for s < visc_range R_i (original code: 1.1).
+
+    The defaults a = 0.046, kT = 0.42 make the depletion force at the equilibrium overlap of a free
+    pair reproduce the paper's Supplemental Table 2 (right) when its delta is read in units of the
+    diameter d (see :mod:`cohesive_hopper.cohesion`).
+    """
+
+    f0: float = 10.0
+    b: float = 1.0
+    c: float = 1.0
+    phi_c: float = 1e-4
+    a: float = 0.046
+    kT: float = 0.42
+    wall_law: str = "durian"
+    wall_clamp: float = 0.01
+    wall_attraction: bool = True
+    visc_range: float = 1.1
+
+    def __post_init__(self) -> None:
+        _check("f0", self.f0, 0.0, None, lo_open=True)
+        _check("b", self.b, 0.0, None)
+        _check("c", self.c, 0.0, None, lo_open=True)
+        _check("phi_c", self.phi_c, 0.0, 0.1)
+        _check("a (micelle radius)", self.a, 0.0, 0.5, lo_open=True)
+        _check("kT", self.kT, 0.0, None)
+        _check_choice("wall_law", self.wall_law, WALL_LAWS)
+        _check("wall_clamp", self.wall_clamp, 0.0, 0.5, lo_open=True)
+        _check("visc_range", self.visc_range, 1.0, 2.0)
+
+    @property
+    def osmotic_pressure(self) -> float:
+        """Pi = phi_c kT / ((4/3) pi a^3) [force / length^2]."""
+        return self.phi_c * self.kT / (4.0 / 3.0 * math.pi * self.a**3)
+
+
+@dataclass(frozen=True)
+class Hopper:
+    """Hopper geometry: two straight walls forming a V with an opening at the bottom.
+
+    The exit corners sit at (+-w/2, 0); the slanted walls rise from them at ``wall_angle_deg``
+    above the horizontal; vertical channel walls x = +-w/2 continue below the exit down to
+    y = -channel_length, where droplets are removed.
+
+    Attributes:
+        w_over_d: opening w over the mean droplet diameter d = 2R [-]. Paper: 1.75 ... 6.
+        wall_angle_deg: angle of each wall above the horizontal [degrees]. Paper: 45.
+        height: height of the slanted walls above the exit [R]; ``None`` sizes them to hold the
+            droplets at a loose random packing (see :meth:`Params.wall_height`).
+        channel_length: length of the vertical channel below the exit [R]; droplets below
+            y = -channel_length are removed (original code: 10).
+    """
+
+    w_over_d: float = 3.0
+    wall_angle_deg: float = 45.0
+    height: float | None = None
+    channel_length: float = 10.0
+
+    def __post_init__(self) -> None:
+        _check("w_over_d", self.w_over_d, 0.5, 100.0, lo_open=True)
+        _check("wall_angle_deg", self.wall_angle_deg, 10.0, 90.0, hi_open=True)
+        if self.height is not None:
+            _check("height", self.height, 1.0, None)
+        _check("channel_length", self.channel_length, 2.0, 1000.0)
+
+
+@dataclass(frozen=True)
+class Gravity:
+    """Effective gravity along the hopper axis (toward the exit, -y).
+
+    In the experiment the chamber tilt theta sets the in-plane driving, g_s = g_max sin(theta).
+
+    Attributes:
+        g_s: effective gravity [length / time^2 in simulation units]; weight of droplet i is
+            g_s R_i^3 (unit-mass unit sphere, rho = 3 / (4 pi)). Paper: 0.005 ... 0.03.
+        g_max: g_s at a tilt of 90 degrees (for the tilt <-> g_s mapping only).
+    """
+
+    g_s: float = 0.01
+    g_max: float = 0.04
+
+    def __post_init__(self) -> None:
+        _check("g_s", self.g_s, 0.0, 10.0, lo_open=True)
+        _check("g_max", self.g_max, 0.0, 10.0, lo_open=True)
+        if self.g_s > self.g_max:
+            raise ValueError(f"g_s must lie in (0, g_max = {self.g_max}], got {self.g_s!r}")
+
+    @classmethod
+    def from_tilt(cls, tilt_deg: float, g_max: float = 0.04) -> Gravity:
+        """Gravity for a chamber tilted by ``tilt_deg`` degrees: g_s = g_max sin(theta)."""
+        _check("tilt_deg", tilt_deg, 0.0, 90.0, lo_open=True)
+        return cls(g_s=g_max * math.sin(math.radians(tilt_deg)), g_max=g_max)
+
+    @property
+    def tilt_deg(self) -> float:
+        """The tilt angle theta = asin(g_s / g_max) [degrees]."""
+        return math.degrees(math.asin(min(1.0, self.g_s / self.g_max)))
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """The trial protocol: settle with the exit closed, open, discharge until empty or clogged.
+
+    Speeds are in units of the current g_s (an isolated droplet falls at g_s R).
+
+    Attributes:
+        settle_speed: the exit opens once every droplet above the exit moves slower than
+            settle_speed * g_s (original code: 0.01 on |v_y|; here on |v|).
+        clog_speed: a clog is declared when every droplet above the exit moves slower than
+            clog_speed * g_s. The paper's 1e-12 at g_s = 0.01 is 1e-10 here.
+        max_time: simulated-time cap of one trial (settling plus discharge) [time]; a trial
+            that reaches it ends with status ``"timeout"``.
+        check_every: the settle / clog / empty criteria are evaluated every this many steps.
+        fill_fraction: area fraction of the region the droplets are placed in at random.
+    """
+
+    settle_speed: float = 0.01
+    clog_speed: float = 1e-10
+    max_time: float = 1e6
+    check_every: int = 50
+    fill_fraction: float = 0.35
+
+    def __post_init__(self) -> None:
+        _check("settle_speed", self.settle_speed, 0.0, 1.0, lo_open=True)
+        _check("clog_speed", self.clog_speed, 0.0, 1.0, lo_open=True)
+        _check("max_time", self.max_time, 0.0, None, lo_open=True)
+        if isinstance(self.check_every, bool) or not isinstance(self.check_every, int) or not (
+            1 <= self.check_every <= 100_000
+        ):
+            raise ValueError(f"check_every must be an integer in [1, 100000], got {self.check_every!r}")
+        _check("fill_fraction", self.fill_fraction, 0.01, 0.6)
+
+
+@dataclass(frozen=True)
+class Numerics:
+    """Time integration and velocity solve.
+
+    Attributes:
+        integrator: ``"euler"`` (order 1), ``"heun"`` (order 2), ``"rk4"`` (classical, order 4,
+            the paper's), ``"bs32"`` (Bogacki-Shampine 3(2), adaptive).
+        dt: time step in units of t0 = B R / f0 [-]. Paper: 0.1. For ``bs32`` it is the first
+            step; later steps follow ``rtol``.
+        solver: overdamped velocity solve (see :mod:`cohesive_hopper.velocity`): ``"exact"``
+            (warm-started conjugate gradients to ``cg_tol``), ``"lagged"`` (one Jacobi pass per
+            force evaluation from the previous evaluation's velocities, as in the original code),
+            ``"jacobi"`` (``sweeps`` warm-started Jacobi sweeps), ``"none"`` (no viscous coupling:
+            a *different model*, v = F / (c R^2)).
+        sweeps: Jacobi sweeps per evaluation for ``solver="jacobi"``.
+        cg_tol: relative residual tolerance of the ``exact`` solve, |A v - F| <= cg_tol |F|.
+        rtol: error tolerance per step of the adaptive integrator [length, relative to R].
+        skin: Verlet-list skin [R]; the list is rebuilt when a droplet has moved > skin / 2.
+    """
+
+    integrator: str = "rk4"
+    dt: float = 0.1
+    solver: str = "lagged"
+    sweeps: int = 3
+    cg_tol: float = 1e-10
+    rtol: float = 1e-6
+    skin: float = 0.3
+
+    def __post_init__(self) -> None:
+        _check_choice("integrator", self.integrator, INTEGRATORS)
+        _check("dt", self.dt, 0.0, 100.0, lo_open=True)
+        _check_choice("solver", self.solver, SOLVERS)
+        if isinstance(self.sweeps, bool) or not isinstance(self.sweeps, int) or not (
+            1 <= self.sweeps <= 10_000
+        ):
+            raise ValueError(f"sweeps must be an integer in [1, 10000], got {self.sweeps!r}")
+        _check("cg_tol", self.cg_tol, 0.0, 1e-2, lo_open=True)
+        _check("rtol", self.rtol, 0.0, 1.0, lo_open=True)
+        _check("skin", self.skin, 0.0, 5.0, lo_open=True)
+
+
+_SECTIONS = ("droplets", "interactions", "hopper", "gravity", "protocol", "numerics")
+
+
+@dataclass(frozen=True)
+class Params:
+    """All parameters of one scene.
+
+    Build one from a preset (:func:`cohesive_hopper.presets.paper`) and change fields with
+    :meth:`updated`, which takes dotted names (``"interactions.phi_c"``) or unique short names
+    (``phi_c``).
+    """
+
+    droplets: Droplets = field(default_factory=Droplets)
+    interactions: Interactions = field(default_factory=Interactions)
+    hopper: Hopper = field(default_factory=Hopper)
+    gravity: Gravity = field(default_factory=Gravity)
+    protocol: Protocol = field(default_factory=Protocol)
+    numerics: Numerics = field(default_factory=Numerics)
+
+    def __post_init__(self) -> None:
+        for name, cls in zip(_SECTIONS, (Droplets, Interactions, Hopper, Gravity, Protocol,
+                                         Numerics), strict=True):
+            if not isinstance(getattr(self, name), cls):
+                raise ValueError(f"{name} must be a {cls.__name__}, got {getattr(self, name)!r}")
+        r_max = self.droplets.radius * (1 + 3 * self.droplets.polydispersity)
+        if self.opening <= 2 * r_max:
+            raise ValueError(
+                f"w_over_d must exceed the droplet size: opening w = {self.opening:.3g} must be "
+                f"wider than the largest droplet diameter {2 * r_max:.3g}; allowed w_over_d > "
+                f"{r_max / self.droplets.radius:.3g}"
+            )
+
+    # -- derived values -------------------------------------------------------------------
+    @property
+    def t0(self) -> float:
+        """Push-apart time t0 = B R / f0 [time], with B the plate drag c (the paper's B = 1 is
+        both c and the contact viscosity b)."""
+        return self.interactions.c * self.droplets.radius / self.interactions.f0
+
+    @property
+    def dt(self) -> float:
+        """Absolute time step dt = numerics.dt * t0 [time]."""
+        return self.numerics.dt * self.t0
+
+    @property
+    def opening(self) -> float:
+        """Opening w = w_over_d * 2 R [length]."""
+        return self.hopper.w_over_d * 2.0 * self.droplets.radius
+
+    @property
+    def wall_height(self) -> float:
+        """Height of the slanted walls [length]: given, or room for the droplets placed at
+        ``protocol.fill_fraction`` plus 20 % headroom."""
+        if self.hopper.height is not None:
+            return self.hopper.height
+        from .geometry import fill_height
+
+        return 1.2 * fill_height(self) + 4.0 * self.droplets.radius
+
+    # -- updating -----------------------------------------------------------------------
+    @staticmethod
+    def field_names() -> dict[str, str]:
+        """Map every unique short field name to its dotted name (``phi_c`` -> ``interactions.phi_c``)."""
+        out: dict[str, str] = {}
+        seen: dict[str, int] = {}
+        for sec, cls in zip(_SECTIONS, (Droplets, Interactions, Hopper, Gravity, Protocol,
+                                        Numerics), strict=True):
+            for f in fields(cls):
+                seen[f.name] = seen.get(f.name, 0) + 1
+                out[f.name] = f"{sec}.{f.name}"
+        return {k: v for k, v in out.items() if seen[k] == 1}
+
+    def updated(self, changes: dict[str, Any] | None = None, **kwargs: Any) -> Params:
+        """Return a copy with fields changed, e.g. ``p.updated(phi_c=2e-4, w_over_d=4)`` or
+        ``p.updated({"numerics.dt": 0.5})``. Unknown names raise ValueError listing the valid ones."""
+        allc = dict(changes or {})
+        allc.update(kwargs)
+        short = self.field_names()
+        per_section: dict[str, dict[str, Any]] = {}
+        for key, value in allc.items():
+            dotted = key if "." in key else short.get(key)
+            if dotted is None:
+                raise ValueError(
+                    f"unknown parameter {key!r}; valid names: {', '.join(sorted(short))} "
+                    f"(or dotted section.name)"
+                )
+            sec, name = dotted.split(".", 1)
+            if sec not in _SECTIONS or name not in {f.name for f in fields(getattr(self, sec))}:
+                raise ValueError(f"unknown parameter {key!r}; sections are {', '.join(_SECTIONS)}")
+            per_section.setdefault(sec, {})[name] = value
+        new = {sec: dataclasses.replace(getattr(self, sec), **ch) for sec, ch in per_section.items()}
+        return dataclasses.replace(self, **new)
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        """Nested plain dict of all fields (JSON-serialisable)."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, dict[str, Any]]) -> Params:
+        """Inverse of :meth:`to_dict`."""
+        secs = dict(zip(_SECTIONS, (Droplets, Interactions, Hopper, Gravity, Protocol, Numerics),
+                        strict=True))
+        return cls(**{k: secs[k](**v) for k, v in d.items()})

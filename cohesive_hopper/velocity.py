@@ -1,0 +1,146 @@
+"""Overdamped velocity solves of the Durian bubble model.
+
+Force balance on droplet i (no inertia):
+
+    sum_j [F_ij_cont - b (v_i - v_j)] + F_i_wall - b n_w v_i + F_i_grav - c R_i^2 v_i = 0,
+
+i.e. the sparse symmetric positive-definite system, one per coordinate,
+
+    (c R_i^2 + b n_i) v_i - b sum_{j in N(i)} v_j = F_i,        A = c diag(R^2) + b L,
+
+where N(i) are the viscously coupled neighbours, n_i = |N(i)| plus the wall contacts (a wall is a
+neighbour at rest) and F_i all conservative forces. Solvers, chosen by name when the engine is
+built (:func:`make_solver`):
+
+* ``exact``: conjugate gradients per trial, warm-started from the previous velocities, to the
+  relative residual ``cg_tol`` (Hestenes & Stiefel 1952, doi:10.6028/jres.049.044).
+* ``jacobi``: ``sweeps`` warm-started Jacobi sweeps v <- (F + b sum_j v_j) / D.
+* ``lagged``: one Jacobi sweep per force evaluation from the velocities of the previous
+  evaluation (RK stage), as in the original code of this model (Hong et al. 2017,
+  doi:10.1103/PhysRevE.96.062605). Identical to ``jacobi`` with one sweep.
+* ``none``: v = F / (c R^2) -- no viscous coupling. A *different model*, not an approximation
+  of the others (it changes velocities in a packing by order 100 %).
+
+A is strictly diagonally dominant (c R^2 > 0), so Jacobi converges and CG is well posed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class Coupling:
+    """The viscous coupling of one force evaluation.
+
+    Attributes:
+        i, j: flat indices of the coupled pair candidates [P].
+        w: coupling weight b (0 where the pair is not coupled) [P].
+        diag: diagonal c R_i^2 + b n_i, flat [k * n].
+        drag: c R_i^2, flat [k * n].
+        k, n: batch shape.
+    """
+
+    i: np.ndarray
+    j: np.ndarray
+    w: np.ndarray
+    diag: np.ndarray
+    drag: np.ndarray
+    k: int
+    n: int
+
+    def neighbour_sum(self, v: np.ndarray) -> np.ndarray:
+        """sum_j b_ij v_j for flat velocities v [k * n, 2] -> [k * n, 2]."""
+        m = self.k * self.n
+        wi = self.w * 1.0
+        out = np.empty_like(v)
+        for c in (0, 1):
+            out[:, c] = np.bincount(self.i, wi * v[self.j, c], minlength=m) + np.bincount(
+                self.j, wi * v[self.i, c], minlength=m
+            )  # (float even for an empty pair list: out is float)
+        return out
+
+    def apply(self, v: np.ndarray) -> np.ndarray:
+        """A v for flat v [k * n, 2]."""
+        return self.diag[:, None] * v - self.neighbour_sum(v)
+
+
+Solver = Callable[[np.ndarray, Coupling, np.ndarray], tuple[np.ndarray, int]]
+
+
+def solve_none(force: np.ndarray, cp: Coupling, v0: np.ndarray) -> tuple[np.ndarray, int]:
+    """v = F / (c R^2): the uncoupled model."""
+    return force / cp.drag[:, None], 0
+
+
+def make_jacobi(sweeps: int) -> Solver:
+    """Solver doing ``sweeps`` Jacobi sweeps from the warm start v0."""
+
+    def solve(force: np.ndarray, cp: Coupling, v0: np.ndarray) -> tuple[np.ndarray, int]:
+        v = v0
+        inv = 1.0 / cp.diag[:, None]
+        for _ in range(sweeps):
+            v = (force + cp.neighbour_sum(v)) * inv
+        return v, sweeps
+
+    return solve
+
+
+def make_cg(tol: float, max_iter: int = 10_000) -> Solver:
+    """Per-trial conjugate gradients on A v = F, warm-started from v0.
+
+    Each trial has its own step lengths and stops on its own residual |r| <= tol |F| (2-norm over
+    both coordinates of its droplets), so a trial's answer does not depend on its batch.
+    """
+
+    def solve(force: np.ndarray, cp: Coupling, v0: np.ndarray) -> tuple[np.ndarray, int]:
+        k, n = cp.k, cp.n
+
+        def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+            return np.sum((a * b).reshape(k, 2 * n), axis=1)
+
+        def per_trial(x: np.ndarray) -> np.ndarray:
+            return np.repeat(x, n)[:, None]
+
+        v = v0.copy()
+        r = force - cp.apply(v)
+        # Jacobi preconditioner: the diagonal varies 7x between a free and a packed droplet
+        minv = 1.0 / cp.diag[:, None]
+        z = r * minv
+        p = z.copy()
+        rz = dot(r, z)
+        target = (tol**2) * dot(force, force)
+        active = dot(r, r) > target
+        it = 0
+        while active.any() and it < max_iter:
+            ap = cp.apply(p)
+            pap = dot(p, ap)
+            alpha = np.where(active, rz / np.where(pap > 0, pap, 1.0), 0.0)
+            v = v + per_trial(alpha) * p
+            r = r - per_trial(alpha) * ap
+            z = r * minv
+            rz_new = dot(r, z)
+            beta = np.where(active, rz_new / np.where(rz > 0, rz, 1.0), 0.0)
+            p = np.where(per_trial(active), z + per_trial(beta) * p, p)
+            rz = np.where(active, rz_new, rz)
+            active = active & (dot(r, r) > target)
+            it += 1
+        return v, it
+
+    return solve
+
+
+def make_solver(name: str, sweeps: int = 3, cg_tol: float = 1e-10) -> Solver:
+    """Velocity solver by name: ``exact``, ``lagged``, ``jacobi`` (``sweeps``), ``none``."""
+    if name == "exact":
+        return make_cg(cg_tol)
+    if name == "lagged":
+        return make_jacobi(1)
+    if name == "jacobi":
+        return make_jacobi(sweeps)
+    if name == "none":
+        return solve_none
+    raise ValueError(f"solver must be one of exact, lagged, jacobi, none; got {name!r}")
