@@ -56,6 +56,8 @@ class State:
         seed: the seed of each trial [k].
         status: "" while running, then "empty", "clogged" or "timeout" [k].
         pairs: the batch's Verlet list (internal).
+        step_size: the next step of each trial for an adaptive integrator [k] [time]; ``None``
+            until the first adaptive step (then ``params.dt`` is the first step).
     """
 
     pos: np.ndarray
@@ -74,6 +76,7 @@ class State:
     seed: np.ndarray
     status: np.ndarray
     pairs: neighbors.PairList | None = field(default=None, repr=False)
+    step_size: np.ndarray | None = None
 
     @property
     def k(self) -> int:
@@ -99,7 +102,7 @@ class State:
         """Sub-batch of the trials ``idx`` (their pair list is rebuilt on the next step)."""
         idx = np.asarray(idx)
         kw = {f.name: getattr(self, f.name)[idx] for f in dataclasses.fields(self)
-              if f.name != "pairs"}
+              if f.name != "pairs" and getattr(self, f.name) is not None}
         return State(**kw, pairs=None)
 
     def replace(self, **kw: Any) -> State:
@@ -273,6 +276,11 @@ class Simulator:
         Trials whose phase is DONE are carried along unchanged. Exits and removals are recorded
         after every step. Raises :class:`NumericalInstabilityError` if positions or velocities
         become non-finite or run away.
+
+        With an adaptive integrator (``bs32``) each of the ``n_steps`` is one *attempted* step
+        per trial (counted in ``steps``); a rejected attempt leaves the trial where it was and
+        shrinks its step. The first step is ``dt`` (default params.dt), later ones follow each
+        trial's error control (``state.step_size``).
         """
         h = self.dt if dt is None else float(dt)
         if not h > 0:
@@ -280,6 +288,8 @@ class Simulator:
         L = self.params.hopper.channel_length
         run = state.phase != DONE
         hvec = np.where(run, h, 0.0)
+        if self.tableau.adaptive and state.step_size is not None and dt is None:
+            hvec = np.where(run, state.step_size, 0.0)
         pos, vel = state.pos, state.vel
         alive, exited = state.alive.copy(), state.exited.copy()
         exit_time, t = state.exit_time.copy(), state.time.copy()
@@ -292,19 +302,19 @@ class Simulator:
         for _ in range(n_steps):
             if pairs.needs_rebuild(pos, alive):
                 pairs = neighbors.build(pos, alive, self.range, self.skin)
-            new_pos, vel = integrators.rk_step(pos, vel, hvec, field_fn, self.tableau)
+            new_pos, vel, h_used, hvec = self._step(pos, vel, hvec, field_fn, alive)
             new_pos = np.where(alive[..., None], new_pos, pos)
             # discharge: first crossing of y = 0 with the exit open, time interpolated
             y0, y1 = pos[..., 1], new_pos[..., 1]
             cross = (~exited) & alive & (y1 < 0.0) & (~state.floor[:, None]) & run[:, None]
             if cross.any():
                 frac = np.where(cross, y0 / np.where(cross, y0 - y1, 1.0), 0.0)
-                exit_time = np.where(cross, t[:, None] + np.clip(frac, 0, 1) * hvec[:, None],
+                exit_time = np.where(cross, t[:, None] + np.clip(frac, 0, 1) * h_used[:, None],
                                      exit_time)
                 exited = exited | cross
             gone = alive & (y1 < -L)
             pos = new_pos
-            t = t + hvec
+            t = t + h_used
             steps = steps + run
             if gone.any():
                 alive = alive & ~gone
@@ -312,8 +322,26 @@ class Simulator:
                 cur = dataclasses.replace(state, alive=alive)
                 pairs = neighbors.build(pos, alive, self.range, self.skin)
         self._check_finite(pos, vel, h)
+        step_size = np.where(run, hvec, state.step_size if state.step_size is not None else h)
         return dataclasses.replace(state, pos=pos, vel=vel, alive=alive, exited=exited,
-                                   exit_time=exit_time, time=t, steps=steps, pairs=pairs)
+                                   exit_time=exit_time, time=t, steps=steps, pairs=pairs,
+                                   step_size=step_size if self.tableau.adaptive else None)
+
+    def _step(self, pos: np.ndarray, vel: np.ndarray, hvec: np.ndarray,
+              field_fn: Callable[[np.ndarray, np.ndarray], np.ndarray],
+              alive: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """One step of every trial: (new positions, last velocities, step taken [k], next [k]).
+
+        Fixed-step methods take ``hvec``; an adaptive one takes it only where its error estimate
+        accepts the step (else 0: the trial stays) and proposes the next step.
+        """
+        if not self.tableau.adaptive:
+            new_pos, v = integrators.rk_step(pos, vel, hvec, field_fn, self.tableau)
+            return new_pos, v, hvec, hvec
+        atol = self.params.numerics.rtol * self.params.droplets.radius
+        new_pos, v, ok, h_next = integrators.embedded_step(pos, vel, hvec, field_fn,
+                                                           self.tableau, alive, atol)
+        return new_pos, v, np.where(ok, hvec, 0.0), np.where(hvec > 0, h_next, 0.0)
 
     def _check_finite(self, pos: np.ndarray, vel: np.ndarray, h: float) -> None:
         vmax = float(np.max(np.abs(vel), initial=0.0))
@@ -385,11 +413,28 @@ class Simulator:
         )
 
 
+BACKENDS = ("numpy", "numba")
+
+
 def make_simulator(params: Params, backend: str = "numpy") -> Simulator:
-    """The engine of ``backend`` for ``params`` (``"numpy"``: the reference)."""
+    """The engine of ``backend`` for ``params``.
+
+    ``"numpy"``: the reference. ``"numba"``: the compiled twin
+    (:class:`cohesive_hopper.backends.numba_backend.NumbaSimulator`, same outputs); it needs the
+    ``fast`` extra and raises ImportError with the install hint when numba is missing.
+    """
     if backend == "numpy":
         return Simulator(params)
-    raise ValueError(f"backend must be one of numpy; got {backend!r}")
+    if backend == "numba":
+        try:
+            from .backends.numba_backend import NumbaSimulator
+        except ImportError as exc:
+            raise ImportError(
+                f"backend 'numba' needs numba ({exc}); install it with: "
+                "pip install cohesive-hopper[fast]"
+            ) from exc
+        return NumbaSimulator(params)
+    raise ValueError(f"backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
 
 
 def run_batch(params: Params, seeds: Sequence[int], backend: str = "numpy",

@@ -5,10 +5,24 @@ function (:func:`rk_step`) takes a step with any of them. The velocity field may
 evaluated velocity as a warm start (the ``lagged`` and ``jacobi`` solvers do), so the field is
 called as ``field(x, v_guess) -> v`` and stages are evaluated in order.
 
-Linear stability: for a relaxing mode dx/dt = -lambda x the step is stable for dt * lambda below
-2 (Euler, Heun) and 2.785 (RK4) on the real axis; the stiffest mode of a packing has
-lambda ~ f0 / (c R) times a geometric factor, so the limits scale with t0 (measured limits are in
-``benchmarks/README.md``).
+Orders and linear stability (amplification factor R(z) of dx/dt = lambda x, z = dt lambda; the
+step is stable while |R(z)| <= 1; on the negative real axis that is dt |lambda| below):
+
+========  =====  ======================================  ==============================
+method    order  R(z)                                    real-axis limit dt |lambda|
+========  =====  ======================================  ==============================
+euler     1      1 + z                                   2
+heun      2      1 + z + z^2/2                           2
+rk4       4      1 + z + z^2/2 + z^3/6 + z^4/24          2.785293563
+bs32      3      1 + z + z^2/2 + z^3/6                   2.512745327
+========  =====  ======================================  ==============================
+
+The stiffest mode of a packing has lambda ~ f0 / (c R) times a geometric factor, so the limits
+scale with t0; :mod:`cohesive_hopper.stability` computes them from the Jacobian of the velocity
+field. ``bs32`` (Bogacki & Shampine 1989, doi:10.1016/0893-9659(89)90079-7) is adaptive: each
+trial's step follows the error estimate of its embedded second-order solution, so that the
+largest local position error of a step stays below ``numerics.rtol * R``; near the stability
+limit the error control, not the user, keeps the step stable.
 
 References:
     J. C. Butcher, Numerical Methods for Ordinary Differential Equations, Wiley (2016),
@@ -33,6 +47,10 @@ class Tableau:
         a: stage coefficients (lower triangular), one tuple per stage.
         b: weights of the stages.
         stability_real: dt * lambda limit on the negative real axis.
+        e: for an embedded pair, weights of the error estimate (b minus the weights of the
+            lower-order solution); ``None`` for fixed-step methods.
+        error_order: order of the embedded (lower-order) solution; sets the step-size
+            exponent 1 / (error_order + 1).
     """
 
     name: str
@@ -40,6 +58,34 @@ class Tableau:
     a: tuple[tuple[float, ...], ...]
     b: tuple[float, ...]
     stability_real: float
+    e: tuple[float, ...] | None = None
+    error_order: int = 0
+
+    @property
+    def adaptive(self) -> bool:
+        """True for an embedded pair with error control."""
+        return self.e is not None
+
+    def amplification(self, z: np.ndarray | complex) -> np.ndarray:
+        """Linear amplification factor R(z) of one step of dx/dt = lambda x, z = dt lambda.
+
+        Computed from the tableau as R(z) = 1 + z b^T (I - z A)^{-1} 1 (exact for explicit
+        methods, where it is the polynomial sum_k z^k b^T A^(k-1) 1).
+        """
+        s = len(self.b)
+        a = np.zeros((s, s))
+        for i, row in enumerate(self.a):
+            a[i, : len(row)] = row
+        b = np.asarray(self.b)
+        z = np.asarray(z, complex)
+        out = np.ones_like(z)
+        term = np.ones(s)
+        zk = np.ones_like(z)
+        for _ in range(s):
+            zk = zk * z
+            out = out + zk * (b @ term)
+            term = a @ term
+        return out
 
 
 EULER = Tableau("euler", 1, ((),), (1.0,), 2.0)
@@ -52,7 +98,22 @@ RK4 = Tableau(
     2.785293563405282,
 )
 
-REGISTRY: dict[str, Tableau] = {t.name: t for t in (EULER, HEUN, RK4)}
+# Bogacki-Shampine 3(2): third-order solution from three stages; the fourth stage is evaluated
+# at the new point (FSAL form) and only enters the second-order error estimate.
+BS32 = Tableau(
+    "bs32",
+    3,
+    ((), (0.5,), (0.0, 0.75), (2 / 9, 1 / 3, 4 / 9)),
+    (2 / 9, 1 / 3, 4 / 9, 0.0),
+    2.5127453266183286,
+    e=(2 / 9 - 7 / 24, 1 / 3 - 1 / 4, 4 / 9 - 1 / 3, -1 / 8),
+    error_order=2,
+)
+
+REGISTRY: dict[str, Tableau] = {t.name: t for t in (EULER, HEUN, RK4, BS32)}
+
+# step-size control of the adaptive methods: h_new = h * clip(SAFETY err^(-1/(q+1)), MIN, MAX)
+SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 5.0
 
 
 def get(name: str) -> Tableau:
@@ -94,3 +155,59 @@ def rk_step(x: np.ndarray, v_guess: np.ndarray, dt: np.ndarray, field: Field,
     for coef, kk in zip(tab.b[1:], ks[1:], strict=True):
         incr = incr + coef * kk
     return x + h * incr, v
+
+
+def embedded_step(x: np.ndarray, v_guess: np.ndarray, dt: np.ndarray, field: Field, tab: Tableau,
+                  alive: np.ndarray, atol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                          np.ndarray]:
+    """One attempted step of an embedded pair with its error control.
+
+    The error of the step is err = max over living droplets and both coordinates of
+    |dt sum_l e_l k_l| / atol (a max norm, so a trial's error does not depend on the summation
+    order or on other trials). The step is accepted when err <= 1; the next step is
+    dt * clip(0.9 err^(-1/(q+1)), 0.2, 5) with q the embedded order (Hairer, Norsett & Wanner,
+    Solving ODEs I, section II.4, doi:10.1007/978-3-540-78862-1).
+
+    Args:
+        x: positions [k, n, 2].
+        v_guess: warm start [k, n, 2].
+        dt: attempted step per trial [k] (0 for trials that do not move).
+        field: ``field(x, v_guess) -> v``.
+        tab: an adaptive tableau.
+        alive: droplets that count in the error norm [k, n].
+        atol: absolute position tolerance per step [length].
+
+    Returns:
+        (x_new, v_last, accepted [k], dt_next [k]); x_new equals x and v_last equals v_guess
+        where the step is rejected.
+    """
+    h = dt[:, None, None]
+    ks: list[np.ndarray] = []
+    v = v_guess
+    for row in tab.a:
+        xs = x
+        for coef, kk in zip(row, ks, strict=False):
+            if coef != 0.0:
+                xs = xs + (h * coef) * kk
+        v = field(xs, v)
+        ks.append(v)
+    incr = ks[0] * tab.b[0]
+    for coef, kk in zip(tab.b[1:], ks[1:], strict=True):
+        incr = incr + coef * kk
+    x_new = x + h * incr
+    assert tab.e is not None
+    ev = ks[0] * tab.e[0]
+    for coef, kk in zip(tab.e[1:], ks[1:], strict=True):
+        ev = ev + coef * kk
+    ev = np.abs(h * ev)
+    err = np.where(alive[..., None], ev, 0.0).reshape(len(dt), -1).max(axis=1, initial=0.0) / atol
+    finite = np.isfinite(err)
+    accepted = finite & (err <= 1.0) & (dt > 0)
+    safe = np.where(finite & (err > 0), err, 1.0)
+    fac = np.where(err > 0, np.clip(SAFETY * safe ** (-1.0 / (tab.error_order + 1)), MIN_FACTOR,
+                                    MAX_FACTOR), MAX_FACTOR)
+    fac = np.where(finite, fac, MIN_FACTOR)
+    x_new = np.where(accepted[:, None, None], x_new, x)
+    # a rejected attempt keeps the previous warm start (its velocities may be wild or non-finite)
+    v = np.where(accepted[:, None, None], v, v_guess)
+    return x_new, v, accepted, dt * fac

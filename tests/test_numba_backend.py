@@ -1,0 +1,137 @@
+"""The compiled backend against the NumPy reference: trajectories, whole trials, batching."""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+import pytest
+
+from cohesive_hopper import make_simulator, presets, run_trials, trial_seed
+from cohesive_hopper.engine import DISCHARGING
+from cohesive_hopper.params import INTEGRATORS, SOLVERS
+
+pytest.importorskip("numba")
+
+
+def _scene(**kw):
+    # strong driving so that droplets cross the exit and leave within 100 steps
+    p = presets.paper(n=30, w_over_d=3.0, phi_c=1e-4, g_s=0.3, g_max=1.0)
+    return p.updated({"numerics.dt": 1.0, **kw})
+
+
+@pytest.fixture(scope="module")
+def discharging_state():
+    """A batch of 2 trials mid-discharge: droplets cross the exit and leave the channel."""
+    p = _scene(solver="jacobi", integrator="rk4")
+    sim = make_simulator(p, "numba")
+    s = sim.init([trial_seed(11, 0), trial_seed(11, 1)])
+    s = sim.advance(s, 1500)
+    s = sim.open_exit(s, np.ones(s.k, bool))
+    s = sim.advance(s, 350)
+    return s
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_trajectory_matches_reference(discharging_state, integrator, solver):
+    """100 steps from a discharging cohesive state: positions within 1e-9 relative, and the
+    same discharge records."""
+    p = _scene(solver=solver, integrator=integrator)
+    ref, fast = make_simulator(p, "numpy"), make_simulator(p, "numba")
+    s0 = discharging_state.replace(pairs=None)
+    a = ref.advance(s0, 100)
+    b = fast.advance(s0, 100)
+    scale = np.max(np.abs(a.pos))
+    assert np.max(np.abs(a.pos - b.pos)) <= 1e-9 * scale
+    assert np.max(np.abs(a.vel - b.vel)) <= 1e-9 * max(np.max(np.abs(a.vel)), 1e-300)
+    np.testing.assert_array_equal(a.exited, b.exited)
+    np.testing.assert_array_equal(a.alive, b.alive)
+    np.testing.assert_allclose(a.exit_time, b.exit_time, rtol=1e-9, equal_nan=True)
+    np.testing.assert_allclose(a.time, b.time, rtol=1e-9)
+    np.testing.assert_array_equal(a.steps, b.steps)
+    # the window covers discharges and removals (guards the scene)
+    assert (s0.phase == DISCHARGING).all()
+    assert a.n_exited.sum() > s0.n_exited.sum()
+    assert (~a.alive).sum() > (~s0.alive).sum()
+
+
+def test_batch_independence_bitwise():
+    """k trials batched give bit-for-bit the results of the same trials one by one."""
+    p = presets.paper(n=12, w_over_d=3, phi_c=1e-4, g_s=0.03).updated(
+        {"numerics.dt": 1.0, "solver": "lagged", "protocol.clog_speed": 1e-6}
+    )
+    seeds = [trial_seed(3, i) for i in range(5)]
+    one = run_trials(p, seeds, batch_size=1, backend="numba")
+    many = run_trials(p, seeds, batch_size=5, backend="numba")
+    for a, b in zip(one, many, strict=True):
+        assert (a.status, a.avalanche, a.settle_steps, a.discharge_steps) == (
+            b.status,
+            b.avalanche,
+            b.settle_steps,
+            b.discharge_steps,
+        )
+        np.testing.assert_array_equal(a.exit_times, b.exit_times)
+
+
+def test_whole_trials_agree_statistically():
+    """Full trials (settle, open, discharge, clog or empty) on a reduced scene: the clog
+    probability and the mean number discharged of the two backends agree (two-proportion and
+    Welch tests at |z| < 3), each backend over its own independent seeds."""
+    p = presets.paper(n=10, w_over_d=1.5, phi_c=1e-4, g_s=0.03).updated(
+        {
+            "numerics.dt": 2.0,
+            "integrator": "euler",
+            "solver": "lagged",
+            "protocol.clog_speed": 1e-5,
+            "protocol.settle_speed": 0.05,
+        }
+    )
+    m = 24
+    ref = run_trials(p, [trial_seed(7, i) for i in range(m)], batch_size=12, backend="numpy")
+    fast = run_trials(p, [trial_seed(8, i) for i in range(m)], batch_size=12, backend="numba")
+    pa = np.mean([r.clogged for r in ref])
+    pb = np.mean([r.clogged for r in fast])
+    pool = (pa + pb) / 2
+    se = math.sqrt(max(pool * (1 - pool), 1 / m) * 2 / m)
+    assert abs(pa - pb) / se < 3.0
+    sa = np.array([r.avalanche for r in ref], float)
+    sb = np.array([r.avalanche for r in fast], float)
+    se_s = math.sqrt(sa.var(ddof=1) / m + sb.var(ddof=1) / m + 1e-12)
+    assert abs(sa.mean() - sb.mean()) / se_s < 3.0
+    # a scene where both outcomes occur, so the test can tell the backends apart
+    assert 0 < pa + pb < 2
+
+
+def test_same_seeds_same_results_as_reference():
+    """On the same seeds whole trials of the compiled backend reproduce the reference's
+    outcomes (the sums are taken in the reference's order)."""
+    p = presets.paper(n=10, w_over_d=1.5, phi_c=1e-4, g_s=0.03).updated(
+        {
+            "numerics.dt": 2.0,
+            "integrator": "euler",
+            "solver": "lagged",
+            "protocol.clog_speed": 1e-5,
+            "protocol.settle_speed": 0.05,
+        }
+    )
+    seeds = [trial_seed(9, i) for i in range(3)]
+    ref = run_trials(p, seeds, batch_size=3, backend="numpy")
+    fast = run_trials(p, seeds, batch_size=3, backend="numba")
+    for a, b in zip(ref, fast, strict=True):
+        assert (a.status, a.avalanche, a.settle_steps) == (b.status, b.avalanche, b.settle_steps)
+        np.testing.assert_allclose(a.exit_times, b.exit_times, rtol=1e-9)
+
+
+def test_missing_numba_gives_install_hint(monkeypatch):
+    for mod in [m for m in sys.modules if m.startswith("cohesive_hopper.backends.numba")]:
+        monkeypatch.delitem(sys.modules, mod)
+    monkeypatch.setitem(sys.modules, "numba", None)
+    with pytest.raises(ImportError, match=r"pip install cohesive-hopper\[fast\]"):
+        make_simulator(presets.paper(n=5), "numba")
+
+
+def test_unknown_backend():
+    with pytest.raises(ValueError, match="backend must be one of"):
+        make_simulator(presets.paper(n=5), "fortran")
