@@ -1,0 +1,91 @@
+"""Integrators: order by refinement, stability limits from the tableaux, adaptive step control."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from cohesive_hopper import integrators, make_simulator, presets
+
+NOMINAL = {"euler": 1, "heun": 2, "rk4": 4, "bs32": 3}
+
+
+def _cluster(solver: str):
+    """Three overlapping droplets far from the walls, pushing apart (a smooth field: all pairs
+    stay in contact and viscously coupled over the horizon)."""
+    p = presets.paper(n=3, w_over_d=3.0, phi_c=1e-4, g_s=0.03).updated(
+        {"solver": solver, "cg_tol": 1e-14, "polydispersity": 0.0}
+    )
+    sim = make_simulator(p, "numpy")
+    s = sim.init([1])
+    pos = np.array([[[-0.8, 20.0], [0.8, 20.0], [0.1, 21.3]]])
+    return sim, s.replace(pos=pos)
+
+
+def _fixed(sim, s, name: str, h: float, T: float) -> np.ndarray:
+    """Positions after time T with fixed steps h of the method ``name`` (no error control)."""
+    tab = integrators.get(name)
+    x = s.pos
+    v = s.vel
+    pairs = sim._pairs(s)
+    steps = round(T / h)
+    hv = np.full(1, h)
+
+    def field(xx, vg):
+        return sim.velocity(xx, vg, s, pairs)
+
+    for _ in range(steps):
+        x, v = integrators.rk_step(x, v, hv, field, tab)
+    return x
+
+
+@pytest.mark.parametrize("solver", ["exact", "none"])
+@pytest.mark.parametrize("name", ["euler", "heun", "rk4", "bs32"])
+def test_order_by_refinement(name, solver):
+    """Global error at T = 1 t0 against a tiny-step RK4 solution falls as h^p."""
+    sim, s = _cluster(solver)
+    T = 0.1
+    ref = _fixed(sim, s, "rk4", T / 512, T)
+    hs = [T / 8, T / 16, T / 32] if name != "euler" else [T / 32, T / 64, T / 128]
+    err = [np.max(np.abs(_fixed(sim, s, name, h, T) - ref)) for h in hs]
+    orders = [math.log2(err[i] / err[i + 1]) for i in range(len(hs) - 1)]
+    assert abs(orders[-1] - NOMINAL[name]) < 0.25, (err, orders)
+    assert integrators.get(name).order == NOMINAL[name]
+
+
+@pytest.mark.parametrize("name", list(integrators.REGISTRY))
+def test_documented_stability_limit(name):
+    """The documented real-axis limit is where |R(-x)| = 1 for the tableau's polynomial."""
+    tab = integrators.get(name)
+    x = brentq(lambda z: abs(complex(tab.amplification(-z))) - 1.0, 0.5, 4.0, xtol=1e-13)
+    assert x == pytest.approx(tab.stability_real, rel=1e-9)
+    # and R is the Taylor polynomial of exp up to the order
+    z = 1e-2
+    assert abs(complex(tab.amplification(z)) - math.exp(z)) < 10 * z ** (tab.order + 1)
+
+
+def test_adaptive_step_follows_tolerance():
+    """BS32: the local error per step is O(h^3), so h ~ rtol^(1/3): a 1000x tighter tolerance
+    takes ~10x more steps, and the error over the horizon falls with the tolerance."""
+    T = 0.1
+    out = {}
+    for rtol in (1e-5, 1e-8):
+        sim, s = _cluster("exact")
+        sim2 = make_simulator(sim.params.updated(integrator="bs32", rtol=rtol), "numpy")
+        ref = _fixed(sim, s, "rk4", T / 512, T)
+        st = s
+        n = 0
+        while st.time[0] < T * (1 - 1e-12):
+            h_next = st.step_size[0] if st.step_size is not None else sim2.dt
+            if st.time[0] + h_next > T:  # land on T exactly
+                st = st.replace(step_size=np.array([T - st.time[0]]))
+            st = sim2.advance(st, 1)
+            n += 1
+        out[rtol] = (n, np.max(np.abs(st.pos - ref)))
+    (n1, e1), (n2, e2) = out[1e-5], out[1e-8]
+    assert 6 < n2 / n1 < 16, out
+    assert e2 < e1 / 100, out
+    assert e1 < 1e-5 * 10, out
