@@ -34,7 +34,25 @@ SETTLING, DISCHARGING, DONE = 0, 1, 2
 
 
 class NumericalInstabilityError(RuntimeError):
-    """The integration blew up (non-finite or runaway velocities); dt is too large."""
+    """The integration blew up (non-finite or runaway velocities) or chatters; dt is too large.
+
+    Attributes:
+        dt: the step that failed [time].
+        limit: the estimated linear stability limit of the packing [time] (NaN if unknown).
+    """
+
+    def __init__(self, message: str, dt: float = float("nan"),
+                 limit: float = float("nan")) -> None:
+        super().__init__(message)
+        self.dt = dt
+        self.limit = limit
+
+
+# chatter: a packing that should come to rest keeps moving (see Simulator._check_chatter)
+CHATTER_MIN_STEPS = 20
+CHATTER_WINDOWS = 4  # consecutive advance calls (of >= 20 steps) showing it before raising
+CHATTER_PATH_RATIO = 20.0
+CHATTER_STAGE_RATIO = 1e3
 
 
 @dataclass(frozen=True)
@@ -58,6 +76,8 @@ class State:
         pairs: the batch's Verlet list (internal).
         step_size: the next step of each trial for an adaptive integrator [k] [time]; ``None``
             until the first adaptive step (then ``params.dt`` is the first step).
+        chatter: consecutive :meth:`Simulator.advance` calls in which each trial showed the
+            signature of chatter [k] (internal; ``None`` before the first call).
     """
 
     pos: np.ndarray
@@ -77,6 +97,7 @@ class State:
     status: np.ndarray
     pairs: neighbors.PairList | None = field(default=None, repr=False)
     step_size: np.ndarray | None = None
+    chatter: np.ndarray | None = None
 
     @property
     def k(self) -> int:
@@ -266,7 +287,8 @@ class Simulator:
     # -- stepping -----------------------------------------------------------------------------
     def _pairs(self, state: State) -> neighbors.PairList:
         p = state.pairs
-        if p is None or p.needs_rebuild(state.pos, state.alive):
+        if (not isinstance(p, neighbors.PairList) or p.ref_pos.shape != state.pos.shape
+                or p.needs_rebuild(state.pos, state.alive)):
             p = neighbors.build(state.pos, state.alive, self.range, self.skin)
         return p
 
@@ -294,6 +316,9 @@ class Simulator:
         alive, exited = state.alive.copy(), state.exited.copy()
         exit_time, t = state.exit_time.copy(), state.time.copy()
         steps = state.steps.copy()
+        path = np.zeros(alive.shape)
+        last_speed = np.zeros(state.k)
+        max_step = np.zeros(state.k)
         pairs = self._pairs(state)
         cur = dataclasses.replace(state, alive=alive)
         field_fn: Callable[[np.ndarray, np.ndarray], np.ndarray] = (
@@ -304,6 +329,10 @@ class Simulator:
                 pairs = neighbors.build(pos, alive, self.range, self.skin)
             new_pos, vel, h_used, hvec = self._step(pos, vel, hvec, field_fn, alive)
             new_pos = np.where(alive[..., None], new_pos, pos)
+            step_len = np.sqrt(np.sum((new_pos - pos) ** 2, axis=-1))
+            path += step_len
+            max_step = np.maximum(max_step, step_len.max(axis=1, initial=0.0))
+            last_speed = step_len.max(axis=1, initial=0.0) / np.where(h_used > 0, h_used, np.inf)
             # discharge: first crossing of y = 0 with the exit open, time interpolated
             y0, y1 = pos[..., 1], new_pos[..., 1]
             cross = (~exited) & alive & (y1 < 0.0) & (~state.floor[:, None]) & run[:, None]
@@ -323,9 +352,10 @@ class Simulator:
                 pairs = neighbors.build(pos, alive, self.range, self.skin)
         self._check_finite(pos, vel, h)
         step_size = np.where(run, hvec, state.step_size if state.step_size is not None else h)
-        return dataclasses.replace(state, pos=pos, vel=vel, alive=alive, exited=exited,
-                                   exit_time=exit_time, time=t, steps=steps, pairs=pairs,
-                                   step_size=step_size if self.tableau.adaptive else None)
+        new = dataclasses.replace(state, pos=pos, vel=vel, alive=alive, exited=exited,
+                                  exit_time=exit_time, time=t, steps=steps, pairs=pairs,
+                                  step_size=step_size if self.tableau.adaptive else None)
+        return self._check_chatter(state, new, path, last_speed, max_step, n_steps, h)
 
     def _step(self, pos: np.ndarray, vel: np.ndarray, hvec: np.ndarray,
               field_fn: Callable[[np.ndarray, np.ndarray], np.ndarray],
@@ -343,6 +373,88 @@ class Simulator:
                                                            self.tableau, alive, atol)
         return new_pos, v, np.where(ok, hvec, 0.0), np.where(hvec > 0, h_next, 0.0)
 
+    def _check_chatter(self, old: State, new: State, path: np.ndarray, last_speed: np.ndarray,
+                       max_step: np.ndarray, n_steps: int, h: float) -> State:
+        """Raise :class:`NumericalInstabilityError` if a trial chatters instead of relaxing.
+
+        Returns ``new`` with its chatter counters updated.
+
+        Just above the stability limit a packing does not blow up: its stiffest mode saturates
+        into a bounded oscillation and the packing never comes to rest (``physics.md`` 7).
+        Over the ``n_steps`` (>= 20) of one call a trial chatters when its fastest droplet in
+        the hopper is not slowing down (speed at the end >= half the speed at the start, and
+        above the clog threshold), while either
+
+        * the droplets' paths are more than 20 times their net displacements (they oscillate
+          step to step: Euler-like flips of an unstable real mode), or
+        * the reported velocity (the last stage's) exceeds the actual displacement per step
+          of the last step by 1000 times (the stages oscillate while the positions do not:
+          the multi-stage form seen with RK4 and the lagged solve).
+
+        A droplet squeezed into a stiff spot (a wall corner) can oscillate for a while and
+        then move on, so the error is raised only when a trial has shown the signature in
+        ``CHATTER_WINDOWS`` consecutive calls.
+
+        In a stable run both ratios stay near 1 (smooth overdamped flow), and at most ~100
+        for the stiffest mode decaying just below the limit. Adaptive methods are exempt:
+        their error control shrinks the step instead.
+
+        Far above the limit a step can fling droplets apart (through the walls, into free
+        fall) without any non-finite value: any droplet moving more than one radius in a
+        single step (which skips contacts) is an instability too, whatever the method.
+        """
+        jump = max_step > self.params.droplets.radius
+        if jump.any():
+            t = int(np.flatnonzero(jump)[0])
+            limit = self._estimate_limit(old, t)
+            t0 = self.params.t0
+            raise NumericalInstabilityError(
+                f"numerical instability: a droplet of trial {t} moved {max_step[t]:.3g} R in "
+                f"one step at dt = {h:.4g} ({h / t0:.3g} t0, integrator {self.tableau.name}, "
+                f"solver {self.params.numerics.solver}); estimated linear stability limit of "
+                f"this packing dt = {limit:.4g} ({limit / t0:.3g} t0); reduce numerics.dt",
+                dt=h, limit=limit,
+            )
+        if n_steps < CHATTER_MIN_STEPS or self.tableau.adaptive:
+            return new
+        pr = self.params.protocol
+        m = new.in_hopper & old.alive
+        net = np.sqrt(np.sum((new.pos - old.pos) ** 2, axis=-1))
+        P = np.sum(np.where(m, path, 0.0), axis=1)
+        Nt = np.sum(np.where(m, net, 0.0), axis=1)
+        v_end = self.max_speed_in_hopper(new)
+        v_start = self.max_speed_in_hopper(old)
+        running = (old.phase != DONE) & (m.sum(axis=1) > 0)
+        moving = running & (v_end > pr.clog_speed * new.g) & (v_end >= 0.5 * v_start)
+        bad = moving & ((P > CHATTER_PATH_RATIO * Nt) | (v_end > CHATTER_STAGE_RATIO * last_speed))
+        prev = old.chatter if old.chatter is not None else np.zeros(old.k, np.int64)
+        count = np.where(bad, prev + 1, 0)
+        new = dataclasses.replace(new, chatter=count)
+        if not (count >= CHATTER_WINDOWS).any():
+            return new
+        t = int(np.flatnonzero(count >= CHATTER_WINDOWS)[0])
+        limit = self._estimate_limit(new, t)
+        t0 = self.params.t0
+        raise NumericalInstabilityError(
+            f"numerical instability: trial {t} (seed {int(new.seed[t])}) chatters instead of "
+            f"relaxing (fastest droplet {v_end[t]:.3g} = {v_end[t] / new.g[t]:.3g} g_s, paths "
+            f"{P[t]:.3g} vs net displacement {Nt[t]:.3g} over the last {n_steps} steps, "
+            f"{CHATTER_WINDOWS} windows in a row) at dt = {h:.4g} "
+            f"({h / t0:.3g} t0, integrator {self.tableau.name}, solver "
+            f"{self.params.numerics.solver}); estimated linear stability limit of this packing "
+            f"dt = {limit:.4g} ({limit / t0:.3g} t0); reduce numerics.dt",
+            dt=h, limit=limit,
+        )
+
+    def _estimate_limit(self, state: State, t: int) -> float:
+        """Linear stability limit of trial t's packing [time]; NaN if it cannot be found."""
+        try:
+            from .stability import estimate_limit
+
+            return estimate_limit(self, state, t)
+        except Exception:  # noqa: BLE001 - the estimate must not hide the error itself
+            return float("nan")
+
     def _check_finite(self, pos: np.ndarray, vel: np.ndarray, h: float) -> None:
         vmax = float(np.max(np.abs(vel), initial=0.0))
         if not (np.isfinite(pos).all() and np.isfinite(vmax)) or vmax > self.v_runaway:
@@ -350,7 +462,8 @@ class Simulator:
                 f"numerical instability: velocities reached {vmax:.3g} (limit "
                 f"{self.v_runaway:.3g}) at dt = {h:.4g} ({h / self.params.t0:.3g} t0, "
                 f"integrator {self.tableau.name}, solver {self.params.numerics.solver}); "
-                f"reduce numerics.dt"
+                f"reduce numerics.dt",
+                dt=h,
             )
 
     # -- protocol decisions ------------------------------------------------------------------

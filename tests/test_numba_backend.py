@@ -81,7 +81,7 @@ def test_whole_trials_agree_statistically():
     Welch tests at |z| < 3), each backend over its own independent seeds."""
     p = presets.paper(n=10, w_over_d=1.5, phi_c=1e-4, g_s=0.03).updated(
         {
-            "numerics.dt": 2.0,
+            "numerics.dt": 1.0,
             "integrator": "euler",
             "solver": "lagged",
             "protocol.clog_speed": 1e-5,
@@ -109,7 +109,7 @@ def test_same_seeds_same_results_as_reference():
     outcomes (the sums are taken in the reference's order)."""
     p = presets.paper(n=10, w_over_d=1.5, phi_c=1e-4, g_s=0.03).updated(
         {
-            "numerics.dt": 2.0,
+            "numerics.dt": 1.0,
             "integrator": "euler",
             "solver": "lagged",
             "protocol.clog_speed": 1e-5,

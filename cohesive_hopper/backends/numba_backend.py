@@ -459,9 +459,11 @@ def _advance_trial(
     L,
     cutoff,
     skin,
+    path,
 ):  # pragma: no cover - compiled
-    """``n_steps`` steps of one trial, in place. Returns (status, pair count, time, steps taken,
-    next step size, solve iterations)."""
+    """``n_steps`` steps of one trial, in place (``path`` [n] accumulates each droplet's path
+    length). Returns (status, pair count, time, steps taken, next step size, solve iterations,
+    largest displacement speed of the last step, largest displacement of any step)."""
     n = x.shape[0]
     S = tb.shape[0]
     F = np.empty((n, 2))
@@ -483,6 +485,8 @@ def _advance_trial(
     npairs = npairs0
     h = h0 if run else 0.0
     iters = 0
+    last_speed = 0.0
+    max_step = 0.0
     for q in range(n):
         v[q, 0] = vel[q, 0]
         v[q, 1] = vel[q, 1]
@@ -490,7 +494,7 @@ def _advance_trial(
         if npairs < 0 or _needs_rebuild(x, alive, ref, skin):
             npairs = _build_pairs(x, alive, cutoff, pi, pj)
             if npairs < 0:
-                return _OVERFLOW, npairs, tk, steps, h, iters
+                return _OVERFLOW, npairs, tk, steps, h, iters, last_speed, max_step
             for q in range(n):
                 ref[q, 0] = x[q, 0]
                 ref[q, 1] = x[q, 1]
@@ -596,9 +600,16 @@ def _advance_trial(
                     v[q, 0] = vel[q, 0]
                     v[q, 1] = vel[q, 1]
         gone = False
+        big = 0.0
         for q in range(n):
             if not alive[q]:
                 continue
+            ddx = xn[q, 0] - x[q, 0]
+            ddy = xn[q, 1] - x[q, 1]
+            dl = math.sqrt(ddx * ddx + ddy * ddy)
+            path[q] += dl
+            if dl > big:
+                big = dl
             y0 = x[q, 1]
             y1 = xn[q, 1]
             if (not exited[q]) and y1 < 0.0 and (not floor) and run:
@@ -613,6 +624,9 @@ def _advance_trial(
         for q in range(n):
             vel[q, 0] = v[q, 0]
             vel[q, 1] = v[q, 1]
+        last_speed = big / h_used if h_used > 0 else 0.0
+        if big > max_step:
+            max_step = big
         tk = tk + h_used
         if run:
             steps += 1
@@ -628,11 +642,11 @@ def _advance_trial(
     if npairs < 0:
         npairs = _build_pairs(x, alive, cutoff, pi, pj)
         if npairs < 0:
-            return _OVERFLOW, npairs, tk, steps, h, iters
+            return _OVERFLOW, npairs, tk, steps, h, iters, last_speed, max_step
         for q in range(n):
             ref[q, 0] = x[q, 0]
             ref[q, 1] = x[q, 1]
-    return _OK, npairs, tk, steps, h, iters
+    return _OK, npairs, tk, steps, h, iters, last_speed, max_step
 
 
 # ---------------------------------------------------------------------------------------------
@@ -707,9 +721,12 @@ class NumbaSimulator(Simulator):
             ref = pairs.ref_pos.copy()
             weight = state.g[:, None] * state.radius**3
             h_next = np.where(run, hvec, 0.0)
+            path = np.zeros(state.alive.shape)
+            last_speed = np.zeros(state.k)
+            max_step = np.zeros(state.k)
             overflow = False
             for k in range(state.k):
-                st, cnt, tk, sk, hn, it = _advance_trial(
+                st, cnt, tk, sk, hn, it, ls, ms = _advance_trial(
                     pos[k],
                     vel[k],
                     state.radius[k],
@@ -750,6 +767,7 @@ class NumbaSimulator(Simulator):
                     p.hopper.channel_length,
                     self._cutoff,
                     self.skin,
+                    path[k],
                 )
                 if st == _OVERFLOW:
                     overflow = True
@@ -757,6 +775,8 @@ class NumbaSimulator(Simulator):
                 count[k] = cnt
                 t[k] = tk
                 steps[k] = sk
+                last_speed[k] = ls
+                max_step[k] = ms
                 if run[k]:
                     h_next[k] = hn
                 self.solve_iterations += it
@@ -775,7 +795,7 @@ class NumbaSimulator(Simulator):
         if self.tableau.adaptive:
             prev = state.step_size if state.step_size is not None else np.full(state.k, h)
             step_size = np.where(run, h_next, prev)
-        return dataclasses.replace(
+        new = dataclasses.replace(
             state,
             pos=pos,
             vel=vel,
@@ -787,3 +807,4 @@ class NumbaSimulator(Simulator):
             pairs=TrialPairs(i=pi, j=pj, count=count, ref_pos=ref),
             step_size=step_size,
         )
+        return self._check_chatter(state, new, path, last_speed, max_step, int(n_steps), h)
