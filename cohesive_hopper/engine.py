@@ -395,7 +395,8 @@ class Simulator:
         then move on, so the error is raised only when a trial has shown the signature in
         ``CHATTER_WINDOWS`` consecutive calls.
 
-        In a stable run both ratios stay near 1 (smooth overdamped flow), and at most ~100
+        Speeds at rounding level (1e-13 f0 / (c R)) never count. In a stable run both ratios stay
+        near 1 (smooth overdamped flow), and at most ~100
         for the stiffest mode decaying just below the limit. Adaptive methods are exempt:
         their error control shrinks the step instead.
 
@@ -425,7 +426,10 @@ class Simulator:
         v_end = self.max_speed_in_hopper(new)
         v_start = self.max_speed_in_hopper(old)
         running = (old.phase != DONE) & (m.sum(axis=1) > 0)
-        moving = running & (v_end > pr.clog_speed * new.g) & (v_end >= 0.5 * v_start)
+        # speeds below the clog threshold, or at rounding level (1e-13 of the contact speed
+        # f0 / (c R)), are rest whatever they do
+        floor = np.maximum(pr.clog_speed * new.g, 1e-13 * self.v_runaway / 10.0)
+        moving = running & (v_end > floor) & (v_end >= 0.5 * v_start)
         bad = moving & ((P > CHATTER_PATH_RATIO * Nt) | (v_end > CHATTER_STAGE_RATIO * last_speed))
         prev = old.chatter if old.chatter is not None else np.zeros(old.k, np.int64)
         count = np.where(bad, prev + 1, 0)
