@@ -309,7 +309,8 @@ class Simulator:
             raise ValueError(f"dt must be > 0, got {dt!r}")
         L = self.params.hopper.channel_length
         run = state.phase != DONE
-        hvec = np.where(run, h, 0.0)
+        h_trial = self._phase_dt(state, h, dt)
+        hvec = np.where(run, h_trial, 0.0)
         if self.tableau.adaptive and state.step_size is not None and dt is None:
             hvec = np.where(run, state.step_size, 0.0)
         pos, vel = state.pos, state.vel
@@ -350,12 +351,20 @@ class Simulator:
                 vel = np.where(alive[..., None], vel, 0.0)
                 cur = dataclasses.replace(state, alive=alive)
                 pairs = neighbors.build(pos, alive, self.range, self.skin)
-        self._check_finite(pos, vel, h)
+        self._check_finite(pos, vel, float(h_trial.max(initial=h)))
         step_size = np.where(run, hvec, state.step_size if state.step_size is not None else h)
         new = dataclasses.replace(state, pos=pos, vel=vel, alive=alive, exited=exited,
                                   exit_time=exit_time, time=t, steps=steps, pairs=pairs,
                                   step_size=step_size if self.tableau.adaptive else None)
-        return self._check_chatter(state, new, path, last_speed, max_step, n_steps, h)
+        return self._check_chatter(state, new, path, last_speed, max_step, n_steps, h_trial)
+
+    def _phase_dt(self, state: State, h: float, dt: float | None) -> np.ndarray:
+        """Step of each trial [k]: ``numerics.settle_dt`` while settling (if set and no explicit
+        ``dt`` is given), else ``h``."""
+        sd = self.params.numerics.settle_dt
+        if dt is not None or sd is None:
+            return np.full(state.k, h)
+        return np.where(state.phase == SETTLING, sd * self.params.t0, h)
 
     def _step(self, pos: np.ndarray, vel: np.ndarray, hvec: np.ndarray,
               field_fn: Callable[[np.ndarray, np.ndarray], np.ndarray],
@@ -374,7 +383,7 @@ class Simulator:
         return new_pos, v, np.where(ok, hvec, 0.0), np.where(hvec > 0, h_next, 0.0)
 
     def _check_chatter(self, old: State, new: State, path: np.ndarray, last_speed: np.ndarray,
-                       max_step: np.ndarray, n_steps: int, h: float) -> State:
+                       max_step: np.ndarray, n_steps: int, h_trial: np.ndarray) -> State:
         """Raise :class:`NumericalInstabilityError` if a trial chatters instead of relaxing.
 
         Returns ``new`` with its chatter counters updated.
@@ -407,6 +416,7 @@ class Simulator:
         jump = max_step > self.params.droplets.radius
         if jump.any():
             t = int(np.flatnonzero(jump)[0])
+            h = float(h_trial[t])
             limit = self._estimate_limit(old, t)
             t0 = self.params.t0
             raise NumericalInstabilityError(
@@ -437,6 +447,7 @@ class Simulator:
         if not (count >= CHATTER_WINDOWS).any():
             return new
         t = int(np.flatnonzero(count >= CHATTER_WINDOWS)[0])
+        h = float(h_trial[t])
         limit = self._estimate_limit(new, t)
         t0 = self.params.t0
         raise NumericalInstabilityError(

@@ -241,6 +241,9 @@ class Numerics:
         cg_tol: relative residual tolerance of the ``exact`` solve, |A v - F| <= cg_tol |F|.
         rtol: error tolerance per step of the adaptive integrator [length, relative to R].
         skin: Verlet-list skin [R]; the list is rebuilt when a droplet has moved > skin / 2.
+        settle_dt: time step of the settling phase (exit closed) in units of t0; ``None``
+            uses ``dt``. Settling only has to reach rest, so it may run near the stability
+            limit (see :mod:`cohesive_hopper.stability`).
     """
 
     integrator: str = "rk4"
@@ -250,6 +253,7 @@ class Numerics:
     cg_tol: float = 1e-10
     rtol: float = 1e-6
     skin: float = 0.3
+    settle_dt: float | None = None
 
     def __post_init__(self) -> None:
         _check_choice("integrator", self.integrator, INTEGRATORS)
@@ -262,6 +266,8 @@ class Numerics:
         _check("cg_tol", self.cg_tol, 0.0, 1e-2, lo_open=True)
         _check("rtol", self.rtol, 0.0, 1.0, lo_open=True)
         _check("skin", self.skin, 0.0, 5.0, lo_open=True)
+        if self.settle_dt is not None:
+            _check("settle_dt", self.settle_dt, 0.0, 100.0, lo_open=True)
 
 
 _SECTIONS = ("droplets", "interactions", "hopper", "gravity", "protocol", "numerics")

@@ -4,6 +4,17 @@
 N = 190 droplets, polydispersity 0.01, f0 = 10, B = b = c = 1, 45 degree walls, classical RK4 at
 dt = 0.1 t0, the original code's lagged viscous solve, clog at max speed < 1e-12 (= 1e-10 g_s at
 g_s = 0.01). The scene (w/d, phi_c, g_s) is passed as overrides.
+
+``fast``: the same model with the cheapest numerics found indistinguishable from ``paper`` in
+clog probability and mean avalanche size (evidence and commands in ``docs/README-fast.md``):
+Heun (order 2) at dt = 1 t0 with the lagged solve (about 60 % of the linear stability limit of
+settled packings, 1.7 - 1.9 t0 for heun + lagged at N = 30 - 190), settling at 1.2 t0, and a
+clog declared once every droplet in the hopper moves slower than 1e-6 g_s (the packing has then
+relaxed far enough never to flow again: continued to the paper's 1e-10 g_s, none did). It is
+meant for the compiled backend (``backend="numba"``).
+
+``rl``: what the Gymnasium environment steps: ``fast``'s numerics (the agent tilts the chamber
+between decisions, so the clog threshold is the env's own business).
 """
 
 from __future__ import annotations
@@ -27,7 +38,26 @@ def paper(**overrides: Any) -> Params:
     return p.updated(overrides) if overrides else p
 
 
-PRESETS: dict[str, Callable[..., Params]] = {"paper": paper}
+def fast(**overrides: Any) -> Params:
+    """``paper``'s model with the ``fast`` numerics (see module doc); keyword overrides."""
+    p = paper().updated(
+        {
+            "numerics.integrator": "heun",
+            "numerics.dt": 1.0,
+            "numerics.solver": "lagged",
+            "numerics.settle_dt": 1.2,
+            "protocol.clog_speed": 1e-6,
+        }
+    )
+    return p.updated(overrides) if overrides else p
+
+
+def rl(**overrides: Any) -> Params:
+    """The Gymnasium environment's setting: ``fast``'s numerics; keyword overrides."""
+    return fast(**overrides)
+
+
+PRESETS: dict[str, Callable[..., Params]] = {"paper": paper, "fast": fast, "rl": rl}
 
 
 def get(name: str, **overrides: Any) -> Params:

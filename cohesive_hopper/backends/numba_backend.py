@@ -698,7 +698,8 @@ class NumbaSimulator(Simulator):
         inter = p.interactions
         num = p.numerics
         run = state.phase != DONE
-        hvec = np.full(state.k, h)
+        h_trial = self._phase_dt(state, h, dt)
+        hvec = h_trial.copy()
         if self.tableau.adaptive and state.step_size is not None and dt is None:
             hvec = np.asarray(state.step_size, float).copy()
         pairs = state.pairs
@@ -790,7 +791,7 @@ class NumbaSimulator(Simulator):
                 count=np.full(state.k, -1, np.int64),
                 ref_pos=state.pos.copy(),
             )
-        self._check_finite(pos, vel, h)
+        self._check_finite(pos, vel, float(h_trial.max(initial=h)))
         step_size = None
         if self.tableau.adaptive:
             prev = state.step_size if state.step_size is not None else np.full(state.k, h)
@@ -807,4 +808,4 @@ class NumbaSimulator(Simulator):
             pairs=TrialPairs(i=pi, j=pj, count=count, ref_pos=ref),
             step_size=step_size,
         )
-        return self._check_chatter(state, new, path, last_speed, max_step, int(n_steps), h)
+        return self._check_chatter(state, new, path, last_speed, max_step, int(n_steps), h_trial)
