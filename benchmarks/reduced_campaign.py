@@ -25,6 +25,10 @@ SETTINGS = {
     "fast": ("fast", {}),
     "fast_clog1e-10": ("fast", {"protocol.clog_speed": 1e-10}),
     "euler_lagged_1": ("paper", {"integrator": "euler", "numerics.dt": 1.0}),
+    "euler_jacobi_2.5": (
+        "fast",
+        {"integrator": "euler", "solver": "jacobi", "numerics.dt": 2.5, "settle_dt": 3.0},
+    ),
     "heun_lagged_0.5": ("paper", {"integrator": "heun", "numerics.dt": 0.5}),
     "rk4_lagged_1": ("paper", {"numerics.dt": 1.0}),
     "rk4_lagged_0.5": ("paper", {"numerics.dt": 0.5}),

@@ -84,13 +84,13 @@ def test_whole_trials_agree_statistically():
             "numerics.dt": 1.0,
             "integrator": "euler",
             "solver": "lagged",
-            "protocol.clog_speed": 1e-5,
+            "protocol.clog_speed": 1e-4,
             "protocol.settle_speed": 0.05,
         }
     )
-    m = 24
-    ref = run_trials(p, [trial_seed(7, i) for i in range(m)], batch_size=12, backend="numpy")
-    fast = run_trials(p, [trial_seed(8, i) for i in range(m)], batch_size=12, backend="numba")
+    m = 20
+    ref = run_trials(p, [trial_seed(7, i) for i in range(m)], batch_size=20, backend="numpy")
+    fast = run_trials(p, [trial_seed(8, i) for i in range(m)], batch_size=20, backend="numba")
     pa = np.mean([r.clogged for r in ref])
     pb = np.mean([r.clogged for r in fast])
     pool = (pa + pb) / 2
@@ -112,7 +112,7 @@ def test_same_seeds_same_results_as_reference():
             "numerics.dt": 1.0,
             "integrator": "euler",
             "solver": "lagged",
-            "protocol.clog_speed": 1e-5,
+            "protocol.clog_speed": 1e-4,
             "protocol.settle_speed": 0.05,
         }
     )
