@@ -26,8 +26,18 @@ SETTINGS = {
     "fast_clog1e-10": ("fast", {"protocol.clog_speed": 1e-10}),
     "euler_lagged_1": ("paper", {"integrator": "euler", "numerics.dt": 1.0}),
     "euler_jacobi_2.5": (
-        "fast",
-        {"integrator": "euler", "solver": "jacobi", "numerics.dt": 2.5, "settle_dt": 3.0},
+        "paper",
+        {
+            "integrator": "euler",
+            "solver": "jacobi",
+            "numerics.dt": 2.5,
+            "settle_dt": 3.0,
+            "protocol.clog_speed": 1e-6,
+        },
+    ),
+    "heun_lagged_1": (
+        "paper",
+        {"integrator": "heun", "numerics.dt": 1.0, "settle_dt": 1.2, "protocol.clog_speed": 1e-6},
     ),
     "heun_lagged_0.5": ("paper", {"integrator": "heun", "numerics.dt": 0.5}),
     "rk4_lagged_1": ("paper", {"numerics.dt": 1.0}),

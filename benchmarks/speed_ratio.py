@@ -2,9 +2,10 @@
 
     python benchmarks/speed_ratio.py [--n 190] [--time 2.0]
 
-Standard scene N = 190, w/d = 3, phi_c = 1e-4, g_s = 0.01. Both settings integrate the same
-state (the packing after a short fall with the exit closed) for the same simulated time, one
-after the other in this process; the ratio of wall times per simulated time is printed.
+Standard scene N = 190, w/d = 3, phi_c = 1e-4, g_s = 0.01. Every setting integrates the same
+state (the settled packing just after the exit opened, the start of the discharge that
+dominates a trial) for a fixed simulated time, interleaved and repeated in this process; the
+best time of each and their ratios are printed.
 """
 
 from __future__ import annotations
@@ -27,24 +28,38 @@ def cost_per_time(params, backend: str, state, sim_time: float) -> float:
     return (time.perf_counter() - t) / (n * params.dt)
 
 
+def _label(p) -> str:
+    n = p.numerics
+    return f"{n.integrator}, dt {n.dt:g} t0, {n.solver}"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=190)
     ap.add_argument("--time", type=float, default=2.0, help="simulated time of each run")
+    ap.add_argument("--repeat", type=int, default=3)
     a = ap.parse_args()
     paper = presets.paper(n=a.n, **SCENE)
     fast = presets.fast(n=a.n, **SCENE)
     sim = make_simulator(fast, "numba")
-    s = sim.advance(sim.init([trial_seed(1, 0)]), 200)
-    c_paper = cost_per_time(paper, "numpy", s, a.time)
-    c_fast = cost_per_time(fast, "numba", s, 50 * a.time)
-    c_paper_nb = cost_per_time(paper, "numba", s, 5 * a.time)
-    print(f"N = {a.n}: wall seconds per unit of simulated time")
-    print(f"  paper (rk4, dt 0.1 t0, lagged), numpy : {c_paper:10.4f}")
-    print(f"  paper (rk4, dt 0.1 t0, lagged), numba : {c_paper_nb:10.4f}")
-    print(f"  fast  (heun, dt 1 t0, lagged),  numba : {c_fast:10.5f}")
-    print(f"  ratio paper+numpy / fast+numba       : {c_paper / c_fast:10.0f}")
-    print(f"  of which compiled backend (same numerics): {c_paper / c_paper_nb:6.1f}")
+    # the state of the dominant phase: a settled packing just after the exit opened
+    s = sim.init([trial_seed(1, 0)])
+    while s.phase[0] == 0:
+        s = sim.update_protocol(sim.advance(s, 50))
+    # interleaved repeats, best of each: the minimum is the least disturbed by other load
+    runs = {"paper_numpy": [], "paper_numba": [], "fast_numba": []}
+    for _ in range(a.repeat):
+        runs["paper_numpy"].append(cost_per_time(paper, "numpy", s, a.time))
+        runs["fast_numba"].append(cost_per_time(fast, "numba", s, 50 * a.time))
+        runs["paper_numba"].append(cost_per_time(paper, "numba", s, 5 * a.time))
+    c = {k: min(v) for k, v in runs.items()}
+    print(f"N = {a.n}: wall seconds per unit of simulated time (best of {a.repeat})")
+    print(f"  paper ({_label(paper)}), numpy : {c['paper_numpy']:10.4f}")
+    print(f"  paper ({_label(paper)}), numba : {c['paper_numba']:10.4f}")
+    print(f"  fast  ({_label(fast)}), numba : {c['fast_numba']:10.5f}")
+    print(f"  ratio paper+numpy / fast+numba : {c['paper_numpy'] / c['fast_numba']:10.0f}")
+    print(f"  compiled backend alone (paper numerics): {c['paper_numpy'] / c['paper_numba']:.1f}")
+    print(f"  numerics alone (numba): {c['paper_numba'] / c['fast_numba']:.1f}")
 
 
 if __name__ == "__main__":

@@ -7,11 +7,11 @@ g_s = 0.01). The scene (w/d, phi_c, g_s) is passed as overrides.
 
 ``fast``: the same model with the cheapest numerics found indistinguishable from ``paper`` in
 clog probability and mean avalanche size (evidence and commands in ``docs/README-fast.md``):
-Heun (order 2) at dt = 1 t0 with the lagged solve (about 60 % of the linear stability limit of
-settled packings, 1.7 - 1.9 t0 for heun + lagged at N = 30 - 190), settling at 1.2 t0, and a
-clog declared once every droplet in the hopper moves slower than 1e-6 g_s (the packing has then
-relaxed far enough never to flow again: continued to the paper's 1e-10 g_s, none did). It is
-meant for the compiled backend (``backend="numba"``).
+explicit Euler at dt = 2.5 t0 with 3 warm-started Jacobi sweeps per evaluation (about 55-60 %
+of the linear stability limit of settled packings, 4.3 - 4.6 t0 for euler + jacobi at
+N = 16 - 190), settling at 3 t0, and a clog declared once every droplet in the hopper moves
+slower than 1e-6 g_s (the packing has then relaxed far enough never to flow again: continued to
+the paper's 1e-10 g_s, none did). It is meant for the compiled backend (``backend="numba"``).
 
 ``rl``: what the Gymnasium environment steps: ``fast``'s numerics (the agent tilts the chamber
 between decisions, so the clog threshold is the env's own business).
@@ -42,10 +42,11 @@ def fast(**overrides: Any) -> Params:
     """``paper``'s model with the ``fast`` numerics (see module doc); keyword overrides."""
     p = paper().updated(
         {
-            "numerics.integrator": "heun",
-            "numerics.dt": 1.0,
-            "numerics.solver": "lagged",
-            "numerics.settle_dt": 1.2,
+            "numerics.integrator": "euler",
+            "numerics.dt": 2.5,
+            "numerics.solver": "jacobi",
+            "numerics.sweeps": 3,
+            "numerics.settle_dt": 3.0,
             "protocol.clog_speed": 1e-6,
         }
     )

@@ -55,7 +55,7 @@ def test_settle_dt_is_used_only_while_settling():
 
 
 def test_presets_are_registered_and_validated():
-    assert presets.get("fast").numerics.integrator == "heun"
+    assert presets.get("fast").numerics.integrator == "euler"
     assert presets.get("rl").numerics == presets.fast().numerics
     assert presets.get("paper").numerics.dt == 0.1
     with pytest.raises(ValueError, match="settle_dt"):
