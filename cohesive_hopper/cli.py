@@ -57,9 +57,11 @@ def cmd_trial(args: argparse.Namespace) -> int:
         raise ValueError(f"--trials must be >= 1, got {args.trials}")
     seeds = [trial_seed(args.seed, i) for i in range(args.trials)]
     d = delta_over_d(params.interactions, params.gravity.g_s)
-    print(f"# preset {args.preset}: N={params.droplets.n} w/d={params.hopper.w_over_d} "
-          f"phi_c={params.interactions.phi_c} g_s={params.gravity.g_s} delta/d={d:.3f} "
-          f"w/delta={params.hopper.w_over_d / d:.3f}")
+    print(
+        f"# preset {args.preset}: N={params.droplets.n} w/d={params.hopper.w_over_d} "
+        f"phi_c={params.interactions.phi_c} g_s={params.gravity.g_s} delta/d={d:.3f} "
+        f"w/delta={params.hopper.w_over_d / d:.3f}"
+    )
     print(f"{'trial':>5} {'clogged':>7} {'s':>4} {'left':>4} {'sim_time':>10} {'wall_s':>8}")
     cb = _progress(args.trials)
     results = []
@@ -68,8 +70,10 @@ def cmd_trial(args: argparse.Namespace) -> int:
             run_trials(params, seeds, batch_size=args.batch, backend=args.backend, progress=cb)
         ):
             results.append(res)
-            print(f"{i:>5} {str(res.clogged):>7} {res.avalanche:>4} {res.left:>4} "
-                  f"{res.settle_time + res.discharge_time:>10.1f} {res.wall_time:>8.2f}")
+            print(
+                f"{i:>5} {str(res.clogged):>7} {res.avalanche:>4} {res.left:>4} "
+                f"{res.settle_time + res.discharge_time:>10.1f} {res.wall_time:>8.2f}"
+            )
     finally:
         cb.close()
     if args.json:

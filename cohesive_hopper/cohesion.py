@@ -37,8 +37,10 @@ def equilibrium_distance(inter: Interactions, radius: float = 1.0) -> float:
         return 2.0 * radius
 
     def net(r: float) -> float:
-        return float(repulsion_force(r, 2 * radius, inter.f0)
-                     + depletion_force(r, radius, radius, inter.a, pressure))
+        return float(
+            repulsion_force(r, 2 * radius, inter.f0)
+            + depletion_force(r, radius, radius, inter.a, pressure)
+        )
 
     lo = 2 * radius * 1e-3
     if net(lo) < 0:
@@ -55,22 +57,29 @@ def cohesion_force(inter: Interactions, radius: float = 1.0, reading: str = "equ
     return float(-depletion_force(np.float64(r), radius, radius, inter.a, pressure))
 
 
-def delta(inter: Interactions, g_s: float, radius: float = 1.0,
-          reading: str = "equilibrium") -> float:
+def delta(
+    inter: Interactions, g_s: float, radius: float = 1.0, reading: str = "equilibrium"
+) -> float:
     """Cohesive length delta = sqrt(F_c / (rho g_s pi R)) in units of R (length)."""
     if not g_s > 0:
         raise ValueError(f"g_s must be > 0, got {g_s!r}")
     return math.sqrt(cohesion_force(inter, radius, reading) / (RHO * g_s * math.pi * radius))
 
 
-def delta_over_d(inter: Interactions, g_s: float, radius: float = 1.0,
-                 reading: str = "equilibrium") -> float:
+def delta_over_d(
+    inter: Interactions, g_s: float, radius: float = 1.0, reading: str = "equilibrium"
+) -> float:
     """delta in units of the diameter d = 2R: the unit of the paper's tabulated delta."""
     return delta(inter, g_s, radius, reading) / (2.0 * radius)
 
 
-def w_over_delta(w_over_d: float, inter: Interactions, g_s: float, radius: float = 1.0,
-                 reading: str = "equilibrium") -> float:
+def w_over_delta(
+    w_over_d: float,
+    inter: Interactions,
+    g_s: float,
+    radius: float = 1.0,
+    reading: str = "equilibrium",
+) -> float:
     """w / delta with both in the same unit: (w/d) / (delta/d)."""
     return w_over_d / delta_over_d(inter, g_s, radius, reading)
 

@@ -98,8 +98,11 @@ class State:
     def select(self, idx: np.ndarray | Sequence[int]) -> State:
         """Sub-batch of the trials ``idx`` (their pair list is rebuilt on the next step)."""
         idx = np.asarray(idx)
-        kw = {f.name: getattr(self, f.name)[idx] for f in dataclasses.fields(self)
-              if f.name != "pairs"}
+        kw = {
+            f.name: getattr(self, f.name)[idx]
+            for f in dataclasses.fields(self)
+            if f.name != "pairs"
+        }
         return State(**kw, pairs=None)
 
     def replace(self, **kw: Any) -> State:
@@ -175,7 +178,11 @@ class Simulator:
         # a speed above this means the step blew up: in a sound step no droplet moves faster than
         # a full-overlap spring force over the drag
         self.v_runaway = 10.0 * inter.f0 / (inter.c * params.droplets.radius)
+        # nor does any droplet jump by half a radius in one step: that would let it tunnel through
+        # a neighbour or a wall (the step is far beyond its stability limit)
+        self.max_jump = 0.5 * params.droplets.radius * (1 - 3 * params.droplets.polydispersity)
         self.solve_iterations = 0
+        self._radii_cache: tuple | None = None
 
     # -- construction -----------------------------------------------------------------------
     def init(self, seeds: Sequence[int]) -> State:
@@ -209,8 +216,15 @@ class Simulator:
         )
 
     # -- physics ------------------------------------------------------------------------------
-    def forces(self, pos: np.ndarray, radius: np.ndarray, alive: np.ndarray, floor: np.ndarray,
-               g: np.ndarray, pairs: neighbors.PairList) -> tuple[np.ndarray, Coupling]:
+    def forces(
+        self,
+        pos: np.ndarray,
+        radius: np.ndarray,
+        alive: np.ndarray,
+        floor: np.ndarray,
+        g: np.ndarray,
+        pairs: neighbors.PairList,
+    ) -> tuple[np.ndarray, Coupling]:
         """Conservative forces and the viscous coupling at positions ``pos``.
 
         Returns:
@@ -222,37 +236,52 @@ class Simulator:
         flat = pos.reshape(m, 2)
         rflat = radius.reshape(m)
         i, j = pairs.i, pairs.j
-        d = flat[i] - flat[j]
-        r = np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2)
-        f, wv = forces.pair_kernel(r, rflat[i], rflat[j], inter, self.pressure)
+        ri, rj = self._pair_radii(pairs, radius)
+        dx = flat[i, 0] - flat[j, 0]
+        dy = flat[i, 1] - flat[j, 1]
+        r = np.sqrt(dx * dx + dy * dy)
+        f, wv = forces.pair_kernel(r, ri, rj, inter, self.pressure)
         scale = f / np.maximum(r, 1e-12)
-        fx = scale * d[:, 0]
-        fy = scale * d[:, 1]
+        fx = scale * dx
+        fy = scale * dy
         F = np.empty((m, 2))
         F[:, 0] = np.bincount(i, fx, minlength=m) - np.bincount(j, fx, minlength=m)
         F[:, 1] = np.bincount(i, fy, minlength=m) - np.bincount(j, fy, minlength=m)
         nb = (np.bincount(i, wv, minlength=m) + np.bincount(j, wv, minlength=m)).astype(float)
         # walls: one closest point per wall object; the floor only where the exit is closed
-        sep, dist = geometry.closest_points(pos, self.walls)  # [k,n,3,2], [k,n,3]
-        fw, wvw = forces.wall_kernel(dist, radius[..., None], inter, self.pressure)
-        on = alive[..., None] & np.stack(
-            [np.ones_like(floor), np.ones_like(floor), floor], axis=-1
-        )[:, None, :]
+        any_floor = bool(floor.any())
+        sep, dist = geometry.closest_points(flat, self.walls, floor=any_floor)  # [m,o,2], [m,o]
+        fw, wvw = forces.wall_kernel(dist, rflat[:, None], inter, self.pressure)
+        on = alive.reshape(m)[:, None]
+        if any_floor:
+            on = on & np.stack([np.ones(k, bool), np.ones(k, bool), floor], axis=1).repeat(n, 0)
         fw = np.where(on, fw, 0.0)
         wvw = np.where(on, wvw, 0.0)
-        fwv = np.sum((fw / np.maximum(dist, 1e-12))[..., None] * sep, axis=2)  # [k,n,2]
-        F += fwv.reshape(m, 2)
-        nb += wvw.sum(axis=2).reshape(m)
+        fs = fw / np.maximum(dist, 1e-12)
+        F[:, 0] += np.sum(fs * sep[..., 0], axis=1)
+        F[:, 1] += np.sum(fs * sep[..., 1], axis=1)
+        nb += wvw.sum(axis=1)
         F[:, 1] -= (g[:, None] * radius**3).reshape(m)
         af = alive.reshape(m)
         F[~af] = 0.0
         drag = inter.c * rflat**2
-        cp = Coupling(i=i, j=j, w=inter.b * wv, diag=drag + inter.b * nb * af, drag=drag, k=k,
-                      n=n)
+        cp = Coupling(i=i, j=j, w=inter.b * wv, diag=drag + inter.b * nb * af, drag=drag, k=k, n=n)
         return F, cp
 
-    def velocity(self, pos: np.ndarray, v_guess: np.ndarray, state: State,
-                 pairs: neighbors.PairList) -> np.ndarray:
+    def _pair_radii(
+        self, pairs: neighbors.PairList, radius: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Radii of the pair members [P], gathered once per pair list and radius array."""
+        cache = self._radii_cache
+        if cache is None or cache[0] is not pairs or cache[1] is not radius:
+            rflat = radius.reshape(-1)
+            cache = (pairs, radius, rflat[pairs.i], rflat[pairs.j])
+            self._radii_cache = cache
+        return cache[2], cache[3]
+
+    def velocity(
+        self, pos: np.ndarray, v_guess: np.ndarray, state: State, pairs: neighbors.PairList
+    ) -> np.ndarray:
         """Overdamped velocities [k, n, 2] at ``pos`` (warm start ``v_guess``)."""
         k, n, _ = pos.shape
         F, cp = self.forces(pos, state.radius, state.alive, state.floor, state.g, pairs)
@@ -286,21 +315,27 @@ class Simulator:
         steps = state.steps.copy()
         pairs = self._pairs(state)
         cur = dataclasses.replace(state, alive=alive)
-        field_fn: Callable[[np.ndarray, np.ndarray], np.ndarray] = (
-            lambda x, vg: self.velocity(x, vg, cur, pairs)
-        )
+
+        def field_fn(x: np.ndarray, vg: np.ndarray) -> np.ndarray:
+            # reads `cur` and `pairs` as they are when called (both change on removals/rebuilds)
+            return self.velocity(x, vg, cur, pairs)
+
         for _ in range(n_steps):
             if pairs.needs_rebuild(pos, alive):
                 pairs = neighbors.build(pos, alive, self.range, self.skin)
             new_pos, vel = integrators.rk_step(pos, vel, hvec, field_fn, self.tableau)
             new_pos = np.where(alive[..., None], new_pos, pos)
+            jump = np.abs(new_pos - pos).max(initial=0.0)
+            if not jump <= self.max_jump:  # also catches NaN
+                self._raise_unstable(f"a droplet moved {jump:.3g} R in one step", h)
             # discharge: first crossing of y = 0 with the exit open, time interpolated
             y0, y1 = pos[..., 1], new_pos[..., 1]
             cross = (~exited) & alive & (y1 < 0.0) & (~state.floor[:, None]) & run[:, None]
             if cross.any():
                 frac = np.where(cross, y0 / np.where(cross, y0 - y1, 1.0), 0.0)
-                exit_time = np.where(cross, t[:, None] + np.clip(frac, 0, 1) * hvec[:, None],
-                                     exit_time)
+                exit_time = np.where(
+                    cross, t[:, None] + np.clip(frac, 0, 1) * hvec[:, None], exit_time
+                )
                 exited = exited | cross
             gone = alive & (y1 < -L)
             pos = new_pos
@@ -312,18 +347,29 @@ class Simulator:
                 cur = dataclasses.replace(state, alive=alive)
                 pairs = neighbors.build(pos, alive, self.range, self.skin)
         self._check_finite(pos, vel, h)
-        return dataclasses.replace(state, pos=pos, vel=vel, alive=alive, exited=exited,
-                                   exit_time=exit_time, time=t, steps=steps, pairs=pairs)
+        return dataclasses.replace(
+            state,
+            pos=pos,
+            vel=vel,
+            alive=alive,
+            exited=exited,
+            exit_time=exit_time,
+            time=t,
+            steps=steps,
+            pairs=pairs,
+        )
 
     def _check_finite(self, pos: np.ndarray, vel: np.ndarray, h: float) -> None:
         vmax = float(np.max(np.abs(vel), initial=0.0))
         if not (np.isfinite(pos).all() and np.isfinite(vmax)) or vmax > self.v_runaway:
-            raise NumericalInstabilityError(
-                f"numerical instability: velocities reached {vmax:.3g} (limit "
-                f"{self.v_runaway:.3g}) at dt = {h:.4g} ({h / self.params.t0:.3g} t0, "
-                f"integrator {self.tableau.name}, solver {self.params.numerics.solver}); "
-                f"reduce numerics.dt"
-            )
+            self._raise_unstable(f"velocities reached {vmax:.3g} (limit {self.v_runaway:.3g})", h)
+
+    def _raise_unstable(self, what: str, h: float) -> None:
+        raise NumericalInstabilityError(
+            f"numerical instability: {what} at dt = {h:.4g} ({h / self.params.t0:.3g} t0, "
+            f"integrator {self.tableau.name}, solver {self.params.numerics.solver}); "
+            f"reduce numerics.dt"
+        )
 
     # -- protocol decisions ------------------------------------------------------------------
     def max_speed_in_hopper(self, state: State) -> np.ndarray:
@@ -361,8 +407,9 @@ class Simulator:
         done = empty | clog | timeout
         if not done.any():
             return state
-        return dataclasses.replace(state, status=status,
-                                   phase=np.where(done, DONE, state.phase).astype(np.int8))
+        return dataclasses.replace(
+            state, status=status, phase=np.where(done, DONE, state.phase).astype(np.int8)
+        )
 
     def result(self, state: State, t: int, wall_time: float = 0.0) -> TrialResult:
         """The :class:`TrialResult` of trial ``t`` of a finished batch."""
@@ -392,8 +439,12 @@ def make_simulator(params: Params, backend: str = "numpy") -> Simulator:
     raise ValueError(f"backend must be one of numpy; got {backend!r}")
 
 
-def run_batch(params: Params, seeds: Sequence[int], backend: str = "numpy",
-              progress: Callable[[TrialResult], None] | None = None) -> list[TrialResult]:
+def run_batch(
+    params: Params,
+    seeds: Sequence[int],
+    backend: str = "numpy",
+    progress: Callable[[TrialResult], None] | None = None,
+) -> list[TrialResult]:
     """Run the whole protocol for the trials ``seeds`` in one batch.
 
     Trials leave the batch as they finish (so finished trials cost nothing);
@@ -422,9 +473,13 @@ def run_batch(params: Params, seeds: Sequence[int], backend: str = "numpy",
     return [r for r in out if r is not None]
 
 
-def run_trials(params: Params, seeds: Sequence[int], batch_size: int = 8,
-               backend: str = "numpy",
-               progress: Callable[[TrialResult], None] | None = None) -> list[TrialResult]:
+def run_trials(
+    params: Params,
+    seeds: Sequence[int],
+    batch_size: int = 8,
+    backend: str = "numpy",
+    progress: Callable[[TrialResult], None] | None = None,
+) -> list[TrialResult]:
     """Run trials with the given seeds, ``batch_size`` at a time; same results for any batch size.
 
     Args:
@@ -439,7 +494,7 @@ def run_trials(params: Params, seeds: Sequence[int], batch_size: int = 8,
     seeds = list(seeds)
     out: list[TrialResult] = []
     for s in range(0, len(seeds), batch_size):
-        out.extend(run_batch(params, seeds[s:s + batch_size], backend, progress))
+        out.extend(run_batch(params, seeds[s : s + batch_size], backend, progress))
     return out
 
 
@@ -451,4 +506,3 @@ def trial_seed(root: int, *key: int) -> int:
     """
     ss = np.random.SeedSequence(int(root), spawn_key=tuple(int(x) for x in key))
     return int(ss.generate_state(1, np.uint64)[0] >> np.uint64(1))
-

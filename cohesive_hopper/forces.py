@@ -64,13 +64,17 @@ def lens_volume_derivative(r: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.nd
     m = (p - q) ** 2
     u = s - r
     rr = np.maximum(r, 1e-300)
-    dv = math.pi / 12.0 * (-2.0 * u * (r * r + 2 * r * s - 3 * m) / rr + u * u * (r * r + 3 * m)
-                           / (rr * rr))
+    dv = (
+        math.pi
+        / 12.0
+        * (-2.0 * u * (r * r + 2 * r * s - 3 * m) / rr + u * u * (r * r + 3 * m) / (rr * rr))
+    )
     return np.where((r < s) & (r > np.abs(p - q)), dv, 0.0)
 
 
-def depletion_force(r: np.ndarray, ri: np.ndarray, rj: np.ndarray, a: float,
-                    pressure: float) -> np.ndarray:
+def depletion_force(
+    r: np.ndarray, ri: np.ndarray, rj: np.ndarray, a: float, pressure: float
+) -> np.ndarray:
     """Asakura-Oosawa depletion force along the separation (negative = attractive).
 
     Each droplet excludes micelle centres from a sphere of radius R + a; U = -Pi V(r) with V the
@@ -80,8 +84,9 @@ def depletion_force(r: np.ndarray, ri: np.ndarray, rj: np.ndarray, a: float,
     return pressure * lens_volume_derivative(r, ri + a, rj + a)
 
 
-def depletion_energy(r: np.ndarray, ri: np.ndarray, rj: np.ndarray, a: float,
-                     pressure: float) -> np.ndarray:
+def depletion_energy(
+    r: np.ndarray, ri: np.ndarray, rj: np.ndarray, a: float, pressure: float
+) -> np.ndarray:
     """U = -Pi V(r) (see :func:`depletion_force`)."""
     return -pressure * lens_volume(r, ri + a, rj + a)
 
@@ -112,8 +117,9 @@ def wall_repulsion_energy(s: np.ndarray, radius: np.ndarray, inter: Interactions
     return np.where(s < radius, 0.5 * f0 * (radius - s) ** 2 / radius, 0.0)
 
 
-def wall_depletion_force(s: np.ndarray, radius: np.ndarray, a: float,
-                         pressure: float) -> np.ndarray:
+def wall_depletion_force(
+    s: np.ndarray, radius: np.ndarray, a: float, pressure: float
+) -> np.ndarray:
     """Depletion attraction toward a flat wall (negative = attractive).
 
     The droplet's exclusion sphere (radius p = R + a) overlaps the wall's excluded slab (the
@@ -126,8 +132,9 @@ def wall_depletion_force(s: np.ndarray, radius: np.ndarray, a: float,
     return np.where(h > 0, -pressure * math.pi * h * (2 * p - h), 0.0)
 
 
-def wall_depletion_energy(s: np.ndarray, radius: np.ndarray, a: float,
-                          pressure: float) -> np.ndarray:
+def wall_depletion_energy(
+    s: np.ndarray, radius: np.ndarray, a: float, pressure: float
+) -> np.ndarray:
     """U = -Pi V_cap(s) (see :func:`wall_depletion_force`)."""
     p = radius + a
     h = np.clip(radius + 2 * a - s, 0.0, 2 * p)
@@ -139,8 +146,9 @@ def wall_depletion_energy(s: np.ndarray, radius: np.ndarray, a: float,
 # ---------------------------------------------------------------------------------------------
 
 
-def pair_kernel(d: np.ndarray, ri: np.ndarray, rj: np.ndarray, inter: Interactions,
-                pressure: float) -> tuple[np.ndarray, np.ndarray]:
+def pair_kernel(
+    d: np.ndarray, ri: np.ndarray, rj: np.ndarray, inter: Interactions, pressure: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Total pair force along the separation and the viscous-coupling weight of each pair.
 
     Returns:
@@ -155,9 +163,10 @@ def pair_kernel(d: np.ndarray, ri: np.ndarray, rj: np.ndarray, inter: Interactio
     return f, wv
 
 
-def wall_kernel(s: np.ndarray, radius: np.ndarray, inter: Interactions,
-                pressure: float) -> tuple[np.ndarray, np.ndarray]:
-    """Total wall force along the wall normal (positive = away from the wall) and coupling weight."""
+def wall_kernel(
+    s: np.ndarray, radius: np.ndarray, inter: Interactions, pressure: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Total wall force along the normal (positive = away from the wall) and coupling weight."""
     f = wall_repulsion_force(s, radius, inter)
     if pressure > 0 and inter.wall_attraction:
         f = f + wall_depletion_force(s, radius, inter.a, pressure)

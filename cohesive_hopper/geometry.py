@@ -72,33 +72,43 @@ def hopper_walls(params: Params) -> Walls:
     return Walls(a=a, b=b, obj=obj)
 
 
-def closest_points(pos: np.ndarray, walls: Walls) -> tuple[np.ndarray, np.ndarray]:
+def closest_points(
+    pos: np.ndarray, walls: Walls, floor: bool = True
+) -> tuple[np.ndarray, np.ndarray]:
     """Closest point of every wall object to every position.
 
     Args:
         pos: positions, shape [..., 2].
         walls: the hopper's walls.
+        floor: include the floor object (else only LEFT and RIGHT are returned).
 
     Returns:
         (sep, dist): ``sep`` [..., n_obj, 2] is position minus the object's closest point,
-        ``dist`` [..., n_obj] its length.
+        ``dist`` [..., n_obj] its length (n_obj = 3 with the floor, else 2).
     """
-    ab = walls.b - walls.a  # [m, 2]
-    ab2 = np.sum(ab * ab, axis=-1)  # [m]
-    ap = pos[..., None, :] - walls.a  # [..., m, 2]
-    t = np.clip(np.sum(ap * ab, axis=-1) / ab2, 0.0, 1.0)  # [..., m]
-    sep_seg = ap - t[..., None] * ab  # [..., m, 2]
-    d2_seg = np.sum(sep_seg * sep_seg, axis=-1)  # [..., m]
-    # closest segment of each object: objects are LEFT(0,1), RIGHT(2,3), FLOOR(4)
-    d2_obj = np.stack(
-        [d2_seg[..., 0:2].min(-1), d2_seg[..., 2:4].min(-1), d2_seg[..., 4]], axis=-1
-    )
-    pick = np.stack(
-        [np.argmin(d2_seg[..., 0:2], -1), 2 + np.argmin(d2_seg[..., 2:4], -1),
-         np.full(d2_seg.shape[:-1], 4)], axis=-1
-    )
-    sep = np.take_along_axis(sep_seg, pick[..., None], axis=-2)
-    return sep, np.sqrt(d2_obj)
+    shape = pos.shape[:-1]
+    p = pos.reshape(-1, 2)
+    nseg = 5 if floor else 4
+    a, ab = walls.a[:nseg], walls.b[:nseg] - walls.a[:nseg]
+    apx = p[:, 0:1] - a[:, 0]  # [m, s]
+    apy = p[:, 1:2] - a[:, 1]
+    t = np.clip((apx * ab[:, 0] + apy * ab[:, 1]) / np.sum(ab * ab, axis=1), 0.0, 1.0)
+    sx = apx - t * ab[:, 0]
+    sy = apy - t * ab[:, 1]
+    d2 = sx * sx + sy * sy
+    # each side is one object of two segments (channel 0/2, slanted 1/3): keep the nearer one,
+    # so the exit corner shared by both acts as a single point
+    lo = d2[:, 0] <= d2[:, 1]
+    ro = d2[:, 2] <= d2[:, 3]
+    cols_x = [np.where(lo, sx[:, 0], sx[:, 1]), np.where(ro, sx[:, 2], sx[:, 3])]
+    cols_y = [np.where(lo, sy[:, 0], sy[:, 1]), np.where(ro, sy[:, 2], sy[:, 3])]
+    if floor:
+        cols_x.append(sx[:, 4])
+        cols_y.append(sy[:, 4])
+    sep = np.stack([np.stack(cols_x, axis=1), np.stack(cols_y, axis=1)], axis=-1)
+    dist = np.sqrt(sep[..., 0] ** 2 + sep[..., 1] ** 2)
+    no = len(cols_x)
+    return sep.reshape(*shape, no, 2), dist.reshape(*shape, no)
 
 
 def fill_height(params: Params) -> float:
@@ -108,8 +118,13 @@ def fill_height(params: Params) -> float:
     cover N pi R^2 <1 + sigma^2>."""
     n = params.droplets.n
     r = params.droplets.radius
-    area = n * math.pi * r * r * (1 + params.droplets.polydispersity**2) / (
-        params.protocol.fill_fraction
+    area = (
+        n
+        * math.pi
+        * r
+        * r
+        * (1 + params.droplets.polydispersity**2)
+        / (params.protocol.fill_fraction)
     )
     w = params.opening
     k = 1.0 / math.tan(math.radians(params.hopper.wall_angle_deg))
@@ -124,8 +139,9 @@ def draw_radii(params: Params, rng: np.random.Generator) -> np.ndarray:
     return r0 * r / r.mean()
 
 
-def place_droplets(params: Params, radii: np.ndarray, rng: np.random.Generator,
-                   gap: float = 0.02) -> np.ndarray:
+def place_droplets(
+    params: Params, radii: np.ndarray, rng: np.random.Generator, gap: float = 0.02
+) -> np.ndarray:
     """Random sequential addition of non-overlapping droplets inside the closed hopper.
 
     Centres are drawn uniformly in the region between the slanted walls above the floor (y = 0);

@@ -66,8 +66,9 @@ def get(name: str) -> Tableau:
 Field = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
-def rk_step(x: np.ndarray, v_guess: np.ndarray, dt: np.ndarray, field: Field,
-            tab: Tableau) -> tuple[np.ndarray, np.ndarray]:
+def rk_step(
+    x: np.ndarray, v_guess: np.ndarray, dt: np.ndarray, field: Field, tab: Tableau
+) -> tuple[np.ndarray, np.ndarray]:
     """One explicit RK step.
 
     Args:

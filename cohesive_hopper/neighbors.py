@@ -38,8 +38,9 @@ class PairList:
         return bool(d2.max(initial=0.0) > 0.25 * self.skin * self.skin)
 
 
-def cell_list_pairs(pos: np.ndarray, alive: np.ndarray, cutoff: float) -> tuple[np.ndarray,
-                                                                                np.ndarray]:
+def cell_list_pairs(
+    pos: np.ndarray, alive: np.ndarray, cutoff: float
+) -> tuple[np.ndarray, np.ndarray]:
     """All pairs (i < j, same trial, both alive) with centre distance < cutoff, via a cell list.
 
     Args:
@@ -99,8 +100,9 @@ def cell_list_pairs(pos: np.ndarray, alive: np.ndarray, cutoff: float) -> tuple[
     return i[o], j[o]
 
 
-def brute_force_pairs(pos: np.ndarray, alive: np.ndarray, cutoff: float) -> tuple[np.ndarray,
-                                                                                  np.ndarray]:
+def brute_force_pairs(
+    pos: np.ndarray, alive: np.ndarray, cutoff: float
+) -> tuple[np.ndarray, np.ndarray]:
     """O(N^2) twin of :func:`cell_list_pairs` (same output, for tests)."""
     k, n, _ = pos.shape
     ii, jj = [], []

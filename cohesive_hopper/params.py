@@ -24,8 +24,15 @@ SOLVERS = ("exact", "lagged", "jacobi", "none")
 WALL_LAWS = ("durian", "linear")
 
 
-def _check(name: str, value: Any, lo: float | None = None, hi: float | None = None, *,
-           lo_open: bool = False, hi_open: bool = False) -> None:
+def _check(
+    name: str,
+    value: Any,
+    lo: float | None = None,
+    hi: float | None = None,
+    *,
+    lo_open: bool = False,
+    hi_open: bool = False,
+) -> None:
     """Raise ValueError naming ``name`` unless ``lo (<|<=) value (<|<=) hi`` and finite."""
     rng = (
         f"{'(' if lo_open else '['}{'-inf' if lo is None else lo}, "
@@ -78,7 +85,7 @@ class Interactions:
     Attributes:
         f0: contact spring constant [force unit]; Durian repulsion
             F = f0 (1/d_ij - 1/(R_i + R_j)) r_ij. Paper: 10.
-        b: contact viscosity between droplets (and droplet-wall) [force * time / length]. Paper: B=1.
+        b: contact viscosity, droplet-droplet and droplet-wall [force * time / length]. Paper: 1.
         c: plate drag coefficient; drag on droplet i is -c R_i^2 v_i. Paper: B = 1.
         phi_c: effective micelle volume fraction [-], the cohesion strength. Paper: 7.5e-5 ... 2e-4.
         a: micelle radius [R]; sets the depletion range 2a.
@@ -216,10 +223,14 @@ class Protocol:
         _check("settle_speed", self.settle_speed, 0.0, 1.0, lo_open=True)
         _check("clog_speed", self.clog_speed, 0.0, 1.0, lo_open=True)
         _check("max_time", self.max_time, 0.0, None, lo_open=True)
-        if isinstance(self.check_every, bool) or not isinstance(self.check_every, int) or not (
-            1 <= self.check_every <= 100_000
+        if (
+            isinstance(self.check_every, bool)
+            or not isinstance(self.check_every, int)
+            or not (1 <= self.check_every <= 100_000)
         ):
-            raise ValueError(f"check_every must be an integer in [1, 100000], got {self.check_every!r}")
+            raise ValueError(
+                f"check_every must be an integer in [1, 100000], got {self.check_every!r}"
+            )
         _check("fill_fraction", self.fill_fraction, 0.01, 0.6)
 
 
@@ -255,8 +266,10 @@ class Numerics:
         _check_choice("integrator", self.integrator, INTEGRATORS)
         _check("dt", self.dt, 0.0, 100.0, lo_open=True)
         _check_choice("solver", self.solver, SOLVERS)
-        if isinstance(self.sweeps, bool) or not isinstance(self.sweeps, int) or not (
-            1 <= self.sweeps <= 10_000
+        if (
+            isinstance(self.sweeps, bool)
+            or not isinstance(self.sweeps, int)
+            or not (1 <= self.sweeps <= 10_000)
         ):
             raise ValueError(f"sweeps must be an integer in [1, 10000], got {self.sweeps!r}")
         _check("cg_tol", self.cg_tol, 0.0, 1e-2, lo_open=True)
@@ -284,8 +297,9 @@ class Params:
     numerics: Numerics = field(default_factory=Numerics)
 
     def __post_init__(self) -> None:
-        for name, cls in zip(_SECTIONS, (Droplets, Interactions, Hopper, Gravity, Protocol,
-                                         Numerics), strict=True):
+        for name, cls in zip(
+            _SECTIONS, (Droplets, Interactions, Hopper, Gravity, Protocol, Numerics), strict=True
+        ):
             if not isinstance(getattr(self, name), cls):
                 raise ValueError(f"{name} must be a {cls.__name__}, got {getattr(self, name)!r}")
         r_max = self.droplets.radius * (1 + 3 * self.droplets.polydispersity)
@@ -326,11 +340,12 @@ class Params:
     # -- updating -----------------------------------------------------------------------
     @staticmethod
     def field_names() -> dict[str, str]:
-        """Map every unique short field name to its dotted name (``phi_c`` -> ``interactions.phi_c``)."""
+        """Map each unique short field name to its dotted name (phi_c -> interactions.phi_c)."""
         out: dict[str, str] = {}
         seen: dict[str, int] = {}
-        for sec, cls in zip(_SECTIONS, (Droplets, Interactions, Hopper, Gravity, Protocol,
-                                        Numerics), strict=True):
+        for sec, cls in zip(
+            _SECTIONS, (Droplets, Interactions, Hopper, Gravity, Protocol, Numerics), strict=True
+        ):
             for f in fields(cls):
                 seen[f.name] = seen.get(f.name, 0) + 1
                 out[f.name] = f"{sec}.{f.name}"
@@ -338,7 +353,8 @@ class Params:
 
     def updated(self, changes: dict[str, Any] | None = None, **kwargs: Any) -> Params:
         """Return a copy with fields changed, e.g. ``p.updated(phi_c=2e-4, w_over_d=4)`` or
-        ``p.updated({"numerics.dt": 0.5})``. Unknown names raise ValueError listing the valid ones."""
+        ``p.updated({"numerics.dt": 0.5})``. Unknown names raise ValueError listing valid ones.
+        """
         allc = dict(changes or {})
         allc.update(kwargs)
         short = self.field_names()
@@ -354,7 +370,9 @@ class Params:
             if sec not in _SECTIONS or name not in {f.name for f in fields(getattr(self, sec))}:
                 raise ValueError(f"unknown parameter {key!r}; sections are {', '.join(_SECTIONS)}")
             per_section.setdefault(sec, {})[name] = value
-        new = {sec: dataclasses.replace(getattr(self, sec), **ch) for sec, ch in per_section.items()}
+        new = {
+            sec: dataclasses.replace(getattr(self, sec), **ch) for sec, ch in per_section.items()
+        }
         return dataclasses.replace(self, **new)
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
@@ -364,6 +382,11 @@ class Params:
     @classmethod
     def from_dict(cls, d: dict[str, dict[str, Any]]) -> Params:
         """Inverse of :meth:`to_dict`."""
-        secs = dict(zip(_SECTIONS, (Droplets, Interactions, Hopper, Gravity, Protocol, Numerics),
-                        strict=True))
+        secs = dict(
+            zip(
+                _SECTIONS,
+                (Droplets, Interactions, Hopper, Gravity, Protocol, Numerics),
+                strict=True,
+            )
+        )
         return cls(**{k: secs[k](**v) for k, v in d.items()})

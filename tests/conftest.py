@@ -1,0 +1,26 @@
+"""Shared fixtures: tiny scenes that run in seconds with the NumPy reference."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+from cohesive_hopper import presets  # noqa: E402
+from cohesive_hopper.params import Params  # noqa: E402
+
+
+def tiny(**over) -> Params:
+    """A small fast scene: few droplets, strong gravity, large stable step."""
+    base = dict(n=12, w_over_d=3.0, phi_c=0.0, g_s=0.03, dt=1.0, solver="jacobi")
+    base.update(over)
+    return presets.paper(**base)
+
+
+@pytest.fixture
+def tiny_params() -> Params:
+    return tiny()

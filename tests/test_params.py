@@ -1,0 +1,74 @@
+"""Invalid parameters raise ValueError naming the parameter and its allowed range."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from cohesive_hopper import presets
+from cohesive_hopper.params import Droplets, Gravity, Interactions, Numerics, Params
+
+
+@pytest.mark.parametrize(
+    "change,name",
+    [
+        ({"radius": -1.0}, "radius"),
+        ({"radius": 0.0}, "radius"),
+        ({"numerics.dt": 0.0}, "dt"),
+        ({"numerics.dt": -0.1}, "dt"),
+        ({"polydispersity": 1.0}, "polydispersity"),
+        ({"polydispersity": 1.5}, "polydispersity"),
+        ({"w_over_d": 0.9}, "w_over_d"),
+        ({"solver": "magic"}, "solver"),
+        ({"integrator": "leapfrog"}, "integrator"),
+        ({"phi_c": math.nan}, "phi_c"),
+        ({"g_s": math.nan}, "g_s"),
+        ({"f0": math.nan}, "f0"),
+        ({"n": 0}, "n"),
+        ({"g_s": 0.0}, "g_s"),
+        ({"kT": math.inf}, "kT"),
+    ],
+)
+def test_invalid_parameter_names_itself(change, name):
+    with pytest.raises(ValueError) as exc:
+        presets.paper().updated(change)
+    msg = str(exc.value)
+    assert name in msg
+    assert any(ch in msg for ch in "[(>") or "one of" in msg  # states the allowed range / choices
+
+
+def test_unknown_parameter_name():
+    with pytest.raises(ValueError, match="unknown parameter 'phi'"):
+        presets.paper(phi=1e-4)
+
+
+def test_nan_in_every_float_field():
+    for cls in (Droplets, Interactions, Gravity, Numerics):
+        for f in cls.__dataclass_fields__.values():
+            if f.type in ("float", float):
+                with pytest.raises(ValueError, match=f.name.split("_")[0]):
+                    cls(**{f.name: math.nan})
+
+
+def test_paper_preset_matches_the_paper():
+    p = presets.paper()
+    assert p.droplets.n == 190
+    assert p.droplets.polydispersity == 0.01
+    assert p.interactions.f0 == 10 and p.interactions.b == 1 and p.interactions.c == 1
+    assert p.hopper.wall_angle_deg == 45
+    assert p.numerics.integrator == "rk4"
+    assert p.numerics.dt == 0.1
+    assert p.t0 == pytest.approx(0.1)
+    assert p.dt == pytest.approx(0.01)
+    # the paper's 1e-12 at g_s = 0.01
+    assert p.protocol.clog_speed * p.gravity.g_s == pytest.approx(1e-12)
+
+
+def test_round_trip_and_derived():
+    p = presets.paper(w_over_d=4.0)
+    assert Params.from_dict(p.to_dict()) == p
+    assert p.opening == pytest.approx(8.0)
+    g = Gravity.from_tilt(30.0, g_max=0.04)
+    assert g.g_s == pytest.approx(0.02)
+    assert g.tilt_deg == pytest.approx(30.0)
