@@ -78,6 +78,63 @@ def cmd_trial(args: argparse.Namespace) -> int:
     return 0
 
 
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--size must look like 1180x740, got {text!r}") from None
+    return w, h
+
+
+def cmd_play(args: argparse.Namespace) -> int:
+    """The interactive hopper (``cohesive_hopper.app``); prints the loop statistics at exit."""
+    import os
+
+    if args.headless:
+        os.environ["SDL_VIDEODRIVER"] = "dummy"
+    from . import app
+
+    backend = app.pick_backend(args.backend)
+    params = app.default_params(
+        backend,
+        n=args.n,
+        w_over_d=args.w_over_d,
+        phi_c=args.phi_c,
+        dt=args.dt,
+        solver=args.solver,
+        integrator=args.integrator,
+    )
+    session_kw = {
+        "params": params,
+        "backend": backend,
+        "seed": args.seed,
+        "tilt_deg": args.tilt,
+        "speed": args.speed,
+        "budget": args.budget_ms / 1e3,
+    }
+    try:
+        stats = app.play(
+            session_kw,
+            size=args.size,
+            fps=args.fps,
+            out_dir=args.out_dir,
+            max_frames=args.frames,
+            screenshot=args.screenshot,
+            color_by=args.color_by,
+        )
+    except ImportError as e:
+        print(f"cohesive-hopper: error: {e}", file=sys.stderr)
+        return 1
+    print(
+        f"# {stats['backend']} N={stats['n']}: {stats['frames']} frames in "
+        f"{stats['wall_s']:.1f} s ({stats['fps']:.1f} frames/s, "
+        f"{stats['sim_time_per_s']:.0f} simulated time/s), start-up {stats['startup_s']:.2f} s"
+    )
+    if args.screenshot:
+        print(f"# screenshot: {args.screenshot}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="cohesive-hopper", description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
@@ -96,6 +153,43 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--backend", default="numpy")
     t.add_argument("--json", default=None, help="write the results to this JSON file")
     t.set_defaults(func=cmd_trial)
+    pl = sub.add_parser(
+        "play",
+        help="the interactive hopper: tilt it and tune cohesion live "
+        "(needs pygame: pip install cohesive-hopper[render])",
+    )
+    pl.add_argument("--backend", default="auto", help="auto (numba if available), numpy, numba")
+    pl.add_argument(
+        "--n",
+        type=int,
+        default=None,
+        help="droplets (default 50 with numpy, 190 with a compiled backend)",
+    )
+    pl.add_argument("--w-over-d", type=float, default=3.0, help="opening over diameter w/d")
+    pl.add_argument("--phi-c", type=float, default=1e-4, help="cohesion strength phi_c")
+    pl.add_argument(
+        "--tilt", type=float, default=30.0, help="initial tilt [deg], g_s = g_max sin(tilt)"
+    )
+    pl.add_argument("--dt", type=float, default=2.0, help="time step in units of t0")
+    pl.add_argument("--solver", default="jacobi", help="exact, lagged, jacobi or none")
+    pl.add_argument("--integrator", default="rk4", help="euler, heun, rk4")
+    pl.add_argument("--speed", type=float, default=500.0, help="target simulated time per second")
+    pl.add_argument(
+        "--budget-ms", type=float, default=18.0, help="physics compute per frame at most [ms]"
+    )
+    pl.add_argument("--seed", type=int, default=0, help="root seed")
+    pl.add_argument("--size", type=_size, default=(1180, 740), help="window WxH in pixels")
+    pl.add_argument("--fps", type=float, default=60.0, help="frame-rate cap")
+    pl.add_argument("--color-by", default="speed", help="speed, cluster or plain")
+    pl.add_argument("--out-dir", default=".", help="folder for screenshots and recordings")
+    pl.add_argument("--frames", type=int, default=None, help="quit after this many frames")
+    pl.add_argument("--screenshot", default=None, help="save the last frame to this PNG")
+    pl.add_argument(
+        "--headless",
+        action="store_true",
+        help="no window (SDL dummy video driver), e.g. with --frames",
+    )
+    pl.set_defaults(func=cmd_play)
     return ap
 
 
