@@ -71,6 +71,7 @@ PHI_C_STEPS = (0.0, 2.5e-5, 5e-5, 7.5e-5, 1e-4, 1.5e-4, 2e-4, 3e-4, 4e-4)
 W_OVER_D_STEPS = tuple(round(1.5 + 0.25 * i, 2) for i in range(27))  # 1.5 ... 8 (paper 1.75 ... 6)
 N_STEPS = tuple(range(10, 410, 10))
 SPEED_STEPS = (1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000, 10000, 20000, 50000)
+MIN_BUDGET, MAX_BUDGET = 0.002, 0.04  # [s] physics per frame when the window adapts it
 MAX_FRAME_DT = 0.1  # [s]: a stalled frame (window drag, start-up) does not owe more than this
 DEFAULT_N = {"numpy": 50}  # interactive with the NumPy reference; 190 (the paper's) otherwise
 PAPER_N = 190
@@ -412,9 +413,12 @@ class Session:
         self._delta_cache: dict[tuple[float, float], float] = {}
         self._new_packing()
         if warm_up:
+            # results discarded: the first call compiles a compiled backend, the second one
+            # times a step for the frame budget
+            self.sim.advance(self.state, 1)
             t0 = time.perf_counter()
-            self.sim.advance(self.state, 1)  # result discarded: compiles, does not step
-            self._step_cost = max(1e-6, min(time.perf_counter() - t0, 1e-2))
+            self.sim.advance(self.state, 2)
+            self._step_cost = max(1e-6, min(0.5 * (time.perf_counter() - t0), 1e-2))
         if self.tilt_deg > CLEAR_TILT:
             self.clear()
 
@@ -864,6 +868,8 @@ class HopperApp:
         size: window size (width, height) [pixels]; the right ``PANEL_WIDTH`` pixels hold the
             HUD and the sliders.
         fps: frame-rate cap of :meth:`run`.
+        min_fps: frame rate to hold: each frame's physics budget becomes 1 / min_fps minus the
+            drawing time (kept within [2, 40] ms); None keeps the session's fixed budget.
         out_dir: folder for screenshots and recordings.
         color_by: initial droplet colouring (``"speed"``, ``"cluster"``, ``"plain"``).
         **session_kw: passed to :class:`Session` when ``session`` is None.
@@ -877,6 +883,7 @@ class HopperApp:
         session: Session | None = None,
         size: tuple[int, int] = (1180, 740),
         fps: float = 60.0,
+        min_fps: float | None = 40.0,
         out_dir: str | Path = ".",
         color_by: str = "speed",
         **session_kw: Any,
@@ -906,6 +913,10 @@ class HopperApp:
         self.scene_rect = pg.Rect(0, 0, width - PANEL_WIDTH, height)
         self.panel_rect = pg.Rect(width - PANEL_WIDTH, 0, PANEL_WIDTH, height)
         self.fps = float(fps)
+        if min_fps is not None and not 0 < min_fps <= 500:
+            raise ValueError(f"min_fps must lie in (0, 500] or be None, got {min_fps!r}")
+        self.min_fps = min_fps
+        self._draw_cost = 0.005  # [s] running estimate of drawing one frame
         self.out_dir = Path(out_dir)
         self.color_by = color_by
         self.show_help = False
@@ -1052,9 +1063,16 @@ class HopperApp:
         if not self.running:
             return False
         self.session.update(real_dt)
+        t0 = time.perf_counter()
         self.draw()
         self.pg.display.flip()
         self.recorder.offer(self.pg, self.screen)
+        if self.min_fps is not None:
+            # the physics gets what is left of the frame after drawing (running estimate)
+            self._draw_cost = 0.8 * self._draw_cost + 0.2 * (time.perf_counter() - t0)
+            self.session.budget = float(
+                np.clip(1.0 / self.min_fps - self._draw_cost, MIN_BUDGET, MAX_BUDGET)
+            )
         return self.running
 
     def run(self, max_frames: int | None = None) -> dict[str, float]:
@@ -1213,6 +1231,7 @@ def play(
     session_kw: dict[str, Any] | None = None,
     size: tuple[int, int] = (1180, 740),
     fps: float = 60.0,
+    min_fps: float | None = 40.0,
     out_dir: str | Path = ".",
     max_frames: int | None = None,
     screenshot: str | Path | None = None,
@@ -1221,7 +1240,14 @@ def play(
     """Open the window and run until closed (or ``max_frames``); optionally save a screenshot
     of the last frame. Returns the loop's statistics (see :meth:`HopperApp.run`)."""
     t0 = time.perf_counter()
-    app = HopperApp(size=size, fps=fps, out_dir=out_dir, color_by=color_by, **(session_kw or {}))
+    app = HopperApp(
+        size=size,
+        fps=fps,
+        min_fps=min_fps,
+        out_dir=out_dir,
+        color_by=color_by,
+        **(session_kw or {}),
+    )
     startup = time.perf_counter() - t0
     try:
         stats = app.run(max_frames)

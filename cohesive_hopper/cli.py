@@ -121,6 +121,7 @@ def cmd_play(args: argparse.Namespace) -> int:
             session_kw,
             size=args.size,
             fps=args.fps,
+            min_fps=args.min_fps if args.min_fps > 0 else None,
             out_dir=args.out_dir,
             max_frames=args.frames,
             screenshot=args.screenshot,
@@ -179,7 +180,16 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--integrator", default="rk4", help="euler, heun, rk4")
     pl.add_argument("--speed", type=float, default=500.0, help="target simulated time per second")
     pl.add_argument(
-        "--budget-ms", type=float, default=18.0, help="physics compute per frame at most [ms]"
+        "--min-fps",
+        type=float,
+        default=40.0,
+        help="frame rate to hold: the physics gets the rest of each frame (0: fixed budget)",
+    )
+    pl.add_argument(
+        "--budget-ms",
+        type=float,
+        default=18.0,
+        help="physics compute per frame [ms] with --min-fps 0 (and at start)",
     )
     pl.add_argument("--seed", type=int, default=0, help="root seed")
     pl.add_argument("--size", type=_size, default=(1180, 740), help="window WxH in pixels")
