@@ -1075,8 +1075,9 @@ class HopperApp:
             )
         return self.running
 
-    def run(self, max_frames: int | None = None) -> dict[str, float]:
-        """The main loop, capped at ``fps``; ``max_frames`` ends it early (headless runs).
+    def run(self, max_frames: int | None = None, until: str | None = None) -> dict[str, float]:
+        """The main loop, capped at ``fps``; ``max_frames`` ends it early, and so does reaching
+        the phase ``until`` (e.g. ``"clogged"``; headless runs).
 
         Returns:
             frames drawn, wall seconds, mean frames per second, simulated time per second.
@@ -1085,10 +1086,14 @@ class HopperApp:
         sim0 = self.session.sim_time
         frames = 0
         self.clock.tick()
+        if until is not None and until not in PHASES:
+            raise ValueError(f"until must be one of {', '.join(PHASES)}; got {until!r}")
         while self.running and (max_frames is None or frames < max_frames):
             real_dt = self.clock.tick(self.fps) / 1000.0
             self.step_frame(real_dt)
             frames += 1
+            if until is not None and self.session.phase == until:
+                break
         wall = time.perf_counter() - t_start
         if self.recorder.active:
             self.toggle_recording()
@@ -1236,9 +1241,11 @@ def play(
     max_frames: int | None = None,
     screenshot: str | Path | None = None,
     color_by: str = "speed",
-) -> dict[str, float]:
-    """Open the window and run until closed (or ``max_frames``); optionally save a screenshot
-    of the last frame. Returns the loop's statistics (see :meth:`HopperApp.run`)."""
+    until: str | None = None,
+) -> dict[str, Any]:
+    """Open the window and run until closed (or ``max_frames``, or the phase ``until``);
+    optionally save a screenshot of the last frame. Returns the loop's statistics (see
+    :meth:`HopperApp.run`) with the start-up time, the backend and N."""
     t0 = time.perf_counter()
     app = HopperApp(
         size=size,
@@ -1250,13 +1257,13 @@ def play(
     )
     startup = time.perf_counter() - t0
     try:
-        stats = app.run(max_frames)
+        stats: dict[str, Any] = dict(app.run(max_frames, until))
         if screenshot is not None:
             app.screenshot(screenshot)
     finally:
         app.close()
     stats["startup_s"] = startup
-    stats["backend"] = app.session.backend  # type: ignore[assignment]
+    stats["backend"] = app.session.backend
     stats["n"] = app.session.n
     return stats
 

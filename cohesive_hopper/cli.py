@@ -126,6 +126,7 @@ def cmd_play(args: argparse.Namespace) -> int:
             max_frames=args.frames,
             screenshot=args.screenshot,
             color_by=args.color_by,
+            until=args.until,
         )
     except ImportError as e:
         print(f"cohesive-hopper: error: {e}", file=sys.stderr)
@@ -198,6 +199,12 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--out-dir", default=".", help="folder for screenshots and recordings")
     pl.add_argument("--frames", type=int, default=None, help="quit after this many frames")
     pl.add_argument("--screenshot", default=None, help="save the last frame to this PNG")
+    pl.add_argument(
+        "--until",
+        default=None,
+        choices=("flowing", "clogged", "empty"),
+        help="quit once the hopper reaches this phase (e.g. with --headless --screenshot)",
+    )
     pl.add_argument(
         "--headless",
         action="store_true",

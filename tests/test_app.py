@@ -185,6 +185,23 @@ def test_frame_budget_caps_the_steps_and_drops_the_backlog() -> None:
     assert s._acc <= s.dt + 1e-12  # no backlog carried over
 
 
+def test_auto_backend_falls_back_to_numpy(monkeypatch) -> None:
+    import cohesive_hopper.app as app_mod
+
+    real = app_mod.make_simulator
+
+    def no_numba(params, backend="numpy"):
+        if backend == "numba":
+            raise ImportError("pip install cohesive-hopper[fast]")
+        return real(params, backend)
+
+    monkeypatch.setattr(app_mod, "make_simulator", no_numba)
+    assert app_mod.pick_backend("auto") == "numpy"
+    assert app_mod.pick_backend("numpy") == "numpy"
+    assert default_params("numpy").droplets.n == 50  # interactive with the reference engine
+    assert default_params("numba").droplets.n == 190  # the paper's
+
+
 def test_session_rejects_bad_input() -> None:
     with pytest.raises(ValueError, match="tilt_deg"):
         session(tilt_deg=150.0)
@@ -416,6 +433,38 @@ def test_cli_play_headless_writes_a_screenshot(tmp_path, capsys) -> None:
     )
     assert rc == 0 and shot.exists()
     assert "3 frames" in capsys.readouterr().out
+
+
+def test_run_stops_at_the_requested_phase(app: HopperApp) -> None:
+    pg = app.pg
+    pg.event.post(pg.event.Event(pg.KEYDOWN, key=pg.K_o, mod=0, unicode="o", scancode=0))
+    stats = app.run(max_frames=50, until="flowing")
+    assert stats["frames"] == 1 and app.session.phase == "flowing"
+    with pytest.raises(ValueError, match="until"):
+        app.run(max_frames=1, until="jammed")
+
+
+def test_module_entry_point_runs_headless(tmp_path) -> None:
+    pytest.importorskip("pygame")
+    import subprocess
+
+    shot = tmp_path / "m.png"
+    cmd = [
+        sys.executable,
+        "-m",
+        "cohesive_hopper.app",
+        "--headless",
+        "--backend",
+        "numpy",
+        "--n",
+        "12",
+        "--frames",
+        "2",
+        "--screenshot",
+        str(shot),
+    ]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=120, check=True).stdout
+    assert "2 frames" in out and shot.exists()
 
 
 def test_missing_pygame_gives_the_install_hint(monkeypatch, capsys) -> None:
