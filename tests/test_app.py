@@ -159,6 +159,26 @@ def test_detected_clog_is_a_static_arch_across_the_exit(clogged: Session) -> Non
     assert s.discharged == out and s.phase == "clogged"
 
 
+def test_removing_the_arch_breaks_the_clog_and_starts_a_new_avalanche(clogged: Session) -> None:
+    import copy
+
+    s = copy.deepcopy(clogged)
+    s.paused = False
+    out = s.discharged
+    arch = s.arch.indices
+    # poke the arch out (as a needle would): the droplets it held fall through the exit
+    alive = s.state.alive.copy()
+    alive[0, arch] = False
+    s.state = s.state.replace(alive=alive, pairs=None)
+    s.update(0.05)
+    assert s.phase == "flowing" and s.arch is None
+    while s.phase == "flowing" and s.discharged < out + 2 and s.time < clogged.time + 2000:
+        s.update(0.05)
+    assert s.discharged >= out + 2
+    assert s.avalanche == s.discharged - out  # counted from the clog
+    assert s.tally.trials == 1  # the trial's outcome was its first clog
+
+
 def test_wide_opening_without_cohesion_empties() -> None:
     s = run_open(5.0, 0.0, seed=1, g_max=0.2)  # without cohesion g_s only sets the pace
     assert s.phase == "empty"
