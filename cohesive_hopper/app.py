@@ -378,19 +378,19 @@ class Session:
         clog_speed: float = 1e-3,
         warm_up: bool = True,
     ) -> None:
-        self.backend = pick_backend(backend)
-        if params is None:
-            params = default_params(self.backend)
-        if not isinstance(params, Params):
+        if params is not None and not isinstance(params, Params):
             raise ValueError(f"params must be a Params, got {type(params).__name__}")
         if not 0.0 <= tilt_deg <= TILT_MAX:
-            raise ValueError(f"tilt_deg must lie in [0, {TILT_MAX}], got {tilt_deg!r}")
+            raise ValueError(f"tilt_deg must lie in [0, {TILT_MAX:g}], got {tilt_deg!r}")
         if not speed > 0:
             raise ValueError(f"speed must be > 0 (simulated time per second), got {speed!r}")
         if not budget > 0:
             raise ValueError(f"budget must be > 0 seconds, got {budget!r}")
         if not 0 < clog_speed < 1:
             raise ValueError(f"clog_speed must lie in (0, 1), got {clog_speed!r}")
+        self.backend = pick_backend(backend)
+        if params is None:
+            params = default_params(self.backend)
         self.params = params
         self.sim: Simulator = make_simulator(params, self.backend)
         self.speed = float(speed)

@@ -455,6 +455,13 @@ def test_cli_play_headless_writes_a_screenshot(tmp_path, capsys) -> None:
     assert "3 frames" in capsys.readouterr().out
 
 
+def test_cli_play_rejects_bad_input(capsys) -> None:
+    pytest.importorskip("pygame")
+    rc = cli.main(["play", "--headless", "--backend", "numpy", "--n", "12", "--tilt", "200"])
+    assert rc == 2
+    assert "tilt_deg must lie in [0, 120]" in capsys.readouterr().err
+
+
 def test_run_stops_at_the_requested_phase(app: HopperApp) -> None:
     pg = app.pg
     pg.event.post(pg.event.Event(pg.KEYDOWN, key=pg.K_o, mod=0, unicode="o", scancode=0))
