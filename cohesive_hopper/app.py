@@ -218,8 +218,9 @@ def find_arch(
     left wall to one touching the right wall; a spanning path is what blocks a 2D hopper. Among
     all of them the one of least cost is returned, with cost
     sum over bonds of (|r_i - r_j| + height_weight * mean height above the lowest droplet), so the
-    arch found is short and low: the one right above the exit (Dijkstra, 1959, on the bond graph
-    with two virtual wall nodes).
+    arch found is short and low: the one right above the exit. The path is found by Dijkstra's
+    algorithm (Numer. Math. 1, 269 (1959), doi:10.1007/BF01386390) on the bond graph with two
+    virtual wall nodes.
 
     Args:
         pos: centres [n, 2] [R].
