@@ -1,0 +1,484 @@
+"""Batched sub-hoppers: the physics, observations and events shared by the single and the vector
+environment.
+
+:class:`HopperCore` holds k sub-hoppers in one engine :class:`~cohesive_hopper.State` (leading
+axis k) and advances all of them in ONE :meth:`Simulator.advance` call per environment step. The
+single environment is a core of k = 1; the vector environment a core of k = num_envs. Because the
+engine evolves every trial of a batch exactly as if it were alone, a sub-hopper's episode does not
+depend on how many others share the batch.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections import OrderedDict
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from cohesive_hopper import Params, State, make_simulator
+from cohesive_hopper.cohesion import RHO, cohesion_force
+from cohesive_hopper.render import build_scene, rasterize
+
+from . import tasks
+
+SETTLING, DISCHARGING, DONE = 0, 1, 2
+OBS_TYPES = ("state", "rgb")
+N_FIXED_OBS = 6
+
+
+def default_backend() -> str:
+    """``"numba"`` if the engine offers it, else ``"numpy"`` (the reference)."""
+    try:
+        from cohesive_hopper import engine
+
+        names = getattr(engine, "BACKENDS", None)
+        if names is not None:
+            return "numba" if "numba" in names else "numpy"
+        # no registry: ask the factory with the environment's own scene
+        from .scene import default_params
+
+        make_simulator(default_params(n=2), "numba")
+        return "numba"
+    except (ValueError, ImportError):
+        return "numpy"
+
+
+def _check_real(
+    name: str, v: Any, lo: float, hi: float, lo_open: bool = False, hi_open: bool = False
+) -> float:
+    rng = f"{'(' if lo_open else '['}{lo}, {hi}{')' if hi_open else ']'}"
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number in {rng}, got {v!r}") from None
+    if not math.isfinite(x) or x < lo or x > hi or (lo_open and x == lo) or (hi_open and x == hi):
+        raise ValueError(f"{name} must be a finite number in {rng}, got {v!r}")
+    return x
+
+
+def _check_int(name: str, v: Any, lo: int, hi: int) -> int:
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
+        raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {v!r}")
+    return int(v)
+
+
+# settled packings are deterministic functions of (scene, backend, seed, settle gravity), so they
+# are cached: a reset with a seed seen before costs nothing and returns the same packing
+_SETTLE_CACHE: OrderedDict[tuple, State] = OrderedDict()
+_SETTLE_CACHE_SIZE = 256
+
+
+def _splice(big: State, idx: np.ndarray, small: State) -> State:
+    """``big`` with its trials ``idx`` replaced by the trials of ``small`` (in order)."""
+    kw: dict[str, Any] = {}
+    for f in dataclasses.fields(big):
+        v = getattr(big, f.name)
+        if isinstance(v, np.ndarray) and v.shape[:1] == (big.k,):
+            a = v.copy()
+            a[idx] = getattr(small, f.name)
+            kw[f.name] = a
+        elif f.default is not dataclasses.MISSING:
+            kw[f.name] = f.default  # batch caches (the pair list) are rebuilt on demand
+    return dataclasses.replace(big, **kw)
+
+
+def _concat(parts: Sequence[State]) -> State:
+    """One batch from several (trial axis concatenated)."""
+    first = parts[0]
+    kw: dict[str, Any] = {}
+    for f in dataclasses.fields(first):
+        v = getattr(first, f.name)
+        if isinstance(v, np.ndarray) and v.shape[:1] == (first.k,):
+            kw[f.name] = np.concatenate([getattr(p, f.name) for p in parts])
+        elif f.default is not dataclasses.MISSING:
+            kw[f.name] = f.default
+    return dataclasses.replace(first, **kw)
+
+
+class HopperCore:
+    """k sub-hoppers stepped together, with the environment's action map, observation and events.
+
+    Args:
+        num: number of sub-hoppers k.
+        params: the scene (:func:`cohesive_hopper_envs.scene.default_params`).
+        backend: engine backend name (``make_simulator(params, backend)``).
+        task: ``"discharge"`` or ``"dose"`` (:mod:`cohesive_hopper_envs.tasks`).
+        step_time: simulated time per environment step [time]; rounded to whole engine steps.
+        theta_min_deg, theta_max_deg: tilt range the action [-1, 1] maps onto [deg], in (0, 90].
+        max_tilt_rate: largest tilt change per unit of simulated time [deg / time]; ``None``
+            lets the tilt jump to the commanded angle.
+        initial_tilt: tilt at the start of an episode, in action units [-1, 1].
+        dose_target: droplets to deliver in the ``dose`` task, in [1, N - 1]; ``None`` is N / 2.
+        time_cost, tilt_cost: reward weights (see :mod:`cohesive_hopper_envs.tasks`).
+        clog_speed: the clog indicator is on when droplets remain and every droplet above the exit
+            moves slower than ``clog_speed * g_s`` [-] (a stalled, static packing).
+        settle_max_time: settling stops after this much simulated time even if the settle
+            criterion is not met [time].
+        n_bands, band_height: the near-exit description uses ``n_bands`` horizontal bands of
+            height ``band_height`` [R] stacked above the exit.
+        obs_type: ``"state"`` (float32 vector) or ``"rgb"`` (uint8 image of ``image_size``).
+        image_size: (height, width) of image observations [pixels].
+        color_by: droplet colouring of frames (``"speed"``, ``"cluster"``, ``"plain"``).
+    """
+
+    def __init__(
+        self,
+        num: int,
+        params: Params,
+        backend: str,
+        task: str = "discharge",
+        step_time: float = 25.0,
+        theta_min_deg: float = 5.0,
+        theta_max_deg: float = 90.0,
+        max_tilt_rate: float | None = None,
+        initial_tilt: float = 0.0,
+        dose_target: int | None = None,
+        time_cost: float = 0.005,
+        tilt_cost: float = 4.0,
+        clog_speed: float = 0.05,
+        settle_max_time: float = 20_000.0,
+        n_bands: int = 3,
+        band_height: float = 2.0,
+        obs_type: str = "state",
+        image_size: tuple[int, int] = (72, 96),
+        color_by: str = "speed",
+    ) -> None:
+        self.num = _check_int("num_envs", num, 1, 100_000)
+        if not isinstance(params, Params):
+            raise ValueError(f"params must be a cohesive_hopper.Params, got {type(params)!r}")
+        if task not in tasks.TASKS:
+            raise ValueError(f"task must be one of {', '.join(tasks.TASKS)}; got {task!r}")
+        if obs_type not in OBS_TYPES:
+            raise ValueError(f"obs_type must be one of {', '.join(OBS_TYPES)}; got {obs_type!r}")
+        if color_by not in ("speed", "cluster", "plain"):
+            raise ValueError(f"color_by must be one of speed, cluster, plain; got {color_by!r}")
+        self.params = params
+        self.task = task
+        self.obs_type = obs_type
+        self.color_by = color_by
+        self.theta_min = _check_real("theta_min_deg", theta_min_deg, 0.0, 90.0, lo_open=True)
+        self.theta_max = _check_real("theta_max_deg", theta_max_deg, 0.0, 90.0, lo_open=True)
+        if not self.theta_max > self.theta_min:
+            raise ValueError(
+                f"theta_max_deg must exceed theta_min_deg = {self.theta_min}, got {theta_max_deg!r}"
+            )
+        dt = params.dt
+        st = _check_real("step_time", step_time, dt, 1e6)
+        self.n_sub = max(1, int(round(st / dt)))
+        self.step_time = self.n_sub * dt
+        self.max_tilt_rate = (
+            None
+            if max_tilt_rate is None
+            else _check_real("max_tilt_rate", max_tilt_rate, 0.0, 1e6, lo_open=True)
+        )
+        self.initial_tilt = _check_real("initial_tilt", initial_tilt, -1.0, 1.0)
+        n = params.droplets.n
+        if n < 2:
+            raise ValueError(f"the scene needs n >= 2 droplets, got {n}")
+        self.dose_target = (
+            max(1, n // 2)
+            if dose_target is None
+            else _check_int("dose_target", dose_target, 1, n - 1)
+        )
+        self.target = self.dose_target if task == "dose" else n
+        self.time_cost = _check_real("time_cost", time_cost, 0.0, 1e3)
+        self.tilt_cost = _check_real("tilt_cost", tilt_cost, 0.0, 1e3)
+        self.clog_speed = _check_real("clog_speed", clog_speed, 0.0, 1.0, lo_open=True)
+        self.settle_max_time = _check_real(
+            "settle_max_time", settle_max_time, 0.0, 1e9, lo_open=True
+        )
+        self.n_bands = _check_int("n_bands", n_bands, 1, 32)
+        self.band_height = _check_real("band_height", band_height, 0.1, 100.0)
+        if (
+            not isinstance(image_size, (tuple, list))
+            or len(image_size) != 2
+            or any(
+                isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 8 <= v <= 1024
+                for v in image_size
+            )
+        ):
+            raise ValueError(
+                f"image_size must be (height, width), integers in [8, 1024], got {image_size!r}"
+            )
+        self.image_size = (int(image_size[0]), int(image_size[1]))
+
+        self.backend = backend
+        self.sim = make_simulator(params, backend)
+        self.g_max = params.gravity.g_max
+        self.g_settle = tasks.tilt_to_g(self.theta_max, self.g_max)
+        self.reward_fn = {"discharge": self._discharge_reward, "dose": self._dose_reward}[task]
+        self.done_fn = {"discharge": tasks.discharge_done, "dose": tasks.dose_done}[task]
+        # F_c does not depend on g_s; delta(g_s) = sqrt(F_c / (rho g_s pi R)) follows per step
+        self.f_c = cohesion_force(params.interactions, params.droplets.radius)
+        al = math.radians(params.hopper.wall_angle_deg)
+        self._cot = 1.0 / math.tan(al)
+        lo = np.arange(self.n_bands) * self.band_height
+        hi = lo + self.band_height
+        w = params.opening
+        self._band_lo, self._band_hi = lo, hi
+        self._band_area = w * (hi - lo) + self._cot * (hi**2 - lo**2)
+        self.time_ref = 20.0 * self.step_time
+
+        k = self.num
+        self.state: State | None = None
+        self.tilt = np.full(k, self.action_to_tilt(self.initial_tilt))
+        self.last_exit = np.zeros(k)
+        self.clogged = np.zeros(k, bool)
+        self.aval_start = np.zeros(k, np.int64)
+        self.last_out = np.zeros(k, np.int64)
+
+    # -- action map -------------------------------------------------------------------------
+    def action_to_tilt(self, a: np.ndarray | float) -> np.ndarray:
+        """theta = theta_min + (a + 1) / 2 (theta_max - theta_min) [deg] for a in [-1, 1]."""
+        return self.theta_min + 0.5 * (np.asarray(a, float) + 1.0) * (
+            self.theta_max - self.theta_min
+        )
+
+    def tilt_to_action(self, theta: np.ndarray) -> np.ndarray:
+        """Inverse of :meth:`action_to_tilt`."""
+        return (
+            2.0 * (np.asarray(theta, float) - self.theta_min) / (self.theta_max - self.theta_min)
+            - 1.0
+        )
+
+    def g_of(self, theta: np.ndarray) -> np.ndarray:
+        """g_s = g_max sin(theta) [k]."""
+        return self.g_max * np.sin(np.radians(theta))
+
+    # -- reset ----------------------------------------------------------------------------
+    def settle(self, seeds: Sequence[int]) -> State:
+        """Settled, opened packings of the trials ``seeds`` (one batch, cached per seed).
+
+        Each trial is placed at random from its seed, settles with the exit closed under
+        g_s = g_max sin(theta_max) until every droplet above the exit moves slower than
+        ``protocol.settle_speed * g_s`` (checked every ``protocol.check_every`` steps, as in the
+        engine's protocol) or for at most ``settle_max_time``; then the exit is opened.
+        """
+        keyb = (self.params, self.backend, self.g_settle, self.settle_max_time)
+        out: dict[int, State] = {}
+        todo = []
+        for t, s in enumerate(seeds):
+            hit = _SETTLE_CACHE.get((*keyb, int(s)))
+            if hit is not None:
+                _SETTLE_CACHE.move_to_end((*keyb, int(s)))
+                out[t] = hit
+            else:
+                todo.append(t)
+        if todo:
+            pr = self.params.protocol
+            st = self.sim.init([int(seeds[t]) for t in todo])
+            st = st.replace(g=np.full(st.k, self.g_settle))
+            slot = np.asarray(todo)
+            while st.k:
+                st = self.sim.advance(st, pr.check_every)
+                v = self.sim.max_speed_in_hopper(st)
+                ok = (v < pr.settle_speed * st.g) | (st.time >= self.settle_max_time)
+                if ok.any():
+                    for t in np.flatnonzero(ok):
+                        one = st.select([t])
+                        one = self.sim.open_exit(one, np.ones(1, bool))
+                        out[int(slot[t])] = one
+                        _SETTLE_CACHE[(*keyb, int(seeds[slot[t]]))] = one
+                        if len(_SETTLE_CACHE) > _SETTLE_CACHE_SIZE:
+                            _SETTLE_CACHE.popitem(last=False)
+                    keep = np.flatnonzero(~ok)
+                    st = st.select(keep)
+                    slot = slot[keep]
+        return _concat([out[t] for t in range(len(seeds))])
+
+    def reset(self, idx: Sequence[int], seeds: Sequence[int]) -> None:
+        """Start new episodes in the sub-hoppers ``idx`` from the trial seeds ``seeds``."""
+        idx = np.asarray(idx, np.int64)
+        fresh = self.settle(seeds)
+        if self.state is None:
+            if not np.array_equal(np.sort(idx), np.arange(self.num)):
+                raise ValueError("the first reset must start every sub-hopper")
+            order = np.argsort(idx)
+            self.state = fresh.select(order) if self.num > 1 else fresh
+            # keep the pair list-free batch; the engine rebuilds it on the next advance
+        else:
+            self.state = _splice(self.state, idx, fresh)
+        theta0 = self.action_to_tilt(self.initial_tilt)
+        self.tilt[idx] = theta0
+        self.state = self.state.replace(
+            g=np.where(np.isin(np.arange(self.num), idx), self.g_of(self.tilt), self.state.g)
+        )
+        self.last_exit[idx] = self.state.settle_time[idx]
+        self.clogged[idx] = False
+        self.aval_start[idx] = 0
+        self.last_out[idx] = 0
+
+    # -- step -----------------------------------------------------------------------------
+    def _discharge_reward(self, n_before: int, n_after: int, g_frac: float) -> float:
+        return tasks.discharge_reward(
+            n_after - n_before, self.params.droplets.n, g_frac, self.time_cost, self.tilt_cost
+        )
+
+    def _dose_reward(self, n_before: int, n_after: int, g_frac: float) -> float:
+        return tasks.dose_reward(n_before, n_after, self.dose_target, self.time_cost)
+
+    def step(
+        self, actions: np.ndarray, active: np.ndarray
+    ) -> tuple[list[float], list[bool], list[dict[str, Any]]]:
+        """Advance the ``active`` sub-hoppers by one environment step in one engine call.
+
+        Args:
+            actions: commanded tilts in action units [k] (validated by the caller).
+            active: bool [k]; inactive sub-hoppers are frozen (phase DONE for the engine).
+
+        Returns:
+            (rewards, terminated, infos) for every sub-hopper (entries of inactive ones unused).
+        """
+        st = self.state
+        assert st is not None
+        target = self.action_to_tilt(actions)
+        if self.max_tilt_rate is not None:
+            dmax = self.max_tilt_rate * self.step_time
+            target = self.tilt + np.clip(target - self.tilt, -dmax, dmax)
+        self.tilt = np.where(active, target, self.tilt)
+        g = self.g_of(self.tilt)
+        n_before = st.n_exited
+        prev_exited = st.exited
+        st = st.replace(g=g, phase=np.where(active, DISCHARGING, DONE).astype(np.int8))
+        st = self.sim.advance(st, self.n_sub)
+        self.state = st
+        n_after = st.n_exited
+        vmax = self.sim.max_speed_in_hopper(st)
+        n = st.n
+        clog_now = (n_after < n) & (vmax < self.clog_speed * g)
+        new = st.exited & ~prev_exited
+        rewards: list[float] = []
+        terms: list[bool] = []
+        infos: list[dict[str, Any]] = []
+        for e in range(self.num):
+            if not active[e]:
+                rewards.append(0.0)
+                terms.append(False)
+                infos.append({})
+                continue
+            nb, na = int(n_before[e]), int(n_after[e])
+            times = np.sort(st.exit_time[e][new[e]])
+            if times.size:
+                self.last_exit[e] = times[-1]
+            formed = bool(clog_now[e] and not self.clogged[e])
+            cleared = bool(self.clogged[e] and not clog_now[e])
+            avalanches = []
+            if formed:
+                avalanches.append(na - int(self.aval_start[e]))
+                self.aval_start[e] = na
+            emptied = na >= n > nb
+            if emptied and not self.clogged[e]:
+                avalanches.append(n - int(self.aval_start[e]))
+            self.clogged[e] = bool(clog_now[e])
+            self.last_out[e] = na - nb
+            g_frac = float(g[e]) / self.g_max
+            rewards.append(float(self.reward_fn(nb, na, g_frac)))
+            terms.append(bool(self.done_fn(na, n, bool(clog_now[e]), self.target)))
+            infos.append(
+                self.info(
+                    e,
+                    exit_times=times - st.settle_time[e],
+                    avalanches=np.asarray(avalanches, np.int64),
+                    clog_formed=formed,
+                    clog_cleared=cleared,
+                    emptied=emptied,
+                )
+            )
+        return rewards, terms, infos
+
+    # -- observation and info ---------------------------------------------------------------
+    def state_obs(self) -> np.ndarray:
+        """Float32 observations [k, 6 + 2 n_bands] (see the environment's docstring)."""
+        st = self.state
+        assert st is not None
+        n = st.n
+        n_ex = st.n_exited
+        obs = np.empty((self.num, N_FIXED_OBS + 2 * self.n_bands), np.float64)
+        obs[:, 0] = np.clip(self.tilt_to_action(self.tilt), -1.0, 1.0)
+        obs[:, 1] = 1.0 - n_ex / n
+        obs[:, 2] = self.last_out / n
+        obs[:, 3] = np.clip((st.time - self.last_exit) / self.time_ref, 0.0, 1.0)
+        obs[:, 4] = self.clogged
+        obs[:, 5] = np.clip((self.target - n_ex) / n, -1.0, 1.0)
+        y = st.pos[..., 1]
+        live = st.alive
+        area = np.pi * st.radius**2
+        vy = st.vel[..., 1]
+        for b in range(self.n_bands):
+            m = live & (y >= self._band_lo[b]) & (y < self._band_hi[b])
+            cnt = m.sum(axis=1)
+            obs[:, N_FIXED_OBS + b] = np.clip((area * m).sum(axis=1) / self._band_area[b], 0, 1)
+            mean_down = -(vy * m).sum(axis=1) / np.maximum(cnt, 1)
+            obs[:, N_FIXED_OBS + self.n_bands + b] = np.clip(mean_down / self.g_max, -1.0, 1.0)
+        return obs.astype(np.float32)
+
+    def image_obs(self) -> np.ndarray:
+        """uint8 images [k, H, W, 3] of every sub-hopper (no text overlay)."""
+        h, w = self.image_size
+        return np.stack([rasterize(self.scene(e, overlay=False), w, h) for e in range(self.num)])
+
+    def observe(self) -> np.ndarray:
+        """Observations of every sub-hopper (fresh arrays)."""
+        return self.state_obs() if self.obs_type == "state" else self.image_obs()
+
+    def physics_info(self, e: int) -> dict[str, Any]:
+        """Physical quantities of sub-hopper ``e``: g_s, tilt, delta (in R and d), w/delta."""
+        st = self.state
+        assert st is not None
+        g = float(st.g[e])
+        r = self.params.droplets.radius
+        delta = math.sqrt(self.f_c / (RHO * g * math.pi * r)) if self.f_c > 0 else 0.0
+        delta_d = delta / (2.0 * r)
+        return {
+            "g_s": g,
+            "tilt_deg": float(self.tilt[e]),
+            "delta": delta,
+            "delta_over_d": delta_d,
+            "w_over_delta": self.params.hopper.w_over_d / delta_d if delta_d > 0 else math.inf,
+            "time": float(st.time[e] - st.settle_time[e]),
+            "n_discharged": int(st.exited[e].sum()),
+            "clogged": bool(self.clogged[e]),
+        }
+
+    def info(
+        self,
+        e: int,
+        exit_times: np.ndarray | None = None,
+        avalanches: np.ndarray | None = None,
+        clog_formed: bool = False,
+        clog_cleared: bool = False,
+        emptied: bool = False,
+    ) -> dict[str, Any]:
+        """The info dict of sub-hopper ``e`` (events of the step and physical quantities)."""
+        d = self.physics_info(e)
+        d.update(
+            discharged=int(self.last_out[e]),
+            exit_times=np.zeros(0) if exit_times is None else np.asarray(exit_times, float),
+            avalanches=np.zeros(0, np.int64) if avalanches is None else avalanches,
+            clog_formed=bool(clog_formed),
+            clog_cleared=bool(clog_cleared),
+            emptied=bool(emptied),
+        )
+        return d
+
+    # -- rendering --------------------------------------------------------------------------
+    def scene(self, e: int, overlay: bool = True, extra: Sequence[str] = ()) -> Any:
+        """The renderer's scene of sub-hopper ``e``, with an overlay of tilt, g_s and counts."""
+        st = self.state
+        assert st is not None
+        lines = None
+        if overlay:
+            pi = self.physics_info(e)
+            lines = [
+                f"t = {pi['time']:.0f}  task = {self.task}",
+                f"tilt = {pi['tilt_deg']:.1f} deg  g_s = {pi['g_s']:.4f}",
+                f"out = {pi['n_discharged']}/{st.n}  target = {self.target}",
+                f"w/delta = {pi['w_over_delta']:.2f}" + ("  CLOG" if pi["clogged"] else ""),
+                *extra,
+            ]
+        else:
+            lines = []
+        return build_scene(self.sim, st, trial=e, color_by=self.color_by, overlay_lines=lines)

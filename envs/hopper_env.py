@@ -1,0 +1,256 @@
+"""The single Gymnasium environment: one tilted cohesive hopper (a :class:`HopperCore` of one)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from cohesive_hopper import Params
+
+from .core import N_FIXED_OBS, HopperCore, default_backend
+from .scene import default_params
+
+RENDER_MODES = ["human", "rgb_array"]
+RENDER_FPS = 15
+
+
+def observation_space(core: HopperCore) -> spaces.Space:
+    """The observation space of one sub-hopper of ``core``."""
+    if core.obs_type == "rgb":
+        h, w = core.image_size
+        return spaces.Box(0, 255, (h, w, 3), np.uint8)
+    nb = core.n_bands
+    low = np.array([-1, 0, 0, 0, 0, -1] + [0] * nb + [-1] * nb, np.float32)
+    high = np.ones(N_FIXED_OBS + 2 * nb, np.float32)
+    return spaces.Box(low, high, dtype=np.float32)
+
+
+def action_space() -> spaces.Box:
+    """The tilt command: Box(-1, 1, (1,), float32)."""
+    return spaces.Box(-1.0, 1.0, (1,), np.float32)
+
+
+def check_actions(actions: Any, k: int | None) -> np.ndarray:
+    """Validate tilt commands and return them as float64 [k] (or [1] for the single env).
+
+    Raises:
+        ValueError: wrong shape, non-finite, or outside [-1, 1].
+    """
+    want = (1,) if k is None else (k, 1)
+    try:
+        a = np.asarray(actions, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"action must be a float array of shape {want} in [-1, 1], got {actions!r}"
+        ) from None
+    if k is None and a.shape == ():
+        a = a.reshape(1)
+    if k is not None and a.shape == (k,):
+        a = a.reshape(k, 1)
+    if a.shape != want:
+        raise ValueError(f"action must have shape {want} (tilt in [-1, 1]), got shape {a.shape}")
+    if not np.isfinite(a).all():
+        raise ValueError(f"action must be finite (tilt in [-1, 1]), got {actions!r}")
+    if (a < -1.0).any() or (a > 1.0).any():
+        raise ValueError(
+            f"action must lie in the action space [-1, 1] (the tilt range), got {actions!r}"
+        )
+    return a.reshape(-1)
+
+
+class CohesiveHopperEnv(gym.Env):
+    """Tilt a quasi-2D hopper of cohesive droplets to control their discharge.
+
+    ## Description
+
+    A hopper (two 45 degree walls, opening w) holds N droplets that attract each other by
+    depletion (Asakura-Oosawa), in the overdamped Durian bubble model of Hoggarth, Illing, Weeks
+    and Dalnoki-Veress, "Clogging of cohesive particles in a two-dimensional hopper". Tilting the
+    chamber by theta sets the in-plane gravity g_s = g_max sin(theta). Cohesion competes with
+    gravity through the cohesive length delta = sqrt(F_c / (rho g_s pi R)): at small tilts
+    w/delta is small and the outflow clogs; larger tilts break the cohesive arches and restart
+    the flow. One step advances a fixed stretch ``step_time`` of simulated time with the engine's
+    own substeps (``round(step_time / dt)`` RK4 steps).
+
+    ## Action Space
+
+    ``Box(-1, 1, (1,), float32)``: the commanded tilt, mapped linearly onto
+    [theta_min_deg, theta_max_deg] (default [5, 90] degrees, g_s from 0.0035 to 0.04). With
+    ``max_tilt_rate`` (degrees per unit of simulated time) the applied tilt follows the command at
+    most that fast (the chamber cannot jump between angles). An action outside the space, of the
+    wrong shape or non-finite raises ValueError.
+
+    ## Observation Space
+
+    ``Box(low, high, (6 + 2 n_bands,), float32)``, every entry bounded:
+
+    | index | observation | range |
+    |---|---|---|
+    | 0 | applied tilt, in action units | [-1, 1] |
+    | 1 | fraction of droplets not yet discharged | [0, 1] |
+    | 2 | droplets discharged during the last step / N | [0, 1] |
+    | 3 | time since the last exit (or the opening) / (20 step_time), clipped | [0, 1] |
+    | 4 | clog indicator: outflow stalled (see below) | {0, 1} |
+    | 5 | (target - discharged) / N; target = N for ``discharge``, the dose for ``dose`` | [-1, 1] |
+    | 6 .. 5+nb | area fraction of droplets in band b above the exit, clipped | [0, 1] |
+    | 6+nb .. 5+2nb | mean downward speed in band b / g_max, clipped | [-1, 1] |
+
+    Bands are ``band_height`` (2 R) thick, stacked from the exit (y = 0) upward, between the
+    walls. The clog indicator is on when droplets remain and every droplet above the exit moves
+    slower than ``clog_speed`` g_s (0.05 g_s; an isolated droplet falls at g_s).
+    ``obs_type="rgb"`` gives instead ``Box(0, 255, (H, W, 3), uint8)`` frames of ``image_size``
+    from the renderer (droplets coloured by speed, no text).
+
+    ## Rewards
+
+    Selected by ``task`` (pure functions in :mod:`cohesive_hopper_envs.tasks`):
+
+    * ``"discharge"``: r = dN/N - time_cost (1 + tilt_cost sin(theta)^2) per step: empty the
+      hopper fast, but tilting costs; always-maximum tilt is not optimal.
+    * ``"dose"``: r = (|M - N_before| - |M - N_after|) / M - time_cost: deliver M = dose_target
+      droplets; a cohesive clog (small tilt) stops the flow.
+
+    ## Starting State
+
+    Droplets with radii from the scene's polydispersity are placed at random (non-overlapping)
+    in the closed hopper, from a trial seed drawn from ``np_random``, and settle under
+    g_s = g_max sin(theta_max) until every droplet above the exit is slower than 0.01 g_s. The
+    exit then opens; the tilt is set to ``initial_tilt``. The settled packing is cached per trial
+    seed (it is a deterministic function of it).
+
+    ## Episode End
+
+    *Terminated*: ``discharge``: every droplet discharged. ``dose``: the clog indicator is on with
+    at least M droplets delivered, or the hopper is empty. *Truncated*: after
+    ``max_episode_steps`` steps (200 when made through ``gymnasium.make``; TimeLimit).
+
+    ## Info
+
+    ``exit_times`` (float array, exit times of this step's discharges, from the opening),
+    ``discharged`` (this step), ``n_discharged`` (total), ``avalanches`` (int array of avalanches
+    completed in this step: droplets discharged between consecutive clogs, or until empty),
+    ``clog_formed``, ``clog_cleared``, ``clogged``, ``emptied``, and ``g_s``, ``tilt_deg``,
+    ``delta`` [R], ``delta_over_d``, ``w_over_delta``, ``time`` (since the opening).
+
+    ## Arguments
+
+    ``task`` ("discharge"), ``params`` (a :class:`cohesive_hopper.Params`; default
+    :func:`cohesive_hopper_envs.scene.default_params`), ``backend`` (None: "numba" if the engine
+    offers it, else "numpy"), ``render_mode`` (None, "rgb_array", "human"), ``render_size``
+    ((width, height) of frames, default (480, 360)), ``obs_type``, and the core's arguments
+    (:class:`cohesive_hopper_envs.core.HopperCore`): ``step_time`` (25), ``theta_min_deg``,
+    ``theta_max_deg``, ``max_tilt_rate``, ``initial_tilt``, ``dose_target``, ``time_cost``,
+    ``tilt_cost``, ``clog_speed``, ``n_bands``, ``band_height``, ``image_size``, ``color_by``.
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    metadata = {"render_modes": RENDER_MODES, "render_fps": RENDER_FPS}
+
+    def __init__(
+        self,
+        task: str = "discharge",
+        params: Params | None = None,
+        backend: str | None = None,
+        render_mode: str | None = None,
+        render_size: tuple[int, int] = (480, 360),
+        **core_kwargs: Any,
+    ) -> None:
+        if render_mode is not None and render_mode not in RENDER_MODES:
+            raise ValueError(
+                f"render_mode must be None or one of {', '.join(RENDER_MODES)}; got {render_mode!r}"
+            )
+        self.render_mode = render_mode
+        self.render_size = _check_size(render_size)
+        self.core = HopperCore(
+            1,
+            default_params() if params is None else params,
+            default_backend() if backend is None else backend,
+            task=task,
+            **core_kwargs,
+        )
+        self.observation_space = observation_space(self.core)
+        self.action_space = action_space()
+        self._ready = False
+        self._window: Any = None
+        self._clock: Any = None
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start an episode from a settled packing drawn with ``np_random``."""
+        super().reset(seed=seed)
+        trial = int(self.np_random.integers(0, 2**62))
+        self.core.reset([0], [trial])
+        self._ready = True
+        if self.render_mode == "human":
+            self.render()
+        info = self.core.info(0)
+        info["trial_seed"] = trial
+        return self.core.observe()[0], info
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Apply the tilt command and advance ``step_time`` of simulated time."""
+        if not self._ready:
+            raise RuntimeError("call reset() before step()")
+        a = check_actions(action, None)
+        rewards, terms, infos = self.core.step(a, np.ones(1, bool))
+        if self.render_mode == "human":
+            self.render()
+        return self.core.observe()[0], rewards[0], terms[0], False, infos[0]
+
+    def render(self) -> np.ndarray | None:
+        """``rgb_array``: an [H, W, 3] uint8 frame; ``human``: draw into a pygame window."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode to make()")
+            return None
+        if not self._ready:
+            raise RuntimeError("call reset() before render()")
+        scene = self.core.scene(0)
+        w, h = self.render_size
+        if self.render_mode == "rgb_array":
+            from cohesive_hopper.render import rasterize
+
+            return rasterize(scene, w, h)
+        from cohesive_hopper.render.pygame_draw import draw, import_pygame
+
+        pygame = import_pygame()
+        if self._window is None:
+            pygame.init()
+            pygame.display.set_caption("cohesive hopper")
+            self._window = pygame.display.set_mode((w, h))
+            self._clock = pygame.time.Clock()
+        pygame.event.pump()
+        draw(self._window, scene)
+        pygame.display.flip()
+        self._clock.tick(self.metadata["render_fps"])
+        return None
+
+    def close(self) -> None:
+        """Close the pygame window, if one is open."""
+        if self._window is not None:
+            from cohesive_hopper.render.pygame_draw import import_pygame
+
+            pygame = import_pygame()
+            pygame.display.quit()
+            self._window = None
+
+
+def _check_size(size: Any) -> tuple[int, int]:
+    if (
+        not isinstance(size, (tuple, list))
+        or len(size) != 2
+        or any(
+            isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 8 <= v <= 4096
+            for v in size
+        )
+    ):
+        raise ValueError(
+            f"render_size must be (width, height), integers in [8, 4096], got {size!r}"
+        )
+    return int(size[0]), int(size[1])

@@ -1,0 +1,47 @@
+"""The environment's default scene: a small, fast cohesive hopper.
+
+The paper's scene (N = 190, RK4 at dt = 0.1 t0, the lagged solve) takes millions of steps per
+trial; an environment needs episodes of seconds. :func:`default_params` keeps the paper's force
+laws, units and hopper shape and changes only what sets the cost:
+
+* N = 40 droplets (polydispersity 0.01), opening w/d = 3, 45 degree walls;
+* cohesion phi_c = 1e-4 with the default micelles (a = 0.046 R, kT = 0.42), so the cohesive
+  length delta/d = 1.04 at g_s = 0.01 (Supplemental Table 2 of the paper) and w/delta runs
+  from about 1.8 at the smallest tilt to 5.8 at the largest: low tilts clog, high tilts flow;
+* g_max = 0.04 (g_s = g_max sin(theta)); the packing settles at g_s = g_max;
+* classical RK4 at dt = 2 t0 with 3 warm-started Jacobi sweeps: below the linear stability limit
+  of the settled packing with the viscous solve (~3.2 t0 for RK4, ``physics.md`` section 7), with
+  room for the stiffer contacts of a tilted, compressed packing;
+* droplets placed at area fraction 0.5 (denser than the paper's 0.35) so settling is short.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from cohesive_hopper import Params, presets
+
+DEFAULT_SCENE: dict[str, Any] = {
+    "n": 40,
+    "w_over_d": 3.0,
+    "phi_c": 1e-4,
+    "g_s": 0.04,
+    "g_max": 0.04,
+    "numerics.dt": 2.0,
+    "integrator": "rk4",
+    "solver": "jacobi",
+    "sweeps": 3,
+    "fill_fraction": 0.5,
+    "check_every": 20,
+}
+
+
+def default_params(**overrides: Any) -> Params:
+    """The environment's default scene (see module doc), with overrides by short or dotted name.
+
+    Example:
+        ``default_params(n=12)`` for a tiny scene in tests.
+    """
+    changes = dict(DEFAULT_SCENE)
+    changes.update(overrides)
+    return presets.paper().updated(changes)

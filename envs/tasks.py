@@ -1,0 +1,72 @@
+"""Reward functions of the environment's tasks, as pure functions of one step's outcome.
+
+Both tasks charge ``time_cost`` per step, so finishing sooner pays. Rewards are Python floats.
+
+``discharge``: empty the hopper fast, but tilting costs. Per step
+
+    r = dN / N - time_cost (1 + tilt_cost u^2),       u = g_s / g_max = sin(theta)
+
+with dN the droplets discharged in the step. Over an episode the first term sums to the fraction
+discharged. In the overdamped model every speed scales with g_s, so the time to empty scales as
+1 / u and the cost of emptying as (1 + tilt_cost u^2) / u: it is least at u* = 1/sqrt(tilt_cost)
+(35 degrees for the default tilt_cost = 3), not at the largest tilt, and below u* cohesion makes
+clogs likely (w/delta falls as sqrt(g_s)), which stops the flow and keeps the costs running.
+
+``dose``: deliver ``target`` droplets as precisely and quickly as possible. Per step
+
+    r = (|target - N_before| - |target - N_after|) / target - time_cost
+
+a potential-based shaping whose sum over an episode is (target - |target - N_end|) / target minus
+the time costs: each droplet delivered up to the target earns 1/target, each one beyond it loses
+1/target. The episode ends when the outflow has stopped (clog indicator) with at least ``target``
+delivered, or when the hopper is empty; a cohesive clog, formed by lowering the tilt, is the
+valve that stops the dose.
+"""
+
+from __future__ import annotations
+
+import math
+
+TASKS = ("discharge", "dose")
+
+
+def discharge_reward(
+    n_out: int, n_total: int, g_frac: float, time_cost: float, tilt_cost: float
+) -> float:
+    """Reward of one ``discharge`` step: ``n_out / n_total - time_cost (1 + tilt_cost g_frac^2)``.
+
+    Args:
+        n_out: droplets discharged during the step.
+        n_total: droplets in the scene (N).
+        g_frac: g_s / g_max = sin(theta) during the step, in (0, 1].
+        time_cost: cost per step [-].
+        tilt_cost: weight of the tilt in the per-step cost [-].
+    """
+    return float(n_out) / float(n_total) - time_cost * (1.0 + tilt_cost * g_frac * g_frac)
+
+
+def discharge_done(n_exited: int, n_total: int, clogged: bool, target: int) -> bool:
+    """``discharge`` terminates when every droplet has been discharged."""
+    return n_exited >= n_total
+
+
+def dose_reward(n_before: int, n_after: int, target: int, time_cost: float) -> float:
+    """Reward of one ``dose`` step: ``(|target - n_before| - |target - n_after|) / target -
+    time_cost``.
+
+    Args:
+        n_before, n_after: droplets discharged since the opening, before and after the step.
+        target: droplets to deliver (>= 1).
+        time_cost: cost per step [-].
+    """
+    return (abs(target - n_before) - abs(target - n_after)) / float(target) - time_cost
+
+
+def dose_done(n_exited: int, n_total: int, clogged: bool, target: int) -> bool:
+    """``dose`` terminates when the outflow has stopped with the target reached, or when empty."""
+    return (clogged and n_exited >= target) or n_exited >= n_total
+
+
+def tilt_to_g(theta_deg: float, g_max: float) -> float:
+    """g_s = g_max sin(theta) (the experiment's tilted chamber)."""
+    return g_max * math.sin(math.radians(theta_deg))
