@@ -1,0 +1,236 @@
+"""The Gymnasium environment: API conformance, determinism, events, tasks, bad input."""
+
+from __future__ import annotations
+
+import math
+import os
+import warnings
+
+import cohesive_hopper_envs  # noqa: F401  (registers the environments)
+import gymnasium as gym
+import numpy as np
+import pytest
+from cohesive_hopper_envs import CohesiveHopperEnv, default_params, tasks
+from gymnasium.utils.env_checker import check_env, data_equivalence
+
+ENV_ID = "cohesive_hopper_envs:CohesiveHopper-v0"
+DOSE_ID = "cohesive_hopper_envs:CohesiveHopperDose-v0"
+
+
+def tiny(**kw):
+    """A tiny, fast scene: 10 droplets, short steps, settling cut short (API tests only)."""
+    return {
+        "params": default_params(n=10),
+        "backend": "numpy",
+        "step_time": 5.0,
+        "settle_max_time": 60.0,
+        **kw,
+    }
+
+
+def test_registered_with_limits_and_vector_entry_point() -> None:
+    for env_id in ("CohesiveHopper-v0", "CohesiveHopperDose-v0"):
+        spec = gym.spec(env_id)
+        assert spec.max_episode_steps == 200
+        assert spec.vector_entry_point == "cohesive_hopper_envs.vector_env:CohesiveHopperVectorEnv"
+        assert spec.entry_point == "cohesive_hopper_envs.hopper_env:CohesiveHopperEnv"
+
+
+@pytest.mark.parametrize("render_mode", [None, "rgb_array", "human"])
+def test_gymnasium_check_env_every_render_mode(render_mode: str | None) -> None:
+    os.environ["SDL_VIDEODRIVER"] = "dummy"
+    if render_mode == "human":
+        pytest.importorskip("pygame")
+    env = gym.make(ENV_ID, render_mode=render_mode, **tiny())
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # any checker warning fails the test
+        check_env(env.unwrapped)
+    env.close()
+
+
+def test_check_env_image_observations_and_dose_task() -> None:
+    env = gym.make(DOSE_ID, obs_type="rgb", image_size=(36, 48), **tiny())
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env.unwrapped, skip_render_check=True)
+    obs, _ = env.reset(seed=1)
+    assert obs.shape == (36, 48, 3) and obs.dtype == np.uint8
+    assert obs.std() > 0  # the hopper is drawn
+
+
+def test_stable_baselines3_check_env() -> None:
+    sb3 = pytest.importorskip("stable_baselines3")
+    from stable_baselines3.common.env_checker import check_env as sb3_check
+
+    env = gym.make(ENV_ID, **tiny())
+    sb3_check(env.unwrapped, warn=True)
+    assert sb3 is not None
+
+
+def rollout(env: gym.Env, seed: int, actions: list[float]) -> list[tuple]:
+    obs, info = env.reset(seed=seed)
+    out = [(obs, 0.0, False, False, info)]
+    for a in actions:
+        step = env.step(np.array([a], np.float32))
+        out.append(step)
+        if step[2] or step[3]:
+            break
+    return out
+
+
+def test_same_seed_same_episode_different_seed_differs() -> None:
+    acts = [1.0, -1.0, 0.3, 1.0, 0.8, -0.2]
+    a = rollout(gym.make(ENV_ID, **tiny()), 7, acts)
+    b = rollout(gym.make(ENV_ID, **tiny()), 7, acts)
+    assert len(a) == len(b)
+    for x, y in zip(a, b, strict=True):
+        assert data_equivalence(x, y, exact=True)
+    c = rollout(gym.make(ENV_ID, **tiny()), 8, acts)
+    assert not np.array_equal(a[0][0], c[0][0]) or not np.array_equal(a[-1][0], c[-1][0])
+    assert a[0][4]["trial_seed"] != c[0][4]["trial_seed"]
+
+
+def test_step_types_bounds_and_physics_info() -> None:
+    env = gym.make(ENV_ID, **tiny())
+    obs, info = env.reset(seed=3)
+    core = env.unwrapped.core
+    assert env.observation_space.contains(obs)
+    for a, theta in ((-1.0, 5.0), (1.0, 90.0)):
+        obs, r, te, tr, info = env.step(np.array([a], np.float32))
+        assert type(r) is float and type(te) is bool and type(tr) is bool
+        assert obs.dtype == np.float32 and env.observation_space.contains(obs)
+        # g_s = g_max sin(theta), with the default range [5, 90] degrees
+        assert info["tilt_deg"] == pytest.approx(theta)
+        assert info["g_s"] == pytest.approx(0.04 * math.sin(math.radians(theta)), rel=1e-12)
+        assert obs[0] == pytest.approx(a)
+    # delta = sqrt(F_c / (rho g pi R)): F_c from the library, the rest by hand
+    from cohesive_hopper.cohesion import delta_over_d
+
+    inter = core.params.interactions
+    assert info["delta_over_d"] == pytest.approx(delta_over_d(inter, 0.04), rel=1e-9)
+    assert info["w_over_delta"] == pytest.approx(3.0 / info["delta_over_d"], rel=1e-12)
+    assert core.step_time == pytest.approx(5.0)
+
+
+def test_discharge_events_add_up() -> None:
+    env = gym.make(ENV_ID, params=default_params(n=10, phi_c=0.0), backend="numpy", step_time=25.0)
+    obs, info = env.reset(seed=5)
+    total, steps, times, avalanches, ret = 0, 0, [], [], 0.0
+    te = tr = False
+    while not (te or tr):
+        obs, r, te, tr, info = env.step(np.array([1.0], np.float32))
+        steps += 1
+        ret += r
+        total += info["discharged"]
+        assert len(info["exit_times"]) == info["discharged"]
+        # exits of this step lie inside this step's time window (measured from the opening)
+        assert np.all(info["exit_times"] <= info["time"] + 1e-9)
+        assert np.all(info["exit_times"] > info["time"] - 25.0 - 1e-9)
+        times.extend(info["exit_times"])
+        avalanches.extend(info["avalanches"])
+        assert obs[2] == pytest.approx(info["discharged"] / 10)
+    # without cohesion, at full tilt, w/d = 3 and 10 droplets: the hopper empties
+    assert te and not tr and info["emptied"] and total == 10 == info["n_discharged"]
+    assert obs[1] == 0.0
+    assert np.all(np.diff(times) >= 0)
+    assert sum(avalanches) == 10  # the avalanches partition the discharged droplets
+    # the return is the fraction discharged minus the per-step costs at sin(90 deg) = 1
+    assert ret == pytest.approx(1.0 - steps * 0.005 * (1 + 4.0), rel=1e-9)
+
+
+def test_rate_limited_tilt() -> None:
+    env = gym.make(ENV_ID, max_tilt_rate=0.4, **tiny())  # 0.4 deg/time * 5 time = 2 deg/step
+    env.reset(seed=2)
+    theta = 47.5  # initial_tilt 0 -> the middle of [5, 90]
+    for a in (1.0, 1.0, -1.0, 0.0):
+        _, _, _, _, info = env.step(np.array([a], np.float32))
+        want = 5.0 + 0.5 * (a + 1) * 85.0
+        theta = theta + float(np.clip(want - theta, -2.0, 2.0))
+        assert info["tilt_deg"] == pytest.approx(theta)
+
+
+@pytest.mark.parametrize(
+    "action",
+    [
+        np.array([1.5], np.float32),
+        np.array([np.nan], np.float32),
+        np.array([0.1, 0.2]),
+        np.array([-1.0001]),
+        "up",
+    ],
+)
+def test_bad_actions_raise(action) -> None:
+    env = gym.make(ENV_ID, **tiny())
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action"):
+        env.step(action)
+
+
+@pytest.mark.parametrize(
+    ("kw", "name"),
+    [
+        ({"task": "juggle"}, "task"),
+        ({"theta_min_deg": 0.0}, "theta_min_deg"),
+        ({"theta_min_deg": 60.0, "theta_max_deg": 30.0}, "theta_max_deg"),
+        ({"step_time": -1.0}, "step_time"),
+        ({"dose_target": 10}, "dose_target"),
+        ({"render_mode": "ascii"}, "render_mode"),
+        ({"obs_type": "graph"}, "obs_type"),
+        ({"max_tilt_rate": 0.0}, "max_tilt_rate"),
+        ({"clog_speed": 2.0}, "clog_speed"),
+    ],
+)
+def test_bad_arguments_raise_before_work(kw: dict, name: str) -> None:
+    args = tiny()
+    args.update(kw)
+    with pytest.raises(ValueError, match=name):
+        CohesiveHopperEnv(**args)
+
+
+def test_step_before_reset_raises() -> None:
+    env = CohesiveHopperEnv(**tiny())
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros(1, np.float32))
+
+
+def test_reward_functions_by_hand() -> None:
+    # 2 of 40 out at half gravity: 2/40 - 0.005 (1 + 4 * 0.25)
+    assert tasks.discharge_reward(2, 40, 0.5, 0.005, 4.0) == pytest.approx(0.05 - 0.01)
+    assert tasks.dose_reward(18, 22, 20, 0.01) == pytest.approx(-0.01)  # 2 under -> 2 over
+    assert tasks.dose_reward(10, 15, 20, 0.0) == pytest.approx(0.25)
+    # the dose shaping telescopes: sum = (M - |M - n_end|) / M - steps * cost
+    path = [0, 3, 9, 17, 21, 24]
+    total = sum(tasks.dose_reward(a, b, 20, 0.01) for a, b in zip(path, path[1:], strict=False))
+    assert total == pytest.approx((20 - 4) / 20 - 5 * 0.01)
+    assert tasks.dose_done(20, 40, True, 20) and not tasks.dose_done(19, 40, True, 20)
+    assert not tasks.dose_done(25, 40, False, 20) and tasks.dose_done(40, 40, False, 20)
+    assert tasks.discharge_done(40, 40, False, 40) and not tasks.discharge_done(39, 40, True, 40)
+
+
+def test_rgb_frame_shows_the_hopper() -> None:
+    env = gym.make(ENV_ID, render_mode="rgb_array", render_size=(160, 120), **tiny())
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8
+    from cohesive_hopper.render.scene import BACKGROUND
+
+    assert (np.any(frame != BACKGROUND, axis=-1)).mean() > 0.05
+
+
+def test_settled_packing_is_static_and_independent_of_batch_and_cache() -> None:
+    from cohesive_hopper_envs import core as core_mod
+
+    p = default_params(n=10)
+    core = core_mod.HopperCore(1, p, "numpy")
+    core_mod._SETTLE_CACHE.clear()
+    both = core.settle([11, 12])
+    core_mod._SETTLE_CACHE.clear()
+    alone = core.settle([12])
+    np.testing.assert_array_equal(both.pos[1], alone.pos[0])
+    np.testing.assert_array_equal(both.vel[1], alone.vel[0])
+    assert core.settle([12]).pos is not None and np.array_equal(core.settle([12]).pos, alone.pos)
+    # settled: every droplet slower than settle_speed * g_s; then the exit is open
+    speed = np.hypot(both.vel[..., 0], both.vel[..., 1])
+    assert speed.max() < p.protocol.settle_speed * core.g_settle
+    assert not both.floor.any() and (both.phase == 1).all()
+    assert (both.pos[..., 1] > 0).all() and both.n_exited.sum() == 0
