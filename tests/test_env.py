@@ -234,3 +234,38 @@ def test_settled_packing_is_static_and_independent_of_batch_and_cache() -> None:
     assert speed.max() < p.protocol.settle_speed * core.g_settle
     assert not both.floor.any() and (both.phase == 1).all()
     assert (both.pos[..., 1] > 0).all() and both.n_exited.sum() == 0
+
+
+def test_baseline_controllers_on_crafted_observations() -> None:
+    from cohesive_hopper_envs import baselines
+
+    obs = np.zeros((4, 12), np.float32)
+    obs[:, 5] = np.array([10, 1, 3, 0]) / 40  # droplets still to deliver
+    obs[2, 4] = 1.0  # sub-env 2 is clogged short of the target
+    a = baselines.valve(40, lead=1)(obs)[:, 0]
+    assert a.tolist() == [1.0, -1.0, 1.0, -1.0]
+    assert baselines.tilt_action(5.0) == -1.0 and baselines.tilt_action(90.0) == 1.0
+    assert baselines.tilt_action(47.5) == pytest.approx(0.0)
+    obs = np.zeros((3, 12), np.float32)
+    obs[1, 4] = 1.0
+    obs[2, 3] = 0.5
+    b = baselines.clog_breaker(30.0)(obs)[:, 0]
+    assert b[0] == pytest.approx(baselines.tilt_action(30.0)) and b[1] == 1.0 and b[2] == 1.0
+
+
+def test_record_video_wrapper() -> None:
+    pytest.importorskip("moviepy")
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        env = gym.wrappers.RecordVideo(
+            gym.make(ENV_ID, render_mode="rgb_array", render_size=(96, 64), **tiny()),
+            d,
+            episode_trigger=lambda e: True,
+            disable_logger=True,
+        )
+        env.reset(seed=0)
+        for _ in range(3):
+            env.step(np.array([1.0], np.float32))
+        env.close()
+        assert any(f.endswith(".mp4") for f in os.listdir(d))
