@@ -30,20 +30,18 @@ N_FIXED_OBS = 6
 
 
 def default_backend() -> str:
-    """``"numba"`` if the engine offers it, else ``"numpy"`` (the reference)."""
+    """``"numba"`` if the engine offers it and numba imports, else ``"numpy"`` (the reference).
+
+    Building a simulator is cheap (kernels compile on first use), so the check asks the factory
+    itself with a two-droplet scene.
+    """
+    from .scene import default_params
+
     try:
-        from cohesive_hopper import engine
-
-        names = getattr(engine, "BACKENDS", None)
-        if names is not None:
-            return "numba" if "numba" in names else "numpy"
-        # no registry: ask the factory with the environment's own scene
-        from .scene import default_params
-
         make_simulator(default_params(n=2), "numba")
-        return "numba"
     except (ValueError, ImportError):
         return "numpy"
+    return "numba"
 
 
 def _check_real(
