@@ -269,3 +269,22 @@ def test_record_video_wrapper() -> None:
             env.step(np.array([1.0], np.float32))
         env.close()
         assert any(f.endswith(".mp4") for f in os.listdir(d))
+
+
+def test_env_on_the_compiled_backend_tracks_the_reference() -> None:
+    pytest.importorskip("numba")
+    from cohesive_hopper_envs import default_backend
+
+    assert default_backend() == "numba"
+    args = tiny(settle_max_time=20.0)
+    ref = CohesiveHopperEnv(**{**args, "backend": "numpy"})
+    fast = CohesiveHopperEnv(**{**args, "backend": "numba"})
+    o1, _ = ref.reset(seed=4)
+    o2, _ = fast.reset(seed=4)
+    # the two engines agree closely over short horizons (the flow is chaotic over long ones)
+    np.testing.assert_allclose(o2, o1, atol=1e-5)
+    for a in (1.0, -1.0):
+        o1, r1, *_ = ref.step(np.array([a], np.float32))
+        o2, r2, *_ = fast.step(np.array([a], np.float32))
+        np.testing.assert_allclose(o2, o1, atol=1e-5)
+        assert r2 == pytest.approx(r1, abs=1e-9)
