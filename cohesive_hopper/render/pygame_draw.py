@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from .scene import TEXT_COLOR, Scene, world_to_pixel
 
 
@@ -60,15 +62,18 @@ def draw(surface: Any, scene: Scene) -> None:
         # round caps, as in the rasteriser's capsules
         pygame.draw.circle(surface, scene.segment_color, a, lw / 2)
         pygame.draw.circle(surface, scene.segment_color, b, lw / 2)
-    for (x, y), r, col in zip(scene.centers, scene.radii, scene.colors, strict=True):
-        c = (x * s + ox, oy - y * s)
-        rp = max(float(r * s), 1.0)
-        fill = tuple(int(v) for v in col)
-        if rp >= 3.0:
-            pygame.draw.circle(surface, tuple(int(0.55 * v) for v in col), c, rp)
-            pygame.draw.circle(surface, fill, c, rp - 1.0)
+    # convert the arrays to Python numbers once: per-element numpy scalars cost more than drawing
+    cx = (scene.centers[:, 0] * s + ox).tolist()
+    cy = (oy - scene.centers[:, 1] * s).tolist()
+    rp = np.maximum(scene.radii * s, 1.0).tolist()
+    fills = [tuple(c) for c in np.asarray(scene.colors, int).tolist()]
+    rims = [tuple(c) for c in (0.55 * np.asarray(scene.colors)).astype(int).tolist()]
+    for x, y, r, fill, rim in zip(cx, cy, rp, fills, rims, strict=True):
+        if r >= 3.0:
+            pygame.draw.circle(surface, rim, (x, y), r)
+            pygame.draw.circle(surface, fill, (x, y), r - 1.0)
         else:
-            pygame.draw.circle(surface, fill, c, rp)
+            pygame.draw.circle(surface, fill, (x, y), r)
     if scene.texts:
         size = max(12, int(round(height / 30)))
         font = _font(pygame, size)
@@ -90,8 +95,6 @@ def draw(surface: Any, scene: Scene) -> None:
 
 def _draw_bitmap_text(pygame: Any, surface: Any, scene: Scene, height: int) -> None:
     """Fallback overlay with the rasteriser's bitmap font (no SDL_ttf)."""
-    import numpy as np
-
     from .raster import text_mask
 
     scale = max(1, int(round(height / 240)))
