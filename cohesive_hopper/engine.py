@@ -466,7 +466,7 @@ class Simulator:
         )
 
 
-BACKENDS = ("numpy", "numba")
+BACKENDS = ("numpy", "numba", "pymunk", "pymunk-batched")
 
 
 def make_simulator(params: Params, backend: str = "numpy") -> Simulator:
@@ -475,6 +475,8 @@ def make_simulator(params: Params, backend: str = "numpy") -> Simulator:
     ``"numpy"``: the reference. ``"numba"``: the compiled twin
     (:class:`cohesive_hopper.backends.numba_backend.NumbaSimulator`, same outputs); it needs the
     ``fast`` extra and raises ImportError with the install hint when numba is missing.
+    ``"pymunk"``, ``"pymunk-batched"``: the hard-contact cross-check
+    (:class:`cohesive_hopper.backends.pymunk_backend.PymunkSimulator`, the ``pymunk`` extra).
     """
     if backend == "numpy":
         return Simulator(params)
@@ -487,6 +489,12 @@ def make_simulator(params: Params, backend: str = "numpy") -> Simulator:
                 "pip install cohesive-hopper[fast]"
             ) from exc
         return NumbaSimulator(params)
+    if backend in ("pymunk", "pymunk-batched"):
+        # the hard-contact cross-check: depletion through collision callbacks, or batched
+        from .backends.pymunk_backend import PymunkSimulator
+
+        attraction = "batched" if backend == "pymunk-batched" else "callback"
+        return PymunkSimulator(params, attraction=attraction)  # type: ignore[return-value]
     raise ValueError(f"backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
 
 
