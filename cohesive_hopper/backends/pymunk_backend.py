@@ -273,7 +273,6 @@ class _Trial:
 
         self.buf = pm.batch.Buffer()
         self._records()
-        self.pairs: neighbors.PairList | None = None
         self.external: np.ndarray | None = None
 
     def teleport(self, pos: np.ndarray) -> None:
@@ -285,7 +284,6 @@ class _Trial:
             self.space.reindex_shapes_for_body(body)
         self.pos[self.alive] = pos[self.alive]
         self.vel[:] = 0.0
-        self.pairs = None
 
     # -- bookkeeping ------------------------------------------------------------------------
     def _records(self) -> None:
@@ -335,20 +333,33 @@ class _Trial:
         self.mass[changed] = mass[changed]
 
     # -- one step ---------------------------------------------------------------------------
-    def step(self, h: float, g: float, floor_closed: bool) -> None:
-        """Advance the space by one step of length h and record exits and removals."""
+    def step(
+        self,
+        h: float,
+        g: float,
+        floor_closed: bool,
+        batched: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> None:
+        """Advance the space by one step of length h and record exits and removals.
+
+        Args:
+            h: step [time]; g: gravity of this trial; floor_closed: exit closed.
+            batched: (F [n, 2], D [n]) from :func:`batched_forces` (``attraction="batched"``):
+                depletion and viscous forces and friction coefficients, weight excluded.
+        """
         sim = self.sim
         f = np.zeros((self.n, 2))
         f[:, 1] = -g * self.weight
         if self.external is not None:
             f += self.external
-        if sim.attraction == "batched":
-            mass = self._batched_forces(f, h)
-            self._set_masses(mass)
+        if batched is not None:
+            f += batched[0]
+            self._set_masses(batched[1])
         elif sim.attraction == "callback" and sim.coupled:
             # the halo callbacks add b per viscous neighbour to D_i during the step
             self._set_masses(self.gamma)
             self.mass[self.alive] = np.nan  # unknown after the step: rewrite all next time
+        f[~self.alive] = 0.0
         self._write_forces(f / h)
         y0 = self.pos[:, 1].copy()
         self.space.step(h)
@@ -368,52 +379,82 @@ class _Trial:
                 self.space.remove(self.bodies[i], *self.shapes[i])
             self.alive[gone] = False
             self.vel[gone] = 0.0
-            self.pairs = None
             self._records()
 
-    def _batched_forces(self, f: np.ndarray, h: float) -> np.ndarray:
-        """Add depletion and viscous forces to f [n, 2] with NumPy; return D_i [n].
 
-        Forces are evaluated at x + v dt, where Chipmunk's position update is about to put the
-        droplets (up to its contact bias), so they act at the positions the callbacks see.
-        """
-        sim = self.sim
-        inter = sim.params.interactions
-        alive = self.alive
-        x = np.where(alive[:, None], self.pos + self.vel * h, self.pos)[None]
-        if self.pairs is None or self.pairs.needs_rebuild(x, alive[None]):
-            self.pairs = neighbors.build(x, alive[None], sim.range, sim.skin)
-        i, j = self.pairs.i, self.pairs.j
-        d = x[0, i] - x[0, j]
-        r = np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2)
-        ri, rj = self.radius[i], self.radius[j]
-        n = self.n
-        nb = np.zeros(n)
-        if sim.pressure > 0:
-            fp = forces.depletion_force(r, ri, rj, inter.a, sim.pressure) / np.maximum(r, 1e-12)
-            for c in (0, 1):
-                f[:, c] += np.bincount(i, fp * d[:, c], minlength=n)
-                f[:, c] -= np.bincount(j, fp * d[:, c], minlength=n)
-        sep, dist = geometry.closest_points(x, sim.walls)  # [1, n, 3, 2], [1, n, 3]
-        sep, dist = sep[0], dist[0]
-        on = np.ones((n, 3), bool)
-        on[:, geometry.FLOOR] = not self.floor_open
-        on &= alive[:, None]
-        if sim.pressure > 0 and inter.wall_attraction:
-            fw = forces.wall_depletion_force(dist, self.radius[:, None], inter.a, sim.pressure)
-            fw = np.where(on, fw / np.maximum(dist, 1e-12), 0.0)
-            f += np.sum(fw[..., None] * sep, axis=1)
-        if sim.coupled:
-            wv = (r < inter.visc_range * (ri + rj)).astype(float)
-            nb += np.bincount(i, wv, minlength=n) + np.bincount(j, wv, minlength=n)
-            nb += np.sum(on & (dist < inter.visc_range * self.radius[:, None]), axis=1)
-            for c in (0, 1):
-                f[:, c] += inter.b * (
-                    np.bincount(i, wv * self.vel[j, c], minlength=n)
-                    + np.bincount(j, wv * self.vel[i, c], minlength=n)
-                )
-        f[~alive] = 0.0
-        return self.gamma + inter.b * nb
+def batched_forces(
+    sim: PymunkSimulator,
+    trials: Sequence[_Trial],
+    h: float,
+    cache: tuple[neighbors.PairList, int] | None,
+) -> tuple[np.ndarray, np.ndarray, tuple[neighbors.PairList, int]]:
+    """Depletion and viscous forces of a batch of trials with NumPy (the reference's kernels).
+
+    Forces are evaluated at x + v dt, where Chipmunk's position update is about to put the
+    droplets (up to its contact bias), i.e. where the halo callbacks would evaluate them. One
+    array call serves every trial of the batch (pairs never mix trials), so the per-step NumPy
+    overhead is shared.
+
+    Args:
+        sim: the simulator; trials: its running trials (k of them); h: the step [time];
+        cache: (Verlet list, living droplets) of the previous call for these trials, or None.
+
+    Returns:
+        (F, D, cache): forces [k, n, 2] (depletion between droplets and toward walls, plus
+        b sum_j v_j over viscous neighbours), friction coefficients D = c R^2 + b n_i [k, n], and
+        the cache to pass next time.
+    """
+    inter = sim.params.interactions
+    k, n = len(trials), trials[0].n
+    alive = np.stack([tr.alive for tr in trials])
+    pos = np.stack([tr.pos for tr in trials])
+    vel = np.stack([tr.vel for tr in trials])
+    rad = np.stack([tr.radius for tr in trials])
+    x = np.where(alive[..., None], pos + vel * h, pos)
+    n_alive = int(alive.sum())
+    if (
+        cache is None
+        or cache[0].ref_pos.shape != x.shape
+        or cache[1] != n_alive  # a removal: drop the removed droplets' pairs
+        or cache[0].needs_rebuild(x, alive)
+    ):
+        cache = (neighbors.build(x, alive, sim.range, sim.skin), n_alive)
+    pairs = cache[0]
+    m = k * n
+    i, j = pairs.i, pairs.j
+    xf, vf, rf = x.reshape(m, 2), vel.reshape(m, 2), rad.reshape(m)
+    d = xf[i] - xf[j]
+    r = np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2)
+    ri, rj = rf[i], rf[j]
+    f = np.zeros((m, 2))
+    nb = np.zeros(m)
+    if sim.pressure > 0:
+        fp = forces.depletion_force(r, ri, rj, inter.a, sim.pressure) / np.maximum(r, 1e-12)
+        for c in (0, 1):
+            f[:, c] += np.bincount(i, fp * d[:, c], minlength=m)
+            f[:, c] -= np.bincount(j, fp * d[:, c], minlength=m)
+    f = f.reshape(k, n, 2)
+    sep, dist = geometry.closest_points(x, sim.walls)  # [k, n, 3, 2], [k, n, 3]
+    on = np.ones((k, n, 3), bool)
+    on[:, :, geometry.FLOOR] = np.array([not tr.floor_open for tr in trials])[:, None]
+    on &= alive[..., None]
+    if sim.pressure > 0 and inter.wall_attraction:
+        fw = forces.wall_depletion_force(dist, rad[..., None], inter.a, sim.pressure)
+        fw = np.where(on, fw / np.maximum(dist, 1e-12), 0.0)
+        f += np.sum(fw[..., None] * sep, axis=2)
+    if sim.coupled:
+        wv = (r < inter.visc_range * (ri + rj)).astype(float)
+        nb += np.bincount(i, wv, minlength=m) + np.bincount(j, wv, minlength=m)
+        nb += np.sum(on & (dist < inter.visc_range * rad[..., None]), axis=2).reshape(m)
+        fv = np.empty((m, 2))
+        for c in (0, 1):
+            fv[:, c] = inter.b * (
+                np.bincount(i, wv * vf[j, c], minlength=m)
+                + np.bincount(j, wv * vf[i, c], minlength=m)
+            )
+        f += fv.reshape(k, n, 2)
+    gamma = np.stack([tr.gamma for tr in trials])
+    return f, gamma + inter.b * nb.reshape(k, n), cache
 
 
 # ---------------------------------------------------------------------------------------------
@@ -491,6 +532,8 @@ class PymunkSimulator:
         else:
             self.halo_factor = None
         self._trials: dict[int, _Trial] = {}
+        self._pairs: tuple[neighbors.PairList, int] | None = None
+        self._pairs_key: tuple[int, ...] = ()
         self._pair_callback = self._make_pair_callback()
         self._wall_callback = self._make_wall_callback()
 
@@ -613,6 +656,7 @@ class PymunkSimulator:
             )
         for t in range(state.k):
             self._trial(int(state.seed[t])).teleport(pos[t])
+        self._pairs = None
         return dataclasses.replace(
             state,
             pos=np.where(state.alive[..., None], pos, state.pos),
@@ -663,6 +707,7 @@ class PymunkSimulator:
             f: getattr(state, f).copy()
             for f in ("pos", "vel", "alive", "exited", "exit_time", "time", "steps")
         }
+        run: list[tuple[int, _Trial]] = []
         for t in range(k):
             if state.phase[t] == DONE:
                 continue  # finished: carried along unchanged (its space may be released)
@@ -674,9 +719,22 @@ class PymunkSimulator:
                 )
             if not state.floor[t]:
                 tr.open_floor()
-            g, closed = float(state.g[t]), bool(state.floor[t])
-            for _ in range(int(n_steps)):
-                tr.step(h, g, closed)
+            run.append((t, tr))
+        trials = [tr for _, tr in run]
+        gs = [float(state.g[t]) for t, _ in run]
+        closed = [bool(state.floor[t]) for t, _ in run]
+        key = tuple(tr.seed for tr in trials)
+        if key != self._pairs_key:
+            self._pairs, self._pairs_key = None, key
+        for _ in range(int(n_steps) if trials else 0):
+            if self.attraction == "batched":
+                fb, db, self._pairs = batched_forces(self, trials, h, self._pairs)
+                for q, tr in enumerate(trials):
+                    tr.step(h, gs[q], closed[q], (fb[q], db[q]))
+            else:
+                for q, tr in enumerate(trials):
+                    tr.step(h, gs[q], closed[q])
+        for t, tr in run:
             out["pos"][t] = tr.pos
             out["vel"][t] = tr.vel
             out["alive"][t] = tr.alive

@@ -1,0 +1,235 @@
+"""The pymunk backend against analytic values and against the NumPy reference, by statistics.
+
+Hard contacts (pymunk) and soft Durian springs (reference) are different contact models, so the
+comparisons below state the disagreement they expect and why: a hard cohesive pair rests at
+contact (r = 2R - slop) where the soft pair overlaps (r* < 2R); a soft pile is compressed by its
+own weight by ~F / f0 per contact, so its packing fraction is higher by about twice the mean
+relative overlap of its contacts. Flow and clogging statistics must agree within their
+statistical errors. Trajectories are compared only over short horizons (the flow is chaotic).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+import pytest
+
+from cohesive_hopper import make_simulator, presets, trial_seed
+from cohesive_hopper.cohesion import cohesion_force, equilibrium_distance
+from cohesive_hopper.engine import SETTLING
+from cohesive_hopper.forces import (
+    depletion_force,
+    repulsion_force,
+    wall_depletion_force,
+)
+
+pytest.importorskip("pymunk")
+from cohesive_hopper.backends import pymunk_backend as pb  # noqa: E402
+
+MODES = ("callback", "batched")
+SLOW = pytest.mark.skipif(
+    not os.environ.get("COHESIVE_HOPPER_SLOW"),
+    reason="long statistics run: set COHESIVE_HOPPER_SLOW=1 (numbers in docs/README-pymunk.md)",
+)
+
+
+def tiny(**kw):
+    """A reduced scene both engines run fast: Euler with the lagged (one-pass) viscous solve,
+    which is the pymunk backend's own scheme, at dt = 1 t0."""
+    base = {"n": 30, "w_over_d": 3.0, "phi_c": 0.0, "g_s": 0.03}
+    base.update(kw)
+    return presets.paper(**base).updated({"numerics.dt": 1.0, "integrator": "euler"})
+
+
+# ---------------------------------------------------------------------------------------------
+# Force laws and single droplets
+# ---------------------------------------------------------------------------------------------
+
+
+def test_scalar_force_laws_equal_the_reference_kernels():
+    inter = presets.paper(phi_c=2e-4).interactions
+    pressure = inter.osmotic_pressure
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        ri, rj = 1 + 0.03 * rng.standard_normal(2)
+        r = rng.uniform(1.5, ri + rj + 3 * inter.a)
+        ref = float(depletion_force(np.float64(r), ri, rj, inter.a, pressure))
+        assert pb.pair_depletion_scalar(r, ri, rj, inter.a, pressure) == pytest.approx(
+            ref, rel=1e-12, abs=1e-15
+        )
+        s = rng.uniform(0.5, ri + 3 * inter.a)
+        ref_w = float(wall_depletion_force(np.float64(s), ri, inter.a, pressure))
+        assert pb.wall_depletion_scalar(s, ri, inter.a, pressure) == pytest.approx(
+            ref_w, rel=1e-12, abs=1e-15
+        )
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_free_droplet_falls_at_weight_over_drag(mode):
+    """An isolated droplet: v = g R^3 / (c R^2), exactly, from the first step on."""
+    p = presets.paper(n=1, w_over_d=3.0, phi_c=1e-4, g_s=0.02, c=2.0).updated({"numerics.dt": 1.0})
+    sim = pb.PymunkSimulator(p, attraction=mode)
+    st = sim.init([3])
+    R = float(st.radius[0, 0])
+    st = sim.set_positions(st, np.array([[[0.0, 12.0]]]))
+    st = sim.advance(st, 40)
+    v_expect = 0.02 * R**3 / (2.0 * R**2)
+    assert st.vel[0, 0, 1] == pytest.approx(-v_expect, rel=1e-12)
+    assert abs(st.vel[0, 0, 0]) < 1e-15
+    # Euler: x moves by v dt per step, the first step from rest does not move
+    assert st.pos[0, 0, 1] == pytest.approx(12.0 - v_expect * 39 * p.dt, rel=1e-12)
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_cohesive_pair_rests_at_contact_and_separates_above_pulloff(mode):
+    """A free cohesive pair rests at contact, r = 2R - slop (hard disks), where the reference
+    pair overlaps to r* = equilibrium_distance (~0.014 R deeper at phi_c = 2e-4). Pulled apart
+    by +-F it stays bound for F = 0.97 F_pull and separates for F = 1.03 F_pull, with
+    F_pull = |F_dep(2R)| the reference's ``pulloff`` F_c; the reference's ``equilibrium`` F_c,
+    the depletion force at its overlap r*, is 14.8 % larger and is not the hard pair's
+    threshold."""
+    p = presets.paper(n=2, polydispersity=0.0, w_over_d=3, phi_c=2e-4, g_s=0.01).updated(
+        {"numerics.dt": 1.0}
+    )
+    inter = p.interactions
+    f_pull = cohesion_force(inter, reading="pulloff")
+    f_eq = cohesion_force(inter, reading="equilibrium")
+    r_star = equilibrium_distance(inter)
+    assert f_eq / f_pull - 1 == pytest.approx(0.148, abs=0.002)
+    # the reference's own pull-off threshold is also F_dep(2R): its net attraction
+    # |F_dep(r)| - f_spring(r) is largest at contact
+    r = np.union1d(np.linspace(r_star, 2 + 2 * inter.a, 2001), [2.0])
+    net = -depletion_force(r, 1.0, 1.0, inter.a, inter.osmotic_pressure) - repulsion_force(
+        r, 2.0, inter.f0
+    )
+    assert net.max() == pytest.approx(f_pull, rel=1e-12) and r[np.argmax(net)] == 2.0
+
+    sim = pb.PymunkSimulator(p, attraction=mode)
+    slop = sim.collision_slop
+    st = sim.init([1]).replace(g=np.zeros(1))
+    start = np.array([[[-1.0 - inter.a / 2, 6.0], [1.0 + inter.a / 2, 6.0]]])  # gap a
+    st = sim.set_positions(st, start)
+    st = sim.advance(st, 1500)
+    d = np.linalg.norm(st.pos[0, 0] - st.pos[0, 1])
+    assert d == pytest.approx(2.0 - slop, abs=1e-6)
+    assert d - r_star == pytest.approx(2.0 - slop - r_star, abs=1e-6) and d - r_star > 0.01
+    assert np.abs(st.vel).max() < 1e-12
+    touching = np.array([[[-1.0, 6.0], [1.0, 6.0]]])
+    for frac, bound in ((0.97, True), (1.03, False)):
+        st = sim.set_positions(st, touching)
+        sim.set_external_force(1, np.array([[-frac * f_pull, 0.0], [frac * f_pull, 0.0]]))
+        st2 = sim.advance(st, 2500)
+        d = np.linalg.norm(st2.pos[0, 0] - st2.pos[0, 1])
+        if bound:
+            assert d < 2.0
+        else:
+            assert d > 2.0 + 2 * inter.a  # beyond the attraction range: separated for good
+        st = st2
+    sim.set_external_force(1, None)
+
+
+def test_callback_and_batched_attraction_agree_over_a_short_horizon():
+    """Same forces, two paths (sensor callbacks vs NumPy + pymunk.batch): positions agree over
+    150 steps of a cohesive scene to the size of Chipmunk's position bias (the batched path
+    evaluates forces at x + v dt, without the bias that separates fresh contacts)."""
+    p = tiny(phi_c=2e-4)
+    seeds = [trial_seed(5, 0), trial_seed(5, 1)]
+    out = []
+    for mode in MODES:
+        sim = pb.PymunkSimulator(p, attraction=mode)
+        st = sim.advance(sim.init(seeds), 150)
+        out.append(st.pos)
+    assert np.abs(out[0] - out[1]).max() < 1e-5  # measured ~1e-6
+    ref = make_simulator(p, "numpy").init(seeds)
+    assert np.abs(out[0] - ref.pos).max() > 0.1  # they did move
+
+
+def test_batch_composition_does_not_change_a_trial():
+    p = tiny(phi_c=1e-4)
+    seeds = [trial_seed(9, i) for i in range(3)]
+    sim = pb.PymunkSimulator(p, attraction="batched")
+    st = sim.advance(sim.init(seeds), 120)
+    sim1 = pb.PymunkSimulator(p, attraction="batched")
+    st1 = sim1.advance(sim1.init(seeds[1:2]), 120)
+    assert np.array_equal(st.pos[1], st1.pos[0])
+
+
+def test_bad_input_is_rejected_before_work():
+    p = tiny()
+    with pytest.raises(ValueError, match="attraction"):
+        pb.PymunkSimulator(p, attraction="springs")
+    with pytest.raises(ValueError, match="iterations"):
+        pb.PymunkSimulator(p, iterations=0)
+    with pytest.raises(ValueError, match="seeds must be distinct"):
+        pb.PymunkSimulator(p).init([1, 1])
+    with pytest.raises(ValueError, match="backend must be one of"):
+        make_simulator(p, "box2d")
+
+
+# ---------------------------------------------------------------------------------------------
+# Statistics against the reference
+# ---------------------------------------------------------------------------------------------
+
+
+def band_area(y: np.ndarray, r: np.ndarray, h: float) -> np.ndarray:
+    """Area of each disc (centre height y, radius r) between the lines y = 0 and y = h."""
+
+    def below(c: float) -> np.ndarray:
+        u = np.clip(c - (y - r), 0.0, 2 * r)
+        return r * r * np.arccos((r - u) / r) - (r - u) * np.sqrt(np.maximum(2 * r * u - u * u, 0))
+
+    return below(h) - below(0.0)
+
+
+def settled(sim, seeds):
+    """Positions and radii of each trial at the moment its exit opens (settled pile)."""
+    st = sim.init(seeds)
+    out = [None] * len(seeds)
+    while any(o is None for o in out):
+        st = sim.update_protocol(sim.advance(st, sim.params.protocol.check_every))
+        for t in range(st.k):
+            if out[t] is None and st.phase[t] != SETTLING:
+                out[t] = (st.pos[t].copy(), st.radius[t].copy())
+    return out
+
+
+def packing(piles, w: float, h: float, decompress: bool = False) -> np.ndarray:
+    """Packing fraction of the band 0 < y < h of each pile (hopper area w h + h^2 at 45 deg).
+
+    ``decompress``: scale each soft pile's disc areas by the mean (r / (R_i + R_j))^2 of its
+    overlapping contacts, i.e. remove the elastic compression a hard pile cannot have.
+    """
+    out = []
+    for pos, rad in piles:
+        area = band_area(pos[:, 1], rad, h).sum()
+        if decompress:
+            d = np.linalg.norm(pos[:, None] - pos[None], axis=-1)
+            rs = rad[:, None] + rad[None]
+            iu = np.triu_indices(len(rad), 1)
+            ratio = (d / rs)[iu]
+            ratio = ratio[ratio < 1.0]
+            area *= np.mean(ratio) ** 2 if ratio.size else 1.0
+        out.append(area / (w * h + h * h))
+    return np.array(out)
+
+
+def test_settled_packing_fraction_matches_the_reference():
+    """Same seeds (same radii and initial placement), cohesionless, N = 30, 8 piles each.
+
+    The soft reference pile is compressed by its weight (relative overlap ~0.4 % per contact at
+    g_s = 0.03, f0 = 10), which raises its packing fraction by ~1 % over a hard pile's; with
+    that compression removed the two must agree within 3 standard errors of the difference.
+    """
+    p = tiny()
+    seeds = [trial_seed(11, i) for i in range(8)]
+    w, h = p.opening, 5.0
+    hard = packing(settled(pb.PymunkSimulator(p, attraction="batched"), seeds), w, h)
+    soft_piles = settled(make_simulator(p, "numpy"), seeds)
+    soft = packing(soft_piles, w, h)
+    soft_hard = packing(soft_piles, w, h, decompress=True)
+    se = math.hypot(hard.std(ddof=1), soft_hard.std(ddof=1)) / math.sqrt(len(seeds))
+    assert abs(hard.mean() - soft_hard.mean()) < 3 * se, (hard.mean(), soft_hard.mean(), se)
+    # the compression itself: soft is denser than its decompressed self by 0.3 ... 3 %
+    assert 0.003 < soft.mean() / soft_hard.mean() - 1 < 0.03
