@@ -173,14 +173,22 @@ def test_bad_input_is_rejected_before_work():
 # ---------------------------------------------------------------------------------------------
 
 
-def band_area(y: np.ndarray, r: np.ndarray, h: float) -> np.ndarray:
-    """Area of each disc (centre height y, radius r) between the lines y = 0 and y = h."""
+def cover_fraction(pos: np.ndarray, rad: np.ndarray, window, m: int = 200) -> float:
+    """Area fraction of the rectangle ``window`` (x0, x1, y0, y1) covered by discs (grid count)."""
+    x0, x1, y0, y1 = window
+    gx, gy = np.meshgrid(np.linspace(x0, x1, m), np.linspace(y0, y1, m))
+    pts = np.stack([gx.ravel(), gy.ravel()], 1)
+    d2 = ((pts[:, None, :] - pos[None]) ** 2).sum(-1)
+    return float((d2 < rad[None] ** 2).any(1).mean())
 
-    def below(c: float) -> np.ndarray:
-        u = np.clip(c - (y - r), 0.0, 2 * r)
-        return r * r * np.arccos((r - u) / r) - (r - u) * np.sqrt(np.maximum(2 * r * u - u * u, 0))
 
-    return below(h) - below(0.0)
+def compression(pos: np.ndarray, rad: np.ndarray) -> float:
+    """Mean (r / (R_i + R_j))^2 over overlapping pairs: the area factor that removes a soft
+    pile's elastic compression (1 for a hard pile)."""
+    d = np.linalg.norm(pos[:, None] - pos[None], axis=-1)
+    q = (d / (rad[:, None] + rad[None]))[np.triu_indices(len(rad), 1)]
+    q = q[q < 1.0]
+    return float(np.mean(q) ** 2) if q.size else 1.0
 
 
 def settled(sim, seeds):
@@ -195,41 +203,27 @@ def settled(sim, seeds):
     return out
 
 
-def packing(piles, w: float, h: float, decompress: bool = False) -> np.ndarray:
-    """Packing fraction of the band 0 < y < h of each pile (hopper area w h + h^2 at 45 deg).
-
-    ``decompress``: scale each soft pile's disc areas by the mean (r / (R_i + R_j))^2 of its
-    overlapping contacts, i.e. remove the elastic compression a hard pile cannot have.
-    """
-    out = []
-    for pos, rad in piles:
-        area = band_area(pos[:, 1], rad, h).sum()
-        if decompress:
-            d = np.linalg.norm(pos[:, None] - pos[None], axis=-1)
-            rs = rad[:, None] + rad[None]
-            iu = np.triu_indices(len(rad), 1)
-            ratio = (d / rs)[iu]
-            ratio = ratio[ratio < 1.0]
-            area *= np.mean(ratio) ** 2 if ratio.size else 1.0
-        out.append(area / (w * h + h * h))
-    return np.array(out)
-
-
 def test_settled_packing_fraction_matches_the_reference():
     """Same seeds (same radii and initial placement), cohesionless, N = 30, 8 piles each.
 
-    The soft reference pile is compressed by its weight (relative overlap ~0.4 % per contact at
-    g_s = 0.03, f0 = 10), which raises its packing fraction by ~1 % over a hard pile's; with
-    that compression removed the two must agree within 3 standard errors of the difference.
+    Packing fraction of an interior window of the pile (|x| < 2.5, 1.5 < y < 5.5: at least 2R
+    from the walls and the floor, below the free surface), so the soft walls of the reference do
+    not enter. The soft reference pile is compressed by its weight (mean relative overlap of its
+    contacts ~0.6 % at g_s = 0.03, f0 = 10), which raises its packing fraction by ~1 % over a hard
+    pile's. With that compression removed (disc areas scaled by the mean (r / (R_i + R_j))^2 of
+    the pile's overlapping contacts) the two must agree within 3 standard errors of the
+    difference; the compression itself must lie between 0.3 % and 3 %.
     """
     p = tiny()
     seeds = [trial_seed(11, i) for i in range(8)]
-    w, h = p.opening, 5.0
-    hard = packing(settled(pb.PymunkSimulator(p, attraction="batched"), seeds), w, h)
+    window = (-2.5, 2.5, 1.5, 5.5)
+    hard_piles = settled(pb.PymunkSimulator(p, attraction="batched"), seeds)
     soft_piles = settled(make_simulator(p, "numpy"), seeds)
-    soft = packing(soft_piles, w, h)
-    soft_hard = packing(soft_piles, w, h, decompress=True)
+    hard = np.array([cover_fraction(x, r, window) for x, r in hard_piles])
+    soft = np.array([cover_fraction(x, r, window) for x, r in soft_piles])
+    comp = np.array([compression(x, r) for x, r in soft_piles])
+    assert all(compression(x, r) > 0.998 for x, r in hard_piles)  # hard: overlaps <= slop
+    soft_hard = soft * comp
     se = math.hypot(hard.std(ddof=1), soft_hard.std(ddof=1)) / math.sqrt(len(seeds))
     assert abs(hard.mean() - soft_hard.mean()) < 3 * se, (hard.mean(), soft_hard.mean(), se)
-    # the compression itself: soft is denser than its decompressed self by 0.3 ... 3 %
-    assert 0.003 < soft.mean() / soft_hard.mean() - 1 < 0.03
+    assert 0.003 < 1 / comp.mean() - 1 < 0.03

@@ -1,0 +1,182 @@
+"""Statistics of the pymunk backend against the NumPy reference on reduced scenes.
+
+Three comparisons, each with the same seeds (hence the same radii and initial placement) on both
+engines, at the cross-check setting (Euler with one lagged Jacobi pass per step, dt = 1 t0, on
+both; N = 30 droplets):
+
+1. ``packing``: packing fraction of the settled pile (cohesionless, g_s = 0.03) in an interior
+   window, the soft pile also with its elastic compression removed;
+2. ``rate``: discharge rate (droplets per unit time) of cohesionless droplets at three openings;
+3. ``pc``: clog probability P_c at two cohesive parameter points, with a two-proportion z-test.
+
+Run: ``python benchmarks/compare_pymunk.py --trials 24 --json out.json`` (``--only rate`` to run
+one part). Results recorded in ``docs/README-pymunk.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import time
+
+import numpy as np
+
+from cohesive_hopper import make_simulator, presets, run_trials, trial_seed
+from cohesive_hopper.engine import SETTLING
+
+
+def scene(**kw):
+    """Reduced scene on both engines: N = 30, Euler, lagged viscous pass, dt = 1 t0."""
+    base = {"n": 30, "w_over_d": 3.0, "phi_c": 0.0, "g_s": 0.03}
+    base.update(kw)
+    return presets.paper(**base).updated({"numerics.dt": 1.0, "integrator": "euler"})
+
+
+def discharge_rate(exit_times: np.ndarray, n: int, lo: float = 0.2, hi: float = 0.8) -> float:
+    """Droplets per unit time between the lo*n-th and hi*n-th exits (steady part of the flow);
+    NaN if fewer than hi*n droplets left."""
+    i1, i2 = int(round(lo * n)), int(round(hi * n))
+    if len(exit_times) <= i2:
+        return math.nan
+    return (i2 - i1) / (exit_times[i2] - exit_times[i1])
+
+
+def two_proportion_p(k1: int, n1: int, k2: int, n2: int) -> float:
+    """Two-sided p-value of the pooled two-proportion z-test of k1/n1 against k2/n2."""
+    p = (k1 + k2) / (n1 + n2)
+    if p in (0.0, 1.0):
+        return 1.0
+    z = (k1 / n1 - k2 / n2) / math.sqrt(p * (1 - p) * (1 / n1 + 1 / n2))
+    return math.erfc(abs(z) / math.sqrt(2))
+
+
+def cover_fraction(pos: np.ndarray, rad: np.ndarray, window: tuple[float, ...], m: int = 200):
+    """Area fraction of the rectangle ``window`` (x0, x1, y0, y1) covered by discs (grid count)."""
+    x0, x1, y0, y1 = window
+    gx, gy = np.meshgrid(np.linspace(x0, x1, m), np.linspace(y0, y1, m))
+    pts = np.stack([gx.ravel(), gy.ravel()], 1)
+    d2 = ((pts[:, None, :] - pos[None]) ** 2).sum(-1)
+    return float((d2 < rad[None] ** 2).any(1).mean())
+
+
+def compression(pos: np.ndarray, rad: np.ndarray) -> float:
+    """Mean (r / (R_i + R_j))^2 over overlapping pairs: the area factor that removes a soft
+    pile's elastic compression (1 for a hard pile)."""
+    d = np.linalg.norm(pos[:, None] - pos[None], axis=-1)
+    q = (d / (rad[:, None] + rad[None]))[np.triu_indices(len(rad), 1)]
+    q = q[q < 1.0]
+    return float(np.mean(q) ** 2) if q.size else 1.0
+
+
+def settled(sim, seeds):
+    """(pos, radius) of each trial when its exit opens."""
+    st = sim.init(seeds)
+    out = [None] * len(seeds)
+    while any(o is None for o in out):
+        st = sim.update_protocol(sim.advance(st, sim.params.protocol.check_every))
+        for t in range(st.k):
+            if out[t] is None and st.phase[t] != SETTLING:
+                out[t] = (st.pos[t].copy(), st.radius[t].copy())
+    return out
+
+
+BACKENDS = ("numpy", "pymunk-batched")
+WINDOW = (-2.5, 2.5, 1.5, 5.5)
+
+
+def run_packing(trials: int) -> dict:
+    p = scene()
+    seeds = [trial_seed(11, i) for i in range(trials)]
+    res = {}
+    for be in BACKENDS:
+        t = time.perf_counter()
+        piles = settled(make_simulator(p, be), seeds)
+        phi = np.array([cover_fraction(x, r, WINDOW) for x, r in piles])
+        comp = np.array([compression(x, r) for x, r in piles])
+        res[be] = {
+            "phi": phi.mean(),
+            "se": phi.std(ddof=1) / math.sqrt(trials),
+            "phi_decompressed": (phi * comp).mean(),
+            "se_decompressed": (phi * comp).std(ddof=1) / math.sqrt(trials),
+            "wall": time.perf_counter() - t,
+        }
+        print("packing", be, res[be], flush=True)
+    return res
+
+
+def run_rates(trials: int, openings=(3.0, 4.0, 5.0)) -> dict:
+    res = {}
+    for wd in openings:
+        p = scene(w_over_d=wd, fill_fraction=0.5)
+        seeds = [trial_seed(31, int(wd * 10), i) for i in range(trials)]
+        row = {}
+        for be in BACKENDS:
+            t = time.perf_counter()
+            out = run_trials(p, seeds, batch_size=8, backend=be)
+            rates = np.array([discharge_rate(r.exit_times, p.droplets.n) for r in out])
+            ok = rates[np.isfinite(rates)]
+            row[be] = {
+                "rate": ok.mean(),
+                "se": ok.std(ddof=1) / math.sqrt(len(ok)),
+                "trials": int(len(ok)),
+                "clogged": int(sum(r.clogged for r in out)),
+                "wall": time.perf_counter() - t,
+            }
+            print("rate", wd, be, row[be], flush=True)
+        a, b = row["pymunk-batched"], row["numpy"]
+        row["ratio"] = a["rate"] / b["rate"]
+        row["ratio_se"] = row["ratio"] * math.hypot(a["se"] / a["rate"], b["se"] / b["rate"])
+        res[str(wd)] = row
+    return res
+
+
+PC_POINTS = (
+    {"w_over_d": 2.5, "phi_c": 2e-4, "g_s": 0.03},
+    {"w_over_d": 3.0, "phi_c": 2e-4, "g_s": 0.03},
+)
+
+
+def run_pc(trials: int) -> dict:
+    res = {}
+    for q, pt in enumerate(PC_POINTS):
+        p = scene(fill_fraction=0.5, clog_speed=1e-8, **pt)
+        seeds = [trial_seed(47, q, i) for i in range(trials)]
+        row = {}
+        for be in BACKENDS:
+            t = time.perf_counter()
+            out = run_trials(p, seeds, batch_size=8, backend=be)
+            row[be] = {
+                "clogged": int(sum(r.clogged for r in out)),
+                "trials": len(out),
+                "mean_s": float(np.mean([r.avalanche for r in out])),
+                "timeouts": int(sum(r.status == "timeout" for r in out)),
+                "wall": time.perf_counter() - t,
+            }
+            print("pc", pt, be, row[be], flush=True)
+        a, b = row["pymunk-batched"], row["numpy"]
+        row["p_value"] = two_proportion_p(a["clogged"], a["trials"], b["clogged"], b["trials"])
+        res[json.dumps(pt)] = row
+        print("pc", pt, "p =", row["p_value"], flush=True)
+    return res
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--trials", type=int, default=24)
+    ap.add_argument("--only", choices=("packing", "rate", "pc"), default=None)
+    ap.add_argument("--json", default="")
+    args = ap.parse_args()
+    out = {"meta": {"machine": platform.platform(), "trials": args.trials}}
+    parts = {"packing": run_packing, "rate": run_rates, "pc": run_pc}
+    for name, fn in parts.items():
+        if args.only in (None, name):
+            out[name] = fn(args.trials)
+            if args.json:
+                with open(args.json, "w") as fh:
+                    json.dump(out, fh, indent=1, default=float)
+
+
+if __name__ == "__main__":
+    main()
