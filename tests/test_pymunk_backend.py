@@ -16,7 +16,7 @@ import os
 import numpy as np
 import pytest
 
-from cohesive_hopper import make_simulator, presets, trial_seed
+from cohesive_hopper import make_simulator, presets, run_trials, trial_seed
 from cohesive_hopper.cohesion import cohesion_force, equilibrium_distance
 from cohesive_hopper.engine import SETTLING
 from cohesive_hopper.forces import (
@@ -156,6 +156,20 @@ def test_batch_composition_does_not_change_a_trial():
     assert np.array_equal(st.pos[1], st1.pos[0])
 
 
+def test_full_protocol_through_run_trials_is_batch_independent():
+    """backend="pymunk-batched" through the engine's run_trials: every trial settles, opens and
+    ends; the same seeds give the same results whatever the batch size."""
+    p = tiny(n=6, w_over_d=4.0, fill_fraction=0.5)
+    seeds = [trial_seed(21, i) for i in range(2)]
+    a = run_trials(p, seeds, batch_size=2, backend="pymunk-batched")
+    b = pb.run_trials_pymunk(p, seeds, attraction="batched", batch_size=1)
+    for x, y in zip(a, b, strict=True):
+        assert x.seed == y.seed and x.status == y.status and x.status in ("empty", "clogged")
+        assert np.array_equal(x.exit_times, y.exit_times)
+        assert x.avalanche + x.left == 6 and x.settle_steps > 0
+        assert np.all(np.diff(x.exit_times) >= 0) and np.all(x.exit_times >= 0)
+
+
 def test_bad_input_is_rejected_before_work():
     p = tiny()
     with pytest.raises(ValueError, match="attraction"):
@@ -227,3 +241,58 @@ def test_settled_packing_fraction_matches_the_reference():
     se = math.hypot(hard.std(ddof=1), soft_hard.std(ddof=1)) / math.sqrt(len(seeds))
     assert abs(hard.mean() - soft_hard.mean()) < 3 * se, (hard.mean(), soft_hard.mean(), se)
     assert 0.003 < 1 / comp.mean() - 1 < 0.03
+
+
+def discharge_rate(exit_times: np.ndarray, n: int, lo: float = 0.2, hi: float = 0.8) -> float:
+    """Droplets per unit time between the lo*n-th and hi*n-th exits (the steady part of the
+    flow); NaN if the trial clogged before."""
+    i1, i2 = int(round(lo * n)), int(round(hi * n))
+    if len(exit_times) <= i2:
+        return math.nan
+    return (i2 - i1) / (exit_times[i2] - exit_times[i1])
+
+
+def two_proportion_p(k1: int, n1: int, k2: int, n2: int) -> float:
+    """Two-sided p-value of the pooled two-proportion z-test of k1/n1 against k2/n2."""
+    p = (k1 + k2) / (n1 + n2)
+    if p in (0.0, 1.0):
+        return 1.0
+    z = (k1 / n1 - k2 / n2) / math.sqrt(p * (1 - p) * (1 / n1 + 1 / n2))
+    return math.erfc(abs(z) / math.sqrt(2))
+
+
+def test_two_proportion_test_against_a_known_value():
+    # 17/24 vs 13/24: pooled p = 0.625, z = 1.1926, two-sided p = 0.2330
+    assert two_proportion_p(17, 24, 13, 24) == pytest.approx(0.23304, abs=1e-4)
+    assert two_proportion_p(24, 24, 0, 24) < 1e-9
+
+
+@SLOW
+@pytest.mark.parametrize("w_over_d", [3.0, 4.0, 5.0])
+def test_discharge_rate_of_cohesionless_droplets_matches(w_over_d):
+    """Discharge rate (droplets per unit time, 20 %-80 % of the exits) of N = 30 cohesionless
+    droplets, 16 trials per engine, same seeds. Tolerance 7 %: three standard errors of the ratio
+    at 16 trials (~2 % each) plus 1 % for the soft overlaps of the reference (~0.5 % of the
+    diameter in the flow), which a hard droplet cannot have."""
+    p = tiny(w_over_d=w_over_d, fill_fraction=0.5)
+    seeds = [trial_seed(31, int(w_over_d * 10), i) for i in range(16)]
+    rates = {}
+    for be in ("numpy", "pymunk-batched"):
+        out = run_trials(p, seeds, batch_size=8, backend=be)
+        r = np.array([discharge_rate(x.exit_times, p.droplets.n) for x in out])
+        rates[be] = r[np.isfinite(r)].mean()
+    assert rates["pymunk-batched"] / rates["numpy"] == pytest.approx(1.0, abs=0.07)
+
+
+@SLOW
+@pytest.mark.parametrize("w_over_d", [2.5, 3.0])
+def test_clog_probability_is_compatible_at_cohesive_points(w_over_d):
+    """P_c at phi_c = 2e-4, g_s = 0.03, N = 30, 24 trials per engine, same seeds: the pooled
+    two-proportion z-test must not reject equality at the 1 % level (two-sided p > 0.01)."""
+    p = tiny(w_over_d=w_over_d, phi_c=2e-4, fill_fraction=0.5, clog_speed=1e-8)
+    q = [2.5, 3.0].index(w_over_d)
+    seeds = [trial_seed(47, q, i) for i in range(24)]
+    k = {}
+    for be in ("numpy", "pymunk-batched"):
+        k[be] = sum(r.clogged for r in run_trials(p, seeds, batch_size=8, backend=be))
+    assert two_proportion_p(k["pymunk-batched"], 24, k["numpy"], 24) > 0.01, k
