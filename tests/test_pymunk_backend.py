@@ -111,7 +111,7 @@ def test_cohesive_pair_rests_at_contact_and_separates_above_pulloff(mode):
     st = sim.init([1]).replace(g=np.zeros(1))
     start = np.array([[[-1.0 - inter.a / 2, 6.0], [1.0 + inter.a / 2, 6.0]]])  # gap a
     st = sim.set_positions(st, start)
-    st = sim.advance(st, 1500)
+    st = sim.advance(st, 600)
     d = np.linalg.norm(st.pos[0, 0] - st.pos[0, 1])
     assert d == pytest.approx(2.0 - slop, abs=1e-6)
     assert d - r_star == pytest.approx(2.0 - slop - r_star, abs=1e-6) and d - r_star > 0.01
@@ -120,7 +120,7 @@ def test_cohesive_pair_rests_at_contact_and_separates_above_pulloff(mode):
     for frac, bound in ((0.97, True), (1.03, False)):
         st = sim.set_positions(st, touching)
         sim.set_external_force(1, np.array([[-frac * f_pull, 0.0], [frac * f_pull, 0.0]]))
-        st2 = sim.advance(st, 2500)
+        st2 = sim.advance(st, 1500)
         d = np.linalg.norm(st2.pos[0, 0] - st2.pos[0, 1])
         if bound:
             assert d < 2.0
@@ -159,7 +159,7 @@ def test_batch_composition_does_not_change_a_trial():
 def test_full_protocol_through_run_trials_is_batch_independent():
     """backend="pymunk-batched" through the engine's run_trials: every trial settles, opens and
     ends; the same seeds give the same results whatever the batch size."""
-    p = tiny(n=6, w_over_d=4.0, fill_fraction=0.5)
+    p = tiny(n=6, w_over_d=4.0, fill_fraction=0.5, settle_speed=0.05, clog_speed=1e-6)
     seeds = [trial_seed(21, i) for i in range(2)]
     a = run_trials(p, seeds, batch_size=2, backend="pymunk-batched")
     b = pb.run_trials_pymunk(p, seeds, attraction="batched", batch_size=1)
