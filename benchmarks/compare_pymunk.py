@@ -132,15 +132,17 @@ def run_rates(trials: int, openings=(3.0, 4.0, 5.0)) -> dict:
     return res
 
 
+# (seed key, scene): the seeds of a point are trial_seed(47, key, i)
 PC_POINTS = (
-    {"w_over_d": 2.5, "phi_c": 2e-4, "g_s": 0.03},
-    {"w_over_d": 3.0, "phi_c": 2e-4, "g_s": 0.03},
+    (0, {"w_over_d": 2.5, "phi_c": 2e-4, "g_s": 0.03}),
+    (0, {"w_over_d": 2.5, "phi_c": 1e-4, "g_s": 0.03}),
+    (1, {"w_over_d": 3.0, "phi_c": 2e-4, "g_s": 0.03}),
 )
 
 
 def run_pc(trials: int) -> dict:
     res = {}
-    for q, pt in enumerate(PC_POINTS):
+    for q, pt in PC_POINTS:
         p = scene(fill_fraction=0.5, clog_speed=1e-8, **pt)
         seeds = [trial_seed(47, q, i) for i in range(trials)]
         row = {}

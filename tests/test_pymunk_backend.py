@@ -285,13 +285,19 @@ def test_discharge_rate_of_cohesionless_droplets_matches(w_over_d):
 
 
 @SLOW
-@pytest.mark.parametrize("w_over_d", [2.5, 3.0])
-def test_clog_probability_is_compatible_at_cohesive_points(w_over_d):
-    """P_c at phi_c = 2e-4, g_s = 0.03, N = 30, 24 trials per engine, same seeds: the pooled
-    two-proportion z-test must not reject equality at the 1 % level (two-sided p > 0.01)."""
-    p = tiny(w_over_d=w_over_d, phi_c=2e-4, fill_fraction=0.5, clog_speed=1e-8)
-    q = [2.5, 3.0].index(w_over_d)
-    seeds = [trial_seed(47, q, i) for i in range(24)]
+@pytest.mark.parametrize(
+    ("w_over_d", "phi_c", "key"), [(2.5, 2e-4, 0), (2.5, 1e-4, 0), (3.0, 2e-4, 1)]
+)
+def test_clog_probability_is_compatible_at_cohesive_points(w_over_d, phi_c, key):
+    """P_c at g_s = 0.03, N = 30, 24 trials per engine, same seeds: the pooled two-proportion
+    z-test must not reject equality at the 1 % level (two-sided p > 0.01).
+
+    Expected disagreement (recorded: 17/24 vs 13/24, 13/24 vs 10/24, 2/24 vs 0/24): the hard
+    droplets clog more by ~0.1-0.15 in P_c, because a soft arch under the load of the pile is
+    compressed by several % of R and can slip where a rigid one holds; at 24 trials that is
+    about one binomial standard error, so the test is not expected to reject."""
+    p = tiny(w_over_d=w_over_d, phi_c=phi_c, fill_fraction=0.5, clog_speed=1e-8)
+    seeds = [trial_seed(47, key, i) for i in range(24)]
     k = {}
     for be in ("numpy", "pymunk-batched"):
         k[be] = sum(r.clogged for r in run_trials(p, seeds, batch_size=8, backend=be))
