@@ -170,6 +170,15 @@ def test_full_protocol_through_run_trials_is_batch_independent():
         assert np.all(np.diff(x.exit_times) >= 0) and np.all(x.exit_times >= 0)
 
 
+def test_callback_backend_runs_the_protocol():
+    """backend="pymunk" (sensor halos and callbacks) through make_simulator / run_trials."""
+    p = tiny(n=6, w_over_d=4.0, fill_fraction=0.5, settle_speed=0.05, clog_speed=1e-6)
+    (res,) = run_trials(p, [trial_seed(21, 0)], backend="pymunk")
+    assert res.status in ("empty", "clogged") and res.avalanche + res.left == 6
+    assert res.settle_steps > 0 and res.discharge_steps > 0
+    assert make_simulator(p, "pymunk").backend == "pymunk"
+
+
 def test_bad_input_is_rejected_before_work():
     p = tiny()
     with pytest.raises(ValueError, match="attraction"):
