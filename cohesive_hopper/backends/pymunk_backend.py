@@ -68,11 +68,12 @@ viscosity): pymunk stepping the scene with its default solver, for cost comparis
 What differs from the reference (by construction, to be kept in mind when comparing)
 -----------------------------------------------------------------------------------
 * Contacts are hard: droplets touch at r = R_i + R_j (up to the contact slop and the solver's
-  residual), where the reference's Durian springs (f0 = 10) let them overlap by ~F / f0 (about
-  0.3 % of R for a cohesive pair, a few % deep in a pile). A cohesive pair therefore rests at
-  r ~ 2R instead of the reference's equilibrium overlap r* < 2R, and the force that pulls it apart
-  is the depletion force at contact, F_dep(2R) (the reference's ``"pulloff"`` reading of F_c,
-  5-13 % below the ``"equilibrium"`` reading with the default a, kT).
+  residual), where the reference's Durian springs (f0 = 10) let them overlap by ~F / f0 (0.7 %
+  of R_i + R_j for a free cohesive pair at phi_c = 2e-4, 3-4 % in a loaded arch). A cohesive
+  pair therefore rests at r = 2R - slop instead of the reference's equilibrium overlap r* < 2R.
+  The force that pulls it apart is the depletion force at contact, F_dep(2R), for both models
+  (the reference's ``"pulloff"`` reading of F_c, 5-13 % below the ``"equilibrium"`` reading with
+  the default a, kT).
 * Wall repulsion is hard too (s >= R_i), in place of the reference's durian or linear wall law.
 * Time stepping is explicit Euler with one lagged Jacobi pass per step (the reference's RK4 with
   ``lagged`` does one pass per RK stage); ``numerics.integrator`` is not used, ``numerics.solver``
