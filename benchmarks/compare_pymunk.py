@@ -7,7 +7,10 @@ both; N = 30 droplets):
 1. ``packing``: packing fraction of the settled pile (cohesionless, g_s = 0.03) in an interior
    window, the soft pile also with its elastic compression removed;
 2. ``rate``: discharge rate (droplets per unit time) of cohesionless droplets at three openings;
-3. ``pc``: clog probability P_c at two cohesive parameter points, with a two-proportion z-test.
+3. ``pc``: clog probability P_c at three cohesive parameter points, with a two-proportion
+   z-test;
+4. ``stiff``: the reference with 4x stiffer springs at the first P_c point (the soft-contact
+   explanation of the P_c difference).
 
 Run: ``python benchmarks/compare_pymunk.py --trials 24 --json out.json`` (``--only rate`` to run
 one part). Results recorded in ``docs/README-pymunk.md``.
@@ -164,14 +167,33 @@ def run_pc(trials: int) -> dict:
     return res
 
 
+def run_stiff(trials: int, f0: float = 40.0) -> dict:
+    """The reference with stiffer springs at the first P_c point: if the P_c difference comes
+    from the soft contacts, stiffening them moves the reference toward the hard result."""
+    q, pt = PC_POINTS[0]
+    p = scene(fill_fraction=0.5, clog_speed=1e-8, f0=f0, **pt)
+    seeds = [trial_seed(47, q, i) for i in range(trials)]
+    t = time.perf_counter()
+    out = run_trials(p, seeds, batch_size=8, backend="numpy")
+    res = {
+        "f0": f0,
+        "clogged": int(sum(r.clogged for r in out)),
+        "trials": len(out),
+        "mean_s": float(np.mean([r.avalanche for r in out])),
+        "wall": time.perf_counter() - t,
+    }
+    print("stiff", pt, res, flush=True)
+    return res
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--trials", type=int, default=24)
-    ap.add_argument("--only", choices=("packing", "rate", "pc"), default=None)
+    ap.add_argument("--only", choices=("packing", "rate", "pc", "stiff"), default=None)
     ap.add_argument("--json", default="")
     args = ap.parse_args()
     out = {"meta": {"machine": platform.platform(), "trials": args.trials}}
-    parts = {"packing": run_packing, "rate": run_rates, "pc": run_pc}
+    parts = {"packing": run_packing, "rate": run_rates, "pc": run_pc, "stiff": run_stiff}
     for name, fn in parts.items():
         if args.only in (None, name):
             out[name] = fn(args.trials)
