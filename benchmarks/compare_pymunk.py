@@ -13,7 +13,7 @@ both; N = 30 droplets):
    explanation of the P_c difference).
 
 Run: ``python benchmarks/compare_pymunk.py --trials 24 --json out.json`` (``--only rate`` to run
-one part). Results recorded in ``docs/README-pymunk.md``.
+one part). Results recorded in ``docs/pymunk.md``.
 """
 
 from __future__ import annotations

@@ -31,7 +31,7 @@ from cohesive_hopper.backends import pymunk_backend as pb  # noqa: E402
 MODES = ("callback", "batched")
 SLOW = pytest.mark.skipif(
     not os.environ.get("COHESIVE_HOPPER_SLOW"),
-    reason="long statistics run: set COHESIVE_HOPPER_SLOW=1 (numbers in docs/README-pymunk.md)",
+    reason="long statistics run: set COHESIVE_HOPPER_SLOW=1 (numbers in docs/pymunk.md)",
 )
 
 
