@@ -41,8 +41,7 @@ class NumericalInstabilityError(RuntimeError):
         limit: the estimated linear stability limit of the packing [time] (NaN if unknown).
     """
 
-    def __init__(self, message: str, dt: float = float("nan"),
-                 limit: float = float("nan")) -> None:
+    def __init__(self, message: str, dt: float = float("nan"), limit: float = float("nan")) -> None:
         super().__init__(message)
         self.dt = dt
         self.limit = limit
@@ -122,8 +121,11 @@ class State:
     def select(self, idx: np.ndarray | Sequence[int]) -> State:
         """Sub-batch of the trials ``idx`` (their pair list is rebuilt on the next step)."""
         idx = np.asarray(idx)
-        kw = {f.name: getattr(self, f.name)[idx] for f in dataclasses.fields(self)
-              if f.name != "pairs" and getattr(self, f.name) is not None}
+        kw = {
+            f.name: getattr(self, f.name)[idx]
+            for f in dataclasses.fields(self)
+            if f.name != "pairs" and getattr(self, f.name) is not None
+        }
         return State(**kw, pairs=None)
 
     def replace(self, **kw: Any) -> State:
@@ -199,7 +201,11 @@ class Simulator:
         # a speed above this means the step blew up: in a sound step no droplet moves faster than
         # a full-overlap spring force over the drag
         self.v_runaway = 10.0 * inter.f0 / (inter.c * params.droplets.radius)
+        # nor does any droplet jump by half a radius in one step: that would let it tunnel through
+        # a neighbour or a wall (the step is far beyond its stability limit)
+        self.max_jump = 0.5 * params.droplets.radius * (1 - 3 * params.droplets.polydispersity)
         self.solve_iterations = 0
+        self._radii_cache: tuple | None = None
 
     # -- construction -----------------------------------------------------------------------
     def init(self, seeds: Sequence[int]) -> State:
@@ -233,8 +239,15 @@ class Simulator:
         )
 
     # -- physics ------------------------------------------------------------------------------
-    def forces(self, pos: np.ndarray, radius: np.ndarray, alive: np.ndarray, floor: np.ndarray,
-               g: np.ndarray, pairs: neighbors.PairList) -> tuple[np.ndarray, Coupling]:
+    def forces(
+        self,
+        pos: np.ndarray,
+        radius: np.ndarray,
+        alive: np.ndarray,
+        floor: np.ndarray,
+        g: np.ndarray,
+        pairs: neighbors.PairList,
+    ) -> tuple[np.ndarray, Coupling]:
         """Conservative forces and the viscous coupling at positions ``pos``.
 
         Returns:
@@ -246,37 +259,52 @@ class Simulator:
         flat = pos.reshape(m, 2)
         rflat = radius.reshape(m)
         i, j = pairs.i, pairs.j
-        d = flat[i] - flat[j]
-        r = np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2)
-        f, wv = forces.pair_kernel(r, rflat[i], rflat[j], inter, self.pressure)
+        ri, rj = self._pair_radii(pairs, radius)
+        dx = flat[i, 0] - flat[j, 0]
+        dy = flat[i, 1] - flat[j, 1]
+        r = np.sqrt(dx * dx + dy * dy)
+        f, wv = forces.pair_kernel(r, ri, rj, inter, self.pressure)
         scale = f / np.maximum(r, 1e-12)
-        fx = scale * d[:, 0]
-        fy = scale * d[:, 1]
+        fx = scale * dx
+        fy = scale * dy
         F = np.empty((m, 2))
         F[:, 0] = np.bincount(i, fx, minlength=m) - np.bincount(j, fx, minlength=m)
         F[:, 1] = np.bincount(i, fy, minlength=m) - np.bincount(j, fy, minlength=m)
         nb = (np.bincount(i, wv, minlength=m) + np.bincount(j, wv, minlength=m)).astype(float)
         # walls: one closest point per wall object; the floor only where the exit is closed
-        sep, dist = geometry.closest_points(pos, self.walls)  # [k,n,3,2], [k,n,3]
-        fw, wvw = forces.wall_kernel(dist, radius[..., None], inter, self.pressure)
-        on = alive[..., None] & np.stack(
-            [np.ones_like(floor), np.ones_like(floor), floor], axis=-1
-        )[:, None, :]
+        any_floor = bool(floor.any())
+        sep, dist = geometry.closest_points(flat, self.walls, floor=any_floor)  # [m,o,2], [m,o]
+        fw, wvw = forces.wall_kernel(dist, rflat[:, None], inter, self.pressure)
+        on = alive.reshape(m)[:, None]
+        if any_floor:
+            on = on & np.stack([np.ones(k, bool), np.ones(k, bool), floor], axis=1).repeat(n, 0)
         fw = np.where(on, fw, 0.0)
         wvw = np.where(on, wvw, 0.0)
-        fwv = np.sum((fw / np.maximum(dist, 1e-12))[..., None] * sep, axis=2)  # [k,n,2]
-        F += fwv.reshape(m, 2)
-        nb += wvw.sum(axis=2).reshape(m)
+        fs = fw / np.maximum(dist, 1e-12)
+        F[:, 0] += np.sum(fs * sep[..., 0], axis=1)
+        F[:, 1] += np.sum(fs * sep[..., 1], axis=1)
+        nb += wvw.sum(axis=1)
         F[:, 1] -= (g[:, None] * radius**3).reshape(m)
         af = alive.reshape(m)
         F[~af] = 0.0
         drag = inter.c * rflat**2
-        cp = Coupling(i=i, j=j, w=inter.b * wv, diag=drag + inter.b * nb * af, drag=drag, k=k,
-                      n=n)
+        cp = Coupling(i=i, j=j, w=inter.b * wv, diag=drag + inter.b * nb * af, drag=drag, k=k, n=n)
         return F, cp
 
-    def velocity(self, pos: np.ndarray, v_guess: np.ndarray, state: State,
-                 pairs: neighbors.PairList) -> np.ndarray:
+    def _pair_radii(
+        self, pairs: neighbors.PairList, radius: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Radii of the pair members [P], gathered once per pair list and radius array."""
+        cache = self._radii_cache
+        if cache is None or cache[0] is not pairs or cache[1] is not radius:
+            rflat = radius.reshape(-1)
+            cache = (pairs, radius, rflat[pairs.i], rflat[pairs.j])
+            self._radii_cache = cache
+        return cache[2], cache[3]
+
+    def velocity(
+        self, pos: np.ndarray, v_guess: np.ndarray, state: State, pairs: neighbors.PairList
+    ) -> np.ndarray:
         """Overdamped velocities [k, n, 2] at ``pos`` (warm start ``v_guess``)."""
         k, n, _ = pos.shape
         F, cp = self.forces(pos, state.radius, state.alive, state.floor, state.g, pairs)
@@ -287,8 +315,11 @@ class Simulator:
     # -- stepping -----------------------------------------------------------------------------
     def _pairs(self, state: State) -> neighbors.PairList:
         p = state.pairs
-        if (not isinstance(p, neighbors.PairList) or p.ref_pos.shape != state.pos.shape
-                or p.needs_rebuild(state.pos, state.alive)):
+        if (
+            not isinstance(p, neighbors.PairList)
+            or p.ref_pos.shape != state.pos.shape
+            or p.needs_rebuild(state.pos, state.alive)
+        ):
             p = neighbors.build(state.pos, state.alive, self.range, self.skin)
         return p
 
@@ -322,25 +353,37 @@ class Simulator:
         max_step = np.zeros(state.k)
         pairs = self._pairs(state)
         cur = dataclasses.replace(state, alive=alive)
-        field_fn: Callable[[np.ndarray, np.ndarray], np.ndarray] = (
-            lambda x, vg: self.velocity(x, vg, cur, pairs)
-        )
+
+        def field_fn(x: np.ndarray, vg: np.ndarray) -> np.ndarray:
+            # reads `cur` and `pairs` as they are when called (both change on removals/rebuilds)
+            return self.velocity(x, vg, cur, pairs)
+
         for _ in range(n_steps):
             if pairs.needs_rebuild(pos, alive):
                 pairs = neighbors.build(pos, alive, self.range, self.skin)
             new_pos, vel, h_used, hvec = self._step(pos, vel, hvec, field_fn, alive)
             new_pos = np.where(alive[..., None], new_pos, pos)
+            jumps = np.abs(new_pos - pos).reshape(state.k, -1).max(axis=1, initial=0.0)
+            if not (jumps <= self.max_jump).all():  # also catches NaN
+                bad = int(np.argmax(~(jumps <= self.max_jump)))
+                self._raise_unstable(
+                    f"a droplet of trial {bad} moved {jumps[bad]:.3g} R in one step",
+                    float(h_trial[bad]),
+                    state,
+                    bad,
+                )
             step_len = np.sqrt(np.sum((new_pos - pos) ** 2, axis=-1))
             path += step_len
-            max_step = np.maximum(max_step, step_len.max(axis=1, initial=0.0))
+            max_step = np.maximum(max_step, jumps)
             last_speed = step_len.max(axis=1, initial=0.0) / np.where(h_used > 0, h_used, np.inf)
             # discharge: first crossing of y = 0 with the exit open, time interpolated
             y0, y1 = pos[..., 1], new_pos[..., 1]
             cross = (~exited) & alive & (y1 < 0.0) & (~state.floor[:, None]) & run[:, None]
             if cross.any():
                 frac = np.where(cross, y0 / np.where(cross, y0 - y1, 1.0), 0.0)
-                exit_time = np.where(cross, t[:, None] + np.clip(frac, 0, 1) * h_used[:, None],
-                                     exit_time)
+                exit_time = np.where(
+                    cross, t[:, None] + np.clip(frac, 0, 1) * h_used[:, None], exit_time
+                )
                 exited = exited | cross
             gone = alive & (y1 < -L)
             pos = new_pos
@@ -353,9 +396,18 @@ class Simulator:
                 pairs = neighbors.build(pos, alive, self.range, self.skin)
         self._check_finite(pos, vel, float(h_trial.max(initial=h)))
         step_size = np.where(run, hvec, state.step_size if state.step_size is not None else h)
-        new = dataclasses.replace(state, pos=pos, vel=vel, alive=alive, exited=exited,
-                                  exit_time=exit_time, time=t, steps=steps, pairs=pairs,
-                                  step_size=step_size if self.tableau.adaptive else None)
+        new = dataclasses.replace(
+            state,
+            pos=pos,
+            vel=vel,
+            alive=alive,
+            exited=exited,
+            exit_time=exit_time,
+            time=t,
+            steps=steps,
+            pairs=pairs,
+            step_size=step_size if self.tableau.adaptive else None,
+        )
         return self._check_chatter(state, new, path, last_speed, max_step, n_steps, h_trial)
 
     def _phase_dt(self, state: State, h: float, dt: float | None) -> np.ndarray:
@@ -366,9 +418,14 @@ class Simulator:
             return np.full(state.k, h)
         return np.where(state.phase == SETTLING, sd * self.params.t0, h)
 
-    def _step(self, pos: np.ndarray, vel: np.ndarray, hvec: np.ndarray,
-              field_fn: Callable[[np.ndarray, np.ndarray], np.ndarray],
-              alive: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def _step(
+        self,
+        pos: np.ndarray,
+        vel: np.ndarray,
+        hvec: np.ndarray,
+        field_fn: Callable[[np.ndarray, np.ndarray], np.ndarray],
+        alive: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """One step of every trial: (new positions, last velocities, step taken [k], next [k]).
 
         Fixed-step methods take ``hvec``; an adaptive one takes it only where its error estimate
@@ -378,12 +435,21 @@ class Simulator:
             new_pos, v = integrators.rk_step(pos, vel, hvec, field_fn, self.tableau)
             return new_pos, v, hvec, hvec
         atol = self.params.numerics.rtol * self.params.droplets.radius
-        new_pos, v, ok, h_next = integrators.embedded_step(pos, vel, hvec, field_fn,
-                                                           self.tableau, alive, atol)
+        new_pos, v, ok, h_next = integrators.embedded_step(
+            pos, vel, hvec, field_fn, self.tableau, alive, atol
+        )
         return new_pos, v, np.where(ok, hvec, 0.0), np.where(hvec > 0, h_next, 0.0)
 
-    def _check_chatter(self, old: State, new: State, path: np.ndarray, last_speed: np.ndarray,
-                       max_step: np.ndarray, n_steps: int, h_trial: np.ndarray) -> State:
+    def _check_chatter(
+        self,
+        old: State,
+        new: State,
+        path: np.ndarray,
+        last_speed: np.ndarray,
+        max_step: np.ndarray,
+        n_steps: int,
+        h_trial: np.ndarray,
+    ) -> State:
         """Raise :class:`NumericalInstabilityError` if a trial chatters instead of relaxing.
 
         Returns ``new`` with its chatter counters updated.
@@ -410,21 +476,18 @@ class Simulator:
         their error control shrinks the step instead.
 
         Far above the limit a step can fling droplets apart (through the walls, into free
-        fall) without any non-finite value: any droplet moving more than one radius in a
-        single step (which skips contacts) is an instability too, whatever the method.
+        fall) without any non-finite value: a droplet moving more than ``max_jump`` in one step
+        (largest coordinate change ``max_step`` [k]) is an instability too, whatever the method
+        (the reference checks it after every step; a backend may report it here).
         """
-        jump = max_step > self.params.droplets.radius
+        jump = ~(max_step <= self.max_jump)
         if jump.any():
             t = int(np.flatnonzero(jump)[0])
-            h = float(h_trial[t])
-            limit = self._estimate_limit(old, t)
-            t0 = self.params.t0
-            raise NumericalInstabilityError(
-                f"numerical instability: a droplet of trial {t} moved {max_step[t]:.3g} R in "
-                f"one step at dt = {h:.4g} ({h / t0:.3g} t0, integrator {self.tableau.name}, "
-                f"solver {self.params.numerics.solver}); estimated linear stability limit of "
-                f"this packing dt = {limit:.4g} ({limit / t0:.3g} t0); reduce numerics.dt",
-                dt=h, limit=limit,
+            self._raise_unstable(
+                f"a droplet of trial {t} moved {max_step[t]:.3g} R in one step",
+                float(h_trial[t]),
+                old,
+                t,
             )
         if n_steps < CHATTER_MIN_STEPS or self.tableau.adaptive:
             return new
@@ -458,7 +521,8 @@ class Simulator:
             f"({h / t0:.3g} t0, integrator {self.tableau.name}, solver "
             f"{self.params.numerics.solver}); estimated linear stability limit of this packing "
             f"dt = {limit:.4g} ({limit / t0:.3g} t0); reduce numerics.dt",
-            dt=h, limit=limit,
+            dt=h,
+            limit=limit,
         )
 
     def _estimate_limit(self, state: State, t: int) -> float:
@@ -473,13 +537,26 @@ class Simulator:
     def _check_finite(self, pos: np.ndarray, vel: np.ndarray, h: float) -> None:
         vmax = float(np.max(np.abs(vel), initial=0.0))
         if not (np.isfinite(pos).all() and np.isfinite(vmax)) or vmax > self.v_runaway:
-            raise NumericalInstabilityError(
-                f"numerical instability: velocities reached {vmax:.3g} (limit "
-                f"{self.v_runaway:.3g}) at dt = {h:.4g} ({h / self.params.t0:.3g} t0, "
-                f"integrator {self.tableau.name}, solver {self.params.numerics.solver}); "
-                f"reduce numerics.dt",
-                dt=h,
-            )
+            self._raise_unstable(f"velocities reached {vmax:.3g} (limit {self.v_runaway:.3g})", h)
+
+    def _raise_unstable(self, what: str, h: float, state: State | None = None, t: int = 0) -> None:
+        """Raise :class:`NumericalInstabilityError` naming dt and, when the state before the
+        failure is given, the estimated stability limit of trial t's packing."""
+        limit = self._estimate_limit(state, t) if state is not None else float("nan")
+        t0 = self.params.t0
+        est = (
+            f"; estimated linear stability limit of this packing dt = {limit:.4g} "
+            f"({limit / t0:.3g} t0)"
+            if state is not None
+            else ""
+        )
+        raise NumericalInstabilityError(
+            f"numerical instability: {what} at dt = {h:.4g} ({h / t0:.3g} t0, "
+            f"integrator {self.tableau.name}, solver {self.params.numerics.solver}){est}; "
+            f"reduce numerics.dt",
+            dt=h,
+            limit=limit,
+        )
 
     # -- protocol decisions ------------------------------------------------------------------
     def max_speed_in_hopper(self, state: State) -> np.ndarray:
@@ -517,8 +594,9 @@ class Simulator:
         done = empty | clog | timeout
         if not done.any():
             return state
-        return dataclasses.replace(state, status=status,
-                                   phase=np.where(done, DONE, state.phase).astype(np.int8))
+        return dataclasses.replace(
+            state, status=status, phase=np.where(done, DONE, state.phase).astype(np.int8)
+        )
 
     def result(self, state: State, t: int, wall_time: float = 0.0) -> TrialResult:
         """The :class:`TrialResult` of trial ``t`` of a finished batch."""
@@ -541,7 +619,7 @@ class Simulator:
         )
 
 
-BACKENDS = ("numpy", "numba")
+BACKENDS = ("numpy", "numba", "pymunk", "pymunk-batched")
 
 
 def make_simulator(params: Params, backend: str = "numpy") -> Simulator:
@@ -550,6 +628,8 @@ def make_simulator(params: Params, backend: str = "numpy") -> Simulator:
     ``"numpy"``: the reference. ``"numba"``: the compiled twin
     (:class:`cohesive_hopper.backends.numba_backend.NumbaSimulator`, same outputs); it needs the
     ``fast`` extra and raises ImportError with the install hint when numba is missing.
+    ``"pymunk"``, ``"pymunk-batched"``: the hard-contact cross-check
+    (:class:`cohesive_hopper.backends.pymunk_backend.PymunkSimulator`, the ``pymunk`` extra).
     """
     if backend == "numpy":
         return Simulator(params)
@@ -562,11 +642,21 @@ def make_simulator(params: Params, backend: str = "numpy") -> Simulator:
                 "pip install cohesive-hopper[fast]"
             ) from exc
         return NumbaSimulator(params)
+    if backend in ("pymunk", "pymunk-batched"):
+        # the hard-contact cross-check: depletion through collision callbacks, or batched
+        from .backends.pymunk_backend import PymunkSimulator
+
+        attraction = "batched" if backend == "pymunk-batched" else "callback"
+        return PymunkSimulator(params, attraction=attraction)  # type: ignore[return-value]
     raise ValueError(f"backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
 
 
-def run_batch(params: Params, seeds: Sequence[int], backend: str = "numpy",
-              progress: Callable[[TrialResult], None] | None = None) -> list[TrialResult]:
+def run_batch(
+    params: Params,
+    seeds: Sequence[int],
+    backend: str = "numpy",
+    progress: Callable[[TrialResult], None] | None = None,
+) -> list[TrialResult]:
     """Run the whole protocol for the trials ``seeds`` in one batch.
 
     Trials leave the batch as they finish (so finished trials cost nothing);
@@ -595,9 +685,13 @@ def run_batch(params: Params, seeds: Sequence[int], backend: str = "numpy",
     return [r for r in out if r is not None]
 
 
-def run_trials(params: Params, seeds: Sequence[int], batch_size: int = 8,
-               backend: str = "numpy",
-               progress: Callable[[TrialResult], None] | None = None) -> list[TrialResult]:
+def run_trials(
+    params: Params,
+    seeds: Sequence[int],
+    batch_size: int = 8,
+    backend: str = "numpy",
+    progress: Callable[[TrialResult], None] | None = None,
+) -> list[TrialResult]:
     """Run trials with the given seeds, ``batch_size`` at a time; same results for any batch size.
 
     Args:
@@ -612,7 +706,7 @@ def run_trials(params: Params, seeds: Sequence[int], batch_size: int = 8,
     seeds = list(seeds)
     out: list[TrialResult] = []
     for s in range(0, len(seeds), batch_size):
-        out.extend(run_batch(params, seeds[s:s + batch_size], backend, progress))
+        out.extend(run_batch(params, seeds[s : s + batch_size], backend, progress))
     return out
 
 
@@ -624,4 +718,3 @@ def trial_seed(root: int, *key: int) -> int:
     """
     ss = np.random.SeedSequence(int(root), spawn_key=tuple(int(x) for x in key))
     return int(ss.generate_state(1, np.uint64)[0] >> np.uint64(1))
-

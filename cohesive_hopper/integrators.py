@@ -127,8 +127,9 @@ def get(name: str) -> Tableau:
 Field = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
-def rk_step(x: np.ndarray, v_guess: np.ndarray, dt: np.ndarray, field: Field,
-            tab: Tableau) -> tuple[np.ndarray, np.ndarray]:
+def rk_step(
+    x: np.ndarray, v_guess: np.ndarray, dt: np.ndarray, field: Field, tab: Tableau
+) -> tuple[np.ndarray, np.ndarray]:
     """One explicit RK step.
 
     Args:
@@ -157,9 +158,15 @@ def rk_step(x: np.ndarray, v_guess: np.ndarray, dt: np.ndarray, field: Field,
     return x + h * incr, v
 
 
-def embedded_step(x: np.ndarray, v_guess: np.ndarray, dt: np.ndarray, field: Field, tab: Tableau,
-                  alive: np.ndarray, atol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                          np.ndarray]:
+def embedded_step(
+    x: np.ndarray,
+    v_guess: np.ndarray,
+    dt: np.ndarray,
+    field: Field,
+    tab: Tableau,
+    alive: np.ndarray,
+    atol: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """One attempted step of an embedded pair with its error control.
 
     The error of the step is err = max over living droplets and both coordinates of
@@ -204,8 +211,11 @@ def embedded_step(x: np.ndarray, v_guess: np.ndarray, dt: np.ndarray, field: Fie
     finite = np.isfinite(err)
     accepted = finite & (err <= 1.0) & (dt > 0)
     safe = np.where(finite & (err > 0), err, 1.0)
-    fac = np.where(err > 0, np.clip(SAFETY * safe ** (-1.0 / (tab.error_order + 1)), MIN_FACTOR,
-                                    MAX_FACTOR), MAX_FACTOR)
+    fac = np.where(
+        err > 0,
+        np.clip(SAFETY * safe ** (-1.0 / (tab.error_order + 1)), MIN_FACTOR, MAX_FACTOR),
+        MAX_FACTOR,
+    )
     fac = np.where(finite, fac, MIN_FACTOR)
     x_new = np.where(accepted[:, None, None], x_new, x)
     # a rejected attempt keeps the previous warm start (its velocities may be wild or non-finite)

@@ -486,7 +486,7 @@ def _advance_trial(
     h = h0 if run else 0.0
     iters = 0
     last_speed = 0.0
-    max_step = 0.0
+    jump = 0.0
     for q in range(n):
         v[q, 0] = vel[q, 0]
         v[q, 1] = vel[q, 1]
@@ -494,7 +494,7 @@ def _advance_trial(
         if npairs < 0 or _needs_rebuild(x, alive, ref, skin):
             npairs = _build_pairs(x, alive, cutoff, pi, pj)
             if npairs < 0:
-                return _OVERFLOW, npairs, tk, steps, h, iters, last_speed, max_step
+                return _OVERFLOW, npairs, tk, steps, h, iters, last_speed, jump
             for q in range(n):
                 ref[q, 0] = x[q, 0]
                 ref[q, 1] = x[q, 1]
@@ -610,6 +610,10 @@ def _advance_trial(
             path[q] += dl
             if dl > big:
                 big = dl
+            # the jump check of the reference: largest coordinate change (NaN counts as a jump)
+            cm = max(abs(ddx), abs(ddy))
+            if not cm <= jump:
+                jump = cm if math.isfinite(cm) else math.inf
             y0 = x[q, 1]
             y1 = xn[q, 1]
             if (not exited[q]) and y1 < 0.0 and (not floor) and run:
@@ -625,8 +629,6 @@ def _advance_trial(
             vel[q, 0] = v[q, 0]
             vel[q, 1] = v[q, 1]
         last_speed = big / h_used if h_used > 0 else 0.0
-        if big > max_step:
-            max_step = big
         tk = tk + h_used
         if run:
             steps += 1
@@ -642,11 +644,11 @@ def _advance_trial(
     if npairs < 0:
         npairs = _build_pairs(x, alive, cutoff, pi, pj)
         if npairs < 0:
-            return _OVERFLOW, npairs, tk, steps, h, iters, last_speed, max_step
+            return _OVERFLOW, npairs, tk, steps, h, iters, last_speed, jump
         for q in range(n):
             ref[q, 0] = x[q, 0]
             ref[q, 1] = x[q, 1]
-    return _OK, npairs, tk, steps, h, iters, last_speed, max_step
+    return _OK, npairs, tk, steps, h, iters, last_speed, jump
 
 
 # ---------------------------------------------------------------------------------------------
