@@ -6,7 +6,7 @@ dt = 0.1 t0, the original code's lagged viscous solve, clog at max speed < 1e-12
 g_s = 0.01). The scene (w/d, phi_c, g_s) is passed as overrides.
 
 ``fast``: the same model with the cheapest numerics found indistinguishable from ``paper`` in
-clog probability and mean avalanche size (evidence and commands in ``docs/README-fast.md``):
+clog probability and mean avalanche size (evidence and commands in ``docs/speed.md``):
 explicit Euler at dt = 2.5 t0 with 3 warm-started Jacobi sweeps per evaluation (about 55-60 %
 of the linear stability limit of settled packings, 4.3 - 4.6 t0 for euler + jacobi at
 N = 16 - 190), settling at 3 t0, and a clog declared once every droplet in the hopper moves
