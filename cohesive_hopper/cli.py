@@ -57,9 +57,11 @@ def cmd_trial(args: argparse.Namespace) -> int:
         raise ValueError(f"--trials must be >= 1, got {args.trials}")
     seeds = [trial_seed(args.seed, i) for i in range(args.trials)]
     d = delta_over_d(params.interactions, params.gravity.g_s)
-    print(f"# preset {args.preset}: N={params.droplets.n} w/d={params.hopper.w_over_d} "
-          f"phi_c={params.interactions.phi_c} g_s={params.gravity.g_s} delta/d={d:.3f} "
-          f"w/delta={params.hopper.w_over_d / d:.3f}")
+    print(
+        f"# preset {args.preset}: N={params.droplets.n} w/d={params.hopper.w_over_d} "
+        f"phi_c={params.interactions.phi_c} g_s={params.gravity.g_s} delta/d={d:.3f} "
+        f"w/delta={params.hopper.w_over_d / d:.3f}"
+    )
     print(f"{'trial':>5} {'clogged':>7} {'s':>4} {'left':>4} {'sim_time':>10} {'wall_s':>8}")
     cb = _progress(args.trials)
     results = []
@@ -68,14 +70,115 @@ def cmd_trial(args: argparse.Namespace) -> int:
             run_trials(params, seeds, batch_size=args.batch, backend=args.backend, progress=cb)
         ):
             results.append(res)
-            print(f"{i:>5} {str(res.clogged):>7} {res.avalanche:>4} {res.left:>4} "
-                  f"{res.settle_time + res.discharge_time:>10.1f} {res.wall_time:>8.2f}")
+            print(
+                f"{i:>5} {str(res.clogged):>7} {res.avalanche:>4} {res.left:>4} "
+                f"{res.settle_time + res.discharge_time:>10.1f} {res.wall_time:>8.2f}"
+            )
     finally:
         cb.close()
     if args.json:
         with open(args.json, "w") as fh:
             json.dump({"params": params.to_dict(), "trials": [r.to_dict() for r in results]}, fh)
     return 0
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from .reproduce import reproduce
+
+    targets = ("fig2", "fig3", "supp") if args.target == "all" else (args.target,)
+    command = "cohesive-hopper " + " ".join(args.raw_argv)
+    for t in targets:
+        out = reproduce(
+            t,
+            args.out,
+            trials=args.trials,
+            quick=args.quick,
+            backend=args.backend,
+            preset=args.preset,
+            scheduler=args.scheduler,
+            root_seed=args.seed,
+            batch_size=args.batch,
+            max_workers=args.workers,
+            progress=not args.no_progress,
+            command=command,
+        )
+        s = out.summary
+        print(
+            f"{t}: {s.points} points, ran {s.ran} trials ({s.skipped} stored), "
+            f"{s.wall_time:.0f} s; report {out.report}"
+        )
+    return 0
+
+
+def _parse_value(text: str) -> object:
+    """A grid value: int, float, true/false, or the text itself."""
+    low = text.lower()
+    if low in ("true", "false"):
+        return low == "true"
+    for conv in (int, float):
+        try:
+            return conv(text)
+        except ValueError:
+            pass
+    return text
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from .sweep import run_sweep
+
+    grid: dict[str, list[object]] = {}
+    for item in args.grid:
+        name, sep, vals = item.partition("=")
+        if not sep or not name:
+            raise ValueError(f"--grid items must look like NAME=V1,V2,...; got {item!r}")
+        grid[name] = [_parse_value(v) for v in vals.split(",") if v != ""]
+    base = presets.get(args.preset)
+    if args.set:
+        base = base.updated(
+            {k: _parse_value(v) for k, v in (kv.partition("=")[::2] for kv in args.set)}
+        )
+    s = run_sweep(
+        base,
+        grid,
+        args.trials,
+        args.store,
+        root_seed=args.seed,
+        scheduler=args.scheduler,
+        batch_size=args.batch,
+        backend=args.backend,
+        max_workers=args.workers,
+        progress=not args.no_progress,
+    )
+    print(
+        f"{s.points} points x {args.trials} trials: ran {s.ran} ({s.clogged} clogged), "
+        f"{s.skipped} already stored, {s.wall_time:.1f} s; store {s.store}"
+    )
+    return 0
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    from .store import ResultStore
+
+    with ResultStore(args.store) as db:
+        n = db.export_csv(args.csv)
+    print(f"wrote {n} trials to {args.csv}")
+    return 0
+
+
+def _executor_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--backend", default="numpy", help="engine backend (default numpy)")
+    p.add_argument("--preset", default="paper", help="parameter preset (default: paper)")
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        help="address of a Dask scheduler (default: local process pool)",
+    )
+    p.add_argument(
+        "--workers", type=int, default=None, help="processes of the local pool (default: all cores)"
+    )
+    p.add_argument("--batch", type=int, default=8, help="trials per task (default 8)")
+    p.add_argument("--seed", type=int, default=0, help="root seed (default 0)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -96,11 +199,50 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--backend", default="numpy")
     t.add_argument("--json", default=None, help="write the results to this JSON file")
     t.set_defaults(func=cmd_trial)
+
+    r = sub.add_parser("reproduce", help="run, fit and report one of the paper's figures")
+    r.add_argument("target", choices=("fig2", "fig3", "supp", "all"))
+    r.add_argument(
+        "--trials",
+        type=int,
+        default=None,
+        help="trials per point (default 100 as in the paper; 8 with --quick)",
+    )
+    r.add_argument(
+        "--quick",
+        action="store_true",
+        help="reduced scene (N=16, dt=2 t0, fewer points and trials) finishing in minutes",
+    )
+    r.add_argument("--out", default="reproduction", help="output folder (default reproduction)")
+    _executor_args(r)
+    r.set_defaults(func=cmd_reproduce)
+
+    s = sub.add_parser("sweep", help="run a parameter grid into a result store")
+    s.add_argument(
+        "--grid",
+        action="append",
+        required=True,
+        help="NAME=V1,V2,... (repeatable; names as in Params.updated)",
+    )
+    s.add_argument(
+        "--set", action="append", default=[], help="NAME=VALUE fixed for every point (repeatable)"
+    )
+    s.add_argument("--trials", type=int, required=True, help="trials per point")
+    s.add_argument("--store", required=True, help="SQLite result file")
+    _executor_args(s)
+    s.set_defaults(func=cmd_sweep)
+
+    e = sub.add_parser("export", help="export a result store to CSV")
+    e.add_argument("store", help="SQLite result file")
+    e.add_argument("csv", help="CSV file to write")
+    e.set_defaults(func=cmd_export)
     return ap
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    raw = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser().parse_args(raw)
+    args.raw_argv = raw
     try:
         return args.func(args)
     except ValueError as e:

@@ -99,13 +99,25 @@ class SweepSummary:
     wall_time: float
 
 
-def expand_grid(base: Params, grid: Mapping[str, Sequence[Any]]) -> list[Point]:
-    """All points of ``grid`` (product in the order of its names), validated.
+Grid = Mapping[str, Sequence[Any]] | Sequence[Mapping[str, Any]]
+
+
+def expand_grid(base: Params, grid: Grid) -> list[Point]:
+    """All points of ``grid``, validated.
+
+    Args:
+        base: parameters every point starts from.
+        grid: a dict of parameter name -> list of values (the points are the product, in the
+            order of the names), or an explicit list of points (dicts of name -> value).
 
     Raises:
         ValueError: empty grid, a name with no values, an unknown name or an invalid value
             (the message names it).
     """
+    if isinstance(grid, Sequence) and not isinstance(grid, (str, bytes)):
+        if len(grid) == 0:
+            raise ValueError("grid must hold at least one point")
+        return _points(base, [dict(v) for v in grid])
     if not isinstance(grid, Mapping) or len(grid) == 0:
         raise ValueError("grid must be a non-empty dict of parameter name -> list of values")
     names = list(grid)
@@ -118,10 +130,15 @@ def expand_grid(base: Params, grid: Mapping[str, Sequence[Any]]) -> list[Point]:
         if not vals:
             raise ValueError(f"grid[{name!r}] is empty: give at least one value")
         lists.append(vals)
+    return _points(base, [dict(zip(names, c, strict=True)) for c in itertools.product(*lists)])
+
+
+def _points(base: Params, combos: list[dict[str, Any]]) -> list[Point]:
     points: list[Point] = []
     seen: set[str] = set()
-    for combo in itertools.product(*lists):
-        values = dict(zip(names, combo, strict=True))
+    for values in combos:
+        if not values:
+            raise ValueError("a grid point must set at least one parameter")
         try:
             params = base.updated(values)
         except (TypeError, ValueError) as e:
@@ -214,7 +231,7 @@ class _Progress:
 
 def run_sweep(
     base: Params,
-    grid: Mapping[str, Sequence[Any]],
+    grid: Grid,
     trials: int,
     store: str | os.PathLike[str],
     root_seed: int = 0,
@@ -230,7 +247,8 @@ def run_sweep(
     Args:
         base: parameters every point starts from (e.g. :func:`presets.paper`).
         grid: parameter name -> values; names as in :meth:`Params.updated` (``"g_s"``,
-            ``"interactions.phi_c"``...). The points are the product of the lists.
+            ``"interactions.phi_c"``...). The points are the product of the lists. Or an
+            explicit list of points, each a dict of name -> value.
         trials: trials per point (>= 1).
         store: SQLite result file (:class:`~.store.ResultStore`); its folder must be writable.
         root_seed: the root of every trial's seed (:func:`sweep_seed`); one store, one root.

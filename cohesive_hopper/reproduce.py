@@ -1,0 +1,654 @@
+"""Reproduce the paper's simulation figures: sweep, fit, compare, report.
+
+Targets (Hoggarth et al., simulation section and supplement):
+
+* ``fig2``: P_c against g_s at w/d = 3 for phi_c = 7.5e-5, 1e-4, 1.5e-4, 2e-4 at the g_s values
+  of Supplemental Table 2 (right); Eq. 1 fits give g0 and b per phi_c (against Supplemental
+  Table 1, right); g0 against phi_c as a line through the origin (g0 w^2 proportional to the
+  cohesion).
+* ``fig3``: P_c and <s> against w/delta at g_s = 0.01, w from 1.75 d to 6 d, the four phi_c;
+  the master curve Eq. 6 (N = 190) fitted for C from P_c (paper: C = 0.690 +- 0.004) and Eq. 5
+  (alpha = 2) from <s>.
+* ``supp``: the same points against w/d (Supplemental Figure), with Eq. 5 fitted per phi_c.
+
+Each target writes into ``out``: the shared result store ``results.sqlite`` (re-running resumes),
+``<target>_points.csv`` (one line per point: counts, P_c with Poisson and Wilson errors, <s> with
+its standard error, delta and w/delta), ``<target>_fits.csv``, ``<target>.png`` (needs the
+``plot`` extra) and ``<target>_report.md``, which sets every fitted number beside the paper's.
+
+``quick=True`` runs a *reduced scene* so the whole pipeline finishes in minutes: N = 16
+droplets, RK4 at dt = 2 t0 with 3 Jacobi sweeps, a denser start (fill fraction 0.5), the exit
+opened at max speed < 0.1 g_s, a clog at max speed < 1e-5 g_s, fewer points and 8 trials per
+point, and g_s and phi_c both multiplied by :data:`QUICK_SCALE` (which keeps delta, hence
+w/delta, nearly the paper's while the flow runs 3x faster). Its numbers test
+the machinery, not the paper; its report says so.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import data, presets
+from .analysis import (
+    FitError,
+    FitResult,
+    fit_line_origin,
+    fit_master_pc,
+    fit_master_s,
+    fit_sigmoid,
+    master_s,
+    mean_sem,
+    poisson_error,
+    simulation_delta_over_d,
+    wilson_interval,
+    z_score,
+)
+from .params import Params
+from .store import ResultStore
+from .sweep import SweepSummary, expand_grid, run_sweep
+
+TARGETS = ("fig2", "fig3", "supp")
+PHI_C = (7.5e-5, 1e-4, 1.5e-4, 2e-4)
+#: opening widths of fig3 / supp (w/d), 1.75 to 6 as in the paper (which ran 51 points)
+W_OVER_D = (1.75, 2.0, 2.25, 2.5, 2.75, 3.0, 3.5, 4.0, 4.5, 5.0, 5.5, 6.0)
+#: the reduced scene of ``quick`` (see module doc)
+QUICK_SCENE: dict[str, Any] = {
+    "n": 16,
+    "numerics.dt": 2.0,
+    "solver": "jacobi",
+    "sweeps": 3,
+    "settle_speed": 0.1,
+    "fill_fraction": 0.5,
+    "clog_speed": 1e-5,
+    "max_time": 5000.0,
+    "g_max": 0.2,
+}
+QUICK_SCALE = 3.0
+QUICK_TRIALS = 8
+QUICK_PHI_C = (1e-4, 2e-4)
+QUICK_W_OVER_D = (2.0, 3.0, 4.0)
+PAPER_C_SIM = (0.690, 0.004)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What a target runs: base parameters, explicit points, trials, and notes for the report."""
+
+    target: str
+    base: Params
+    points: list[dict[str, Any]]
+    trials: int
+    quick: bool
+    scale: float
+    notes: list[str] = field(default_factory=list)
+
+
+def plan(
+    target: str, trials: int | None = None, quick: bool = False, preset: str = "paper"
+) -> Plan:
+    """The points of ``target`` (see module doc); ``trials`` defaults to 100 (8 if quick)."""
+    if target not in TARGETS:
+        raise ValueError(f"target must be one of {', '.join(TARGETS)}; got {target!r}")
+    if trials is None:
+        trials = QUICK_TRIALS if quick else 100
+    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
+        raise ValueError(f"trials must be an integer >= 1, got {trials!r}")
+    base = presets.get(preset)
+    notes: list[str] = []
+    scale = 1.0
+    if quick:
+        base = base.updated(QUICK_SCENE)
+        scale = QUICK_SCALE
+        notes.append(
+            "QUICK MODE: reduced scene, not the paper's: "
+            + ", ".join(f"{k} = {v}" for k, v in QUICK_SCENE.items())
+            + f"; g_s and phi_c multiplied by {QUICK_SCALE:g} (delta nearly unchanged); "
+            f"fewer points; {trials} trials per point. Differences from the paper are expected "
+            f"and say nothing about the model."
+        )
+    points: list[dict[str, Any]] = []
+    if target == "fig2":
+        t2 = data.load("table2_simulation")
+        t1 = data.load("table1_simulation")
+        for phi in PHI_C:
+            gs = t2["g_s"][np.isclose(t2["phi_c"], phi)]
+            if quick:  # the three table values closest to the paper's g0
+                g0 = float(t1["g0"][np.isclose(t1["phi_c"], phi)][0])
+                gs = gs[np.argsort(np.abs(gs - g0), kind="stable")[:3]]
+            for g in sorted(float(x) for x in gs):
+                points.append({"w_over_d": 3.0, "phi_c": phi * scale, "g_s": g * scale})
+    else:
+        phis = QUICK_PHI_C if quick else PHI_C
+        ws = QUICK_W_OVER_D if quick else W_OVER_D
+        for phi in phis:
+            for w in ws:
+                points.append({"w_over_d": w, "phi_c": phi * scale, "g_s": 0.01 * scale})
+    return Plan(
+        target=target,
+        base=base,
+        points=points,
+        trials=trials,
+        quick=quick,
+        scale=scale,
+        notes=notes,
+    )
+
+
+# -- collecting -------------------------------------------------------------------------------
+def collect(store: ResultStore, pl: Plan, backend: str) -> list[dict[str, Any]]:
+    """One row per point of ``pl`` from the stored trials with index < ``pl.trials``.
+
+    Columns: the point's w_over_d, phi_c, g_s, phi_c_paper and g_s_paper (unscaled), delta/d and
+    w/delta (equilibrium reading), trials, clogs, timeouts, P_c (of the trials that ended:
+    clogs / (trials - timeouts)), its Poisson error and Wilson 68 % interval, and the mean
+    avalanche size <s> (s = N for a hopper that emptied) with its standard error.
+    """
+    rows = []
+    for pt in expand_grid(pl.base, pl.points):
+        res = [t.result for t in store.trials(pt.key, backend) if t.trial < pl.trials]
+        p = pt.params
+        d_over_d = simulation_delta_over_d(p)
+        ended = [r for r in res if r.status != "timeout"]
+        k, n = sum(r.clogged for r in ended), len(ended)
+        row: dict[str, Any] = {
+            "w_over_d": p.hopper.w_over_d,
+            "phi_c": p.interactions.phi_c,
+            "g_s": p.gravity.g_s,
+            "phi_c_paper": p.interactions.phi_c / pl.scale,
+            "g_s_paper": p.gravity.g_s / pl.scale,
+            "N": p.droplets.n,
+            "delta_over_d": d_over_d,
+            "w_over_delta": p.hopper.w_over_d / d_over_d,
+            "trials": len(res),
+            "timeouts": len(res) - n,
+            "clogs": k,
+        }
+        if n:
+            lo, hi = wilson_interval(k, n)
+            ms = mean_sem(np.array([r.avalanche for r in ended], float))
+            row.update(
+                P_c=k / n,
+                P_c_err=float(poisson_error(k, n)),
+                P_c_lo=float(lo),
+                P_c_hi=float(hi),
+                s_mean=ms.mean,
+                s_sem=ms.sem,
+            )
+        else:
+            row.update(
+                P_c=math.nan,
+                P_c_err=math.nan,
+                P_c_lo=math.nan,
+                P_c_hi=math.nan,
+                s_mean=math.nan,
+                s_sem=math.nan,
+            )
+        rows.append(row)
+    return rows
+
+
+def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
+    if not rows:
+        return
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
+
+
+def _fmt(v: float, e: float | None = None) -> str:
+    if v is None or not np.isfinite(v):
+        return "n/a"
+    if e is None or not np.isfinite(e):
+        return f"{v:.4g}"
+    return f"{v:.4g} +- {e:.2g}"
+
+
+def _cmp_row(
+    name: str, fit: tuple[float, float] | None, ref: tuple[float, float] | None, note: str = ""
+) -> str:
+    ours = _fmt(*fit) if fit else "no fit"
+    paper = _fmt(*ref) if ref else "n/a"
+    if fit and ref and np.isfinite(fit[1]):
+        z = z_score(fit[0], fit[1], ref[0], ref[1])
+        zs = f"{z:+.1f}"
+    else:
+        zs = "n/a"
+    return f"| {name} | {ours} | {paper} | {zs} | {note} |"
+
+
+_TABLE_HEAD = [
+    "| quantity | this run | paper | difference (std. errors) | note |",
+    "|---|---|---|---|---|",
+]
+
+
+# -- analyses ---------------------------------------------------------------------------------
+def analyse_fig2(rows: list[dict[str, Any]], pl: Plan) -> tuple[list[dict], list[str], dict]:
+    """Eq. 1 per phi_c and g0 = k phi_c; returns (fit rows, report lines, plot data)."""
+    t1 = data.load("table1_simulation")
+    fits, lines, plot = [], list(_TABLE_HEAD), {"curves": {}, "g0": []}
+    for phi in sorted({r["phi_c_paper"] for r in rows}):
+        pts = [r for r in rows if r["phi_c_paper"] == phi and np.isfinite(r["P_c"])]
+        g = np.array([r["g_s"] for r in pts])
+        k = np.array([r["clogs"] for r in pts])
+        n = np.array([r["trials"] - r["timeouts"] for r in pts])
+        sel = np.isclose(t1["phi_c"], phi)
+        ref_g0 = (float(t1["g0"][sel][0]) * pl.scale, float(t1["g0_err"][sel][0]) * pl.scale)
+        ref_b = (float(t1["b"][sel][0]) * pl.scale, float(t1["b_err"][sel][0]) * pl.scale)
+        fit: FitResult | None
+        why = ""
+        try:
+            fit = fit_sigmoid(g, k, n)
+        except (FitError, ValueError) as e:
+            fit, why = None, str(e)
+        g0 = fit["g0"] if fit else None
+        b = fit["b"] if fit else None
+        fits.append(
+            {
+                "phi_c": phi * pl.scale,
+                "phi_c_paper": phi,
+                "g0": g0[0] if g0 else math.nan,
+                "g0_err": g0[1] if g0 else math.nan,
+                "b": b[0] if b else math.nan,
+                "b_err": b[1] if b else math.nan,
+                "paper_g0": ref_g0[0],
+                "paper_g0_err": ref_g0[1],
+                "paper_b": ref_b[0],
+                "paper_b_err": ref_b[1],
+                "note": why,
+            }
+        )
+        lines.append(_cmp_row(f"g0 (phi_c = {phi:g})", g0, ref_g0, why[:80]))
+        lines.append(_cmp_row(f"b (phi_c = {phi:g})", b, ref_b))
+        plot["curves"][phi] = (g, k / np.maximum(n, 1), np.array([r["P_c_err"] for r in pts]), fit)
+        if g0:
+            plot["g0"].append((phi, g0[0], g0[1]))
+    # g0 against phi_c, line through the origin: ours and the paper's (refitted from Table 1)
+    paper_line = fit_line_origin(t1["phi_c"], t1["g0"], t1["g0_err"])
+    good = [f for f in fits if np.isfinite(f["g0_err"]) and f["g0_err"] > 0]
+    ours = None
+    if len(good) >= 1:
+        try:
+            ours = fit_line_origin(
+                np.array([f["phi_c_paper"] for f in good]),
+                np.array([f["g0"] for f in good]) / pl.scale,
+                np.array([f["g0_err"] for f in good]) / pl.scale,
+            )
+        except FitError:
+            ours = None
+    lines.append(
+        _cmp_row(
+            "slope g0 / phi_c (w/d = 3)",
+            ours["k"] if ours else None,
+            paper_line["k"],
+            f"paper value refitted from Supp. Table 1; chi2/dof = "
+            f"{paper_line.statistic:.1f}/{paper_line.dof}",
+        )
+    )
+    if ours is not None:
+        lines.append(f"\nOur line through the origin: chi2/dof = {ours.statistic:.2f}/{ours.dof}.")
+    plot["line"] = (ours, paper_line)
+    return fits, lines, plot
+
+
+def _master_fits(
+    rows: list[dict[str, Any]], x_key: str, N: float, x_factor: float = 1.0
+) -> tuple[FitResult | None, FitResult | None, str]:
+    pts = [r for r in rows if np.isfinite(r["P_c"])]
+    x = np.array([r[x_key] for r in pts]) * x_factor
+    k = np.array([r["clogs"] for r in pts])
+    n = np.array([r["trials"] - r["timeouts"] for r in pts])
+    why = []
+    try:
+        fpc = fit_master_pc(x, k, n, N=N)
+    except (FitError, ValueError) as e:
+        fpc = None
+        why.append(f"P_c fit: {e}")
+    # Eq. 5 on points below the plateau <s> ~ N, with a positive standard error
+    sp = [
+        (xi, r)
+        for xi, r in zip(x, pts, strict=True)
+        if xi > 1 and r["s_mean"] < 0.5 * N and np.isfinite(r["s_sem"]) and r["s_sem"] > 0
+    ]
+    fs = None
+    if sp:
+        try:
+            fs = fit_master_s(
+                np.array([a for a, _ in sp]),
+                np.array([r["s_mean"] for _, r in sp]),
+                np.array([r["s_sem"] for _, r in sp]),
+            )
+        except (FitError, ValueError) as e:
+            why.append(f"<s> fit: {e}")
+    else:
+        why.append("<s> fit: no point below the plateau with a standard error")
+    return fpc, fs, "; ".join(why)
+
+
+def analyse_fig3(rows: list[dict[str, Any]], pl: Plan) -> tuple[list[dict], list[str], dict]:
+    """Master curve C from P_c(w/delta) (Eq. 6) and from <s>(w/delta) (Eq. 5)."""
+    N = float(rows[0]["N"])
+    lines = list(_TABLE_HEAD)
+    fits = []
+    readings = (
+        ("w/delta, delta in units of d (the same unit as w)", 1.0),
+        ("w/d over the tabulated delta taken in units of R (literal reading)", 0.5),
+    )
+    out_fits = {}
+    for label, factor in readings:
+        fpc, fs, why = _master_fits(rows, "w_over_delta", N, factor)
+        out_fits[factor] = (fpc, fs)
+        ref = PAPER_C_SIM if N == 190 else None
+        note = "" if N == 190 else f"paper's C is for N = 190; here N = {N:g}"
+        lines.append(
+            _cmp_row(f"C from P_c, {label}", fpc["C"] if fpc else None, ref, note or why[:80])
+        )
+        lines.append(
+            _cmp_row(
+                f"C from <s>, {label}",
+                fs["C"] if fs else None,
+                ref,
+                "paper: the same C as from P_c",
+            )
+        )
+        for nm, f in (("P_c", fpc), ("s", fs)):
+            fits.append(
+                {
+                    "fit": nm,
+                    "x": label,
+                    "C": f["C"][0] if f else math.nan,
+                    "C_err": f["C"][1] if f else math.nan,
+                    "statistic": f.statistic if f else math.nan,
+                    "dof": f.dof if f else "",
+                    "paper_C": PAPER_C_SIM[0],
+                    "paper_C_err": PAPER_C_SIM[1],
+                    "note": why,
+                }
+            )
+    return fits, lines, {"fits": out_fits[1.0], "N": N}
+
+
+def analyse_supp(rows: list[dict[str, Any]], pl: Plan) -> tuple[list[dict], list[str], dict]:
+    """Against w/d: Eq. 6 and Eq. 5 fitted per phi_c (Supp. Table 3 lists C per phi_c)."""
+    t3 = data.load("table3_simulation")
+    N = float(rows[0]["N"])
+    lines = list(_TABLE_HEAD)
+    fits, per = [], {}
+    for phi in sorted({r["phi_c_paper"] for r in rows}):
+        sub = [r for r in rows if r["phi_c_paper"] == phi]
+        fpc, fs, why = _master_fits(sub, "w_over_d", N)
+        sel = np.isclose(t3["phi_c"], phi)
+        ref = (float(t3["C"][sel][0]), float(t3["C_err"][sel][0])) if sel.any() else None
+        lines.append(
+            _cmp_row(
+                f"C from <s>(w/d), phi_c = {phi:g}",
+                fs["C"] if fs else None,
+                ref,
+                "Supp. Table 3 as printed (its values repeat Table 1's g0)",
+            )
+        )
+        lines.append(
+            _cmp_row(f"C from P_c(w/d), phi_c = {phi:g}", fpc["C"] if fpc else None, None, why[:80])
+        )
+        per[phi] = (fpc, fs)
+        for nm, f in (("P_c", fpc), ("s", fs)):
+            fits.append(
+                {
+                    "fit": nm,
+                    "phi_c_paper": phi,
+                    "C": f["C"][0] if f else math.nan,
+                    "C_err": f["C"][1] if f else math.nan,
+                    "paper_C": ref[0] if ref else math.nan,
+                    "paper_C_err": ref[1] if ref else math.nan,
+                    "note": why,
+                }
+            )
+    return fits, lines, {"per": per, "N": N}
+
+
+# -- figures ----------------------------------------------------------------------------------
+def _pyplot():
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError as e:
+        raise ImportError("figures need matplotlib: pip install cohesive-hopper[plot]") from e
+    return plt
+
+
+def plot_target(target: str, rows: list[dict[str, Any]], pdata: dict, path: Path) -> None:
+    """Draw ``target``'s figure to ``path`` (PNG)."""
+    plt = _pyplot()
+    if target == "fig2":
+        fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
+        for phi, (g, p, e, fit) in pdata["curves"].items():
+            line = a.errorbar(g, p, yerr=e, fmt="o", capsize=2, label=f"phi_c = {phi:g}")
+            if fit is not None:
+                gg = np.linspace(g.min(), g.max(), 200)
+                a.plot(gg, fit.predict(gg), color=line[0].get_color())
+        a.set(xlabel="g_s", ylabel="P_c", title="P_c against g_s, w/d = 3", ylim=(-0.05, 1.05))
+        a.legend(fontsize=8)
+        sc = pdata.get("scale", 1.0)
+        if pdata["g0"]:
+            phi, g0, e = (np.array(v) for v in zip(*pdata["g0"], strict=True))
+            b.errorbar(
+                phi,
+                g0 / sc,
+                yerr=e / sc,
+                fmt="o",
+                label="this run" + (f" (g0 / {sc:g})" if sc != 1 else ""),
+            )
+        ours, paper = pdata["line"]
+        t1 = data.load("table1_simulation")
+        b.errorbar(
+            t1["phi_c"],
+            t1["g0"],
+            yerr=t1["g0_err"],
+            fmt="s",
+            mfc="none",
+            label="paper (Supp. Table 1)",
+        )
+        xx = np.linspace(0, 2.2e-4, 50)
+        b.plot(xx, paper.predict(xx), ":", color="gray")
+        if ours is not None:
+            b.plot(xx, ours.predict(xx), "-")
+        b.set(xlabel="phi_c", ylabel="g0", title="g0 against phi_c")
+        b.legend(fontsize=8)
+    else:
+        key = "w_over_delta" if target == "fig3" else "w_over_d"
+        fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
+        for phi in sorted({r["phi_c_paper"] for r in rows}):
+            sub = [r for r in rows if r["phi_c_paper"] == phi and np.isfinite(r["P_c"])]
+            x = np.array([r[key] for r in sub])
+            a.errorbar(
+                x,
+                [r["P_c"] for r in sub],
+                yerr=[r["P_c_err"] for r in sub],
+                fmt="o",
+                capsize=2,
+                label=f"phi_c = {phi:g}",
+            )
+            b.errorbar(
+                x,
+                [r["s_mean"] for r in sub],
+                yerr=[r["s_sem"] for r in sub],
+                fmt="o",
+                capsize=2,
+                label=f"phi_c = {phi:g}",
+            )
+        N = pdata["N"]
+        allx = np.array([r[key] for r in rows])
+        xx = np.linspace(max(1.01, allx.min()), allx.max(), 200)
+        if target == "fig3":
+            fpc, fs = pdata["fits"]
+            if fpc is not None:
+                a.plot(xx, fpc.predict(xx), "k-", label=f"Eq. 6, C = {fpc.value[0]:.3f}")
+                b.plot(xx, master_s(xx, fpc.value[0]), "k-", label="Eq. 5, same C")
+            if fs is not None:
+                b.plot(xx, fs.predict(xx), "k:", label=f"Eq. 5 fit, C = {fs.value[0]:.3f}")
+            b.set_ylim(0.5, 5 * N)
+            b.legend(fontsize=8)
+        b.axhline(N, ls="--", color="gray")
+        a.set(xlabel=key.replace("_over_", "/"), ylabel="P_c", ylim=(-0.05, 1.05))
+        b.set(xlabel=key.replace("_over_", "/"), ylabel="<s>", yscale="log")
+        a.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+# -- the driver -------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Reproduction:
+    """Files written by :func:`reproduce` and the sweep's summary."""
+
+    target: str
+    report: Path
+    points_csv: Path
+    fits_csv: Path
+    figure: Path | None
+    summary: SweepSummary
+
+
+def reproduce(
+    target: str,
+    out: str | os.PathLike[str],
+    trials: int | None = None,
+    quick: bool = False,
+    backend: str = "numpy",
+    preset: str = "paper",
+    scheduler: str | None = None,
+    root_seed: int = 0,
+    batch_size: int = 8,
+    max_workers: int | None = None,
+    progress: bool = True,
+    command: str | None = None,
+) -> Reproduction:
+    """Run (or resume) ``target``'s sweep into ``out``, fit, draw and write the report.
+
+    Args:
+        target: ``"fig2"``, ``"fig3"`` or ``"supp"``.
+        out: output folder (created if missing; its parent must exist).
+        trials: trials per point (default 100, as in the paper; 8 with ``quick``).
+        quick: the reduced scene (module doc).
+        backend, preset, scheduler, root_seed, batch_size, max_workers, progress: as in
+            :func:`cohesive_hopper.sweep.run_sweep` / :func:`cohesive_hopper.presets.get`.
+        command: the command line to quote in the report.
+    """
+    pl = plan(target, trials, quick, preset)
+    outp = Path(out)
+    if not outp.parent.is_dir():
+        raise ValueError(f"--out: parent folder {str(outp.parent)!r} does not exist")
+    outp.mkdir(exist_ok=True)
+    if not os.access(outp, os.W_OK):
+        raise ValueError(f"--out: folder {str(outp)!r} is not writable")
+    db_path = outp / "results.sqlite"
+    t0 = time.perf_counter()
+    summary = run_sweep(
+        pl.base,
+        pl.points,
+        pl.trials,
+        db_path,
+        root_seed=root_seed,
+        scheduler=scheduler,
+        batch_size=batch_size,
+        backend=backend,
+        max_workers=max_workers,
+        progress=progress,
+    )
+    with ResultStore(db_path) as db:
+        rows = collect(db, pl, backend)
+    analyse = {"fig2": analyse_fig2, "fig3": analyse_fig3, "supp": analyse_supp}[target]
+    fits, lines, pdata = analyse(rows, pl)
+    pdata["scale"] = pl.scale
+    points_csv, fits_csv = outp / f"{target}_points.csv", outp / f"{target}_fits.csv"
+    _write_csv(points_csv, rows)
+    _write_csv(fits_csv, fits)
+    fig_path: Path | None = outp / f"{target}.png"
+    fig_note = ""
+    try:
+        plot_target(target, rows, pdata, fig_path)
+    except ImportError as e:
+        fig_path, fig_note = None, str(e)
+    wall = time.perf_counter() - t0
+    report = outp / f"{target}_report.md"
+    _write_report(report, pl, rows, lines, summary, wall, backend, command, fig_path, fig_note)
+    return Reproduction(
+        target=target,
+        report=report,
+        points_csv=points_csv,
+        fits_csv=fits_csv,
+        figure=fig_path,
+        summary=summary,
+    )
+
+
+def _write_report(
+    path: Path,
+    pl: Plan,
+    rows: list[dict[str, Any]],
+    lines: list[str],
+    summary: SweepSummary,
+    wall: float,
+    backend: str,
+    command: str | None,
+    fig: Path | None,
+    fig_note: str,
+) -> None:
+    from . import __version__
+
+    b = pl.base
+    txt = [f"# Reproduction of {pl.target}", ""]
+    txt += [f"> {n}" for n in pl.notes]
+    if pl.notes:
+        txt.append("")
+    txt += [
+        f"- command: `{command}`" if command else "- command: (called from Python)",
+        f"- code version {__version__}, backend `{backend}`; N = {b.droplets.n}, "
+        f"integrator {b.numerics.integrator}, dt = {b.numerics.dt:g} t0, solver "
+        f"{b.numerics.solver}, clog at max speed < {b.protocol.clog_speed:g} g_s, "
+        f"max_time {b.protocol.max_time:g}",
+        f"- {summary.points} points x {pl.trials} trials; this call ran {summary.ran} trials "
+        f"({summary.skipped} found stored) in {wall:.0f} s wall time",
+        f"- timeouts (neither emptied nor clogged, left out of P_c): "
+        f"{sum(r['timeouts'] for r in rows)}",
+        "- delta from the equilibrium reading of F_c, in units of d "
+        "(cohesive_hopper.cohesion.delta_over_d)",
+        "",
+        "## Fitted numbers beside the paper's",
+        "",
+    ]
+    if pl.scale != 1.0:
+        txt += [
+            f"(paper values of g0 and b multiplied by the quick scale {pl.scale:g}; phi_c "
+            "labels are the paper's)",
+            "",
+        ]
+    txt += lines
+    txt += [
+        "",
+        "## Points",
+        "",
+        "| w/d | phi_c | g_s | delta/d | w/delta | trials | clogs | P_c | <s> |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        txt.append(
+            f"| {r['w_over_d']:g} | {r['phi_c']:.3g} | {r['g_s']:.4g} | {r['delta_over_d']:.3f} "
+            f"| {r['w_over_delta']:.3f} | {r['trials']} | {r['clogs']} | "
+            f"{_fmt(r['P_c'], r['P_c_err'])} | {_fmt(r['s_mean'], r['s_sem'])} |"
+        )
+    txt += ["", f"Figure: `{fig.name}`" if fig else f"Figure not drawn: {fig_note}", ""]
+    path.write_text("\n".join(txt))
