@@ -201,11 +201,13 @@ def _deviance(k: np.ndarray, n: np.ndarray, p: np.ndarray) -> float:
 def _master_logs(x: np.ndarray, C: float, N: float, alpha: float):
     """log P_c, log(1 - P_c) and d eta / dC with eta = N / <s> (stable for all x > 1)."""
     u = x**alpha - 1.0
-    s = np.expm1(C * u)
-    eta = N / s
-    log1m = -eta  # log(1 - P_c)
-    logp = np.log(-np.expm1(-eta))  # log P_c
-    deta = -N * u * np.exp(C * u) / s**2
+    with np.errstate(over="ignore", divide="ignore"):
+        s = np.expm1(C * u)  # may overflow to inf: then eta = 0, P_c = 0
+        eta = N / s
+        log1m = -eta  # log(1 - P_c)
+        logp = np.log(-np.expm1(-eta))  # log P_c
+        # d eta/dC = -N u e^{Cu} / s^2 = -N u / (s (1 - e^{-Cu})), finite for s -> inf
+        deta = -N * u / (s * -np.expm1(-C * u))
     return logp, log1m, eta, deta
 
 
@@ -241,7 +243,10 @@ def fit_master_pc(
 
     def nll(C: float) -> float:
         logp, log1m, _, _ = _master_logs(x, C, N, alpha)
-        return -float(np.sum(k * logp + (n - k) * log1m))
+        # 0 log 0 = 0: points with no clog (or no pass) add nothing from the impossible side
+        with np.errstate(invalid="ignore"):
+            ll = np.where(k > 0, k * logp, 0.0) + np.where(n - k > 0, (n - k) * log1m, 0.0)
+        return -float(np.sum(ll))
 
     lo, hi = bounds
     grid = np.geomspace(lo, hi, 200)

@@ -1,0 +1,103 @@
+"""The reproduction pipeline end to end on stored synthetic trials drawn from the paper's laws.
+
+The store is filled beforehand with trials whose outcomes follow Eq. 1 (fig2) or Eq. 6 (fig3)
+with the paper's parameters, at exactly the points the targets ask for; ``reproduce`` then finds
+every trial stored, runs nothing, and its fits must give back the parameters the data were
+drawn from.
+"""
+
+import csv
+import math
+
+import numpy as np
+import pytest
+
+from cohesive_hopper import TrialResult, cli, data
+from cohesive_hopper.analysis import master_pc, sigmoid, simulation_w_over_delta
+from cohesive_hopper.reproduce import plan
+from cohesive_hopper.store import ResultStore
+from cohesive_hopper.sweep import expand_grid
+
+
+def _trial(seed: int, clogged: bool, s: int, n: int) -> TrialResult:
+    return TrialResult(
+        seed=seed,
+        status="clogged" if clogged else "empty",
+        clogged=clogged,
+        avalanche=s,
+        left=n - s,
+        exit_times=np.arange(s, dtype=float),
+        settle_time=1.0,
+        discharge_time=2.0,
+        settle_steps=10,
+        discharge_steps=20,
+    )
+
+
+def _fill(db, target, prob, trials=100, seed=0):
+    pl = plan(target, trials)
+    rng = np.random.default_rng(seed)
+    with ResultStore(db) as st:
+        for pt in expand_grid(pl.base, pl.points):
+            p = prob(pt)
+            n = pt.params.droplets.n
+            rows = []
+            for i in range(trials):
+                c = bool(rng.random() < p)
+                s = int(rng.integers(0, n)) if c else n
+                rows.append((i, _trial(i, c, s, n)))
+            st.add(pt.key, "numpy", pt.values, pt.params, rows)
+
+
+def _fits(path):
+    with open(path) as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_fig2_pipeline_recovers_table1(tmp_path):
+    t1 = data.load("table1_simulation")
+
+    def prob(pt):
+        i = int(np.argmin(np.abs(t1["phi_c"] - pt.params.interactions.phi_c)))
+        return float(sigmoid(pt.params.gravity.g_s, t1["g0"][i], t1["b"][i]))
+
+    out = tmp_path / "out"
+    out.mkdir()
+    _fill(out / "results.sqlite", "fig2", prob)
+    assert cli.main(["reproduce", "fig2", "--out", str(out), "--no-progress"]) == 0
+    fits = _fits(out / "fig2_fits.csv")
+    assert len(fits) == 4
+    for f in fits:
+        g0, e = float(f["g0"]), float(f["g0_err"])
+        assert abs(g0 - float(f["paper_g0"])) < 4 * e, f
+    rep = (out / "fig2_report.md").read_text()
+    assert "g0 (phi_c = 7.5e-05)" in rep and "ran 0 trials (1900 found stored)" in rep
+    assert "QUICK" not in rep
+    pytest.importorskip("matplotlib")
+    assert (out / "fig2.png").stat().st_size > 1000
+
+
+def test_fig3_pipeline_recovers_master_curve_C(tmp_path):
+    def prob(pt):
+        return float(master_pc(simulation_w_over_delta(pt.params), 0.69, N=190))
+
+    out = tmp_path / "out"
+    out.mkdir()
+    _fill(out / "results.sqlite", "fig3", prob)
+    assert cli.main(["reproduce", "fig3", "--out", str(out), "--no-progress"]) == 0
+    fits = [f for f in _fits(out / "fig3_fits.csv") if f["fit"] == "P_c"]
+    same_unit = fits[0]
+    assert "same unit" in same_unit["x"]
+    C, e = float(same_unit["C"]), float(same_unit["C_err"])
+    assert abs(C - 0.69) < 4 * e and e < 0.05
+    # the literal reading halves x: a different C, and a worse fit of data made without it
+    assert "literal" in fits[1]["x"] and float(fits[1]["C"]) > 2 * C
+    assert float(fits[1]["statistic"]) > float(same_unit["statistic"]) + 10
+    assert math.isfinite(float(fits[1]["C_err"]))
+
+
+def test_reproduce_rejects_bad_input_before_work(tmp_path):
+    assert cli.main(["reproduce", "fig2", "--trials", "0", "--out", str(tmp_path / "o")]) == 2
+    assert not (tmp_path / "o").exists()
+    assert cli.main(["reproduce", "fig2", "--out", str(tmp_path / "a" / "b")]) == 2
+    assert cli.main(["reproduce", "fig2", "--preset", "nope", "--out", str(tmp_path / "o")]) == 2
