@@ -148,8 +148,10 @@ class ResultStore:
             raise ValueError(f"output folder {str(folder)!r} does not exist")
         exists = self.path.exists() and self.path.stat().st_size > 0
         if exists:
-            _check_existing(self.path)
-        elif not os.access(folder, os.W_OK):
+            # an SQLite file without any table holds nothing to lose (e.g. a creation killed
+            # before its first commit): it is initialised like a new one
+            exists = _check_existing(self.path)
+        if not exists and not os.access(folder, os.W_OK):
             raise ValueError(f"output folder {str(folder)!r} is not writable")
         self._conn = sqlite3.connect(str(self.path), timeout=60.0, isolation_level=None)
         try:
@@ -418,8 +420,11 @@ def _times_json(x: Iterable[float]) -> str:
     return json.dumps(vals, separators=(",", ":"))
 
 
-def _check_existing(path: Path) -> None:
-    """Refuse, without writing, a file that is not a result store of this schema."""
+def _check_existing(path: Path) -> bool:
+    """Refuse, without writing, a file that is not a result store of this schema.
+
+    Returns False for an SQLite database without any table (nothing to lose), True for a result
+    store of this schema; raises ValueError otherwise."""
     with open(path, "rb") as fh:
         head = fh.read(len(_MAGIC))
     if head != _MAGIC:
@@ -447,9 +452,12 @@ def _check_existing(path: Path) -> None:
             f"{str(path)!r} is a corrupted SQLite file ({e}); refusing to touch it: choose "
             f"another output file"
         ) from None
+    if not names:
+        return False
     if schema != SCHEMA or "trials" not in names:
         raise ValueError(
             f"{str(path)!r} is an SQLite database but not a cohesive-hopper result store "
             f"(schema id {schema!r}, expected {SCHEMA!r}); refusing to touch it: choose another "
             f"output file"
         )
+    return True

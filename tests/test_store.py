@@ -109,3 +109,13 @@ def test_root_seed_bound_once(tmp_path):
         s.bind_root_seed(3)
         with pytest.raises(ValueError, match="root_seed 4 differs"):
             s.bind_root_seed(4)
+
+
+def test_sqlite_file_without_tables_is_initialised(tmp_path):
+    f = tmp_path / "empty.sqlite"
+    c = sqlite3.connect(f)
+    c.execute("PRAGMA user_version=0")
+    c.commit()
+    c.close()
+    with ResultStore(f) as s:
+        assert s.meta()["schema"] == SCHEMA and len(s) == 0
