@@ -166,7 +166,11 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 def _executor_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--backend", default="numpy", help="engine backend (default numpy)")
+    p.add_argument(
+        "--backend",
+        default="auto",
+        help="engine backend: numpy, numba, or auto (numba if installed; default)",
+    )
     p.add_argument("--preset", default="paper", help="parameter preset (default: paper)")
     p.add_argument(
         "--scheduler",

@@ -53,7 +53,7 @@ from .analysis import (
 )
 from .params import Params
 from .store import ResultStore
-from .sweep import SweepSummary, expand_grid, run_sweep
+from .sweep import SweepSummary, expand_grid, resolve_backend, run_sweep
 
 TARGETS = ("fig2", "fig3", "supp")
 PHI_C = (7.5e-5, 1e-4, 1.5e-4, 2e-4)
@@ -527,7 +527,7 @@ def reproduce(
     out: str | os.PathLike[str],
     trials: int | None = None,
     quick: bool = False,
-    backend: str = "numpy",
+    backend: str = "auto",
     preset: str = "paper",
     scheduler: str | None = None,
     root_seed: int = 0,
@@ -548,6 +548,7 @@ def reproduce(
         command: the command line to quote in the report.
     """
     pl = plan(target, trials, quick, preset)
+    backend = resolve_backend(backend)
     outp = Path(out)
     if not outp.parent.is_dir():
         raise ValueError(f"--out: parent folder {str(outp.parent)!r} does not exist")

@@ -189,6 +189,16 @@ def run_task(task: Task) -> list[tuple[int, dict[str, Any]]]:
     return [(i, r.to_dict()) for i, r in zip(task.trials, res, strict=True)]
 
 
+def resolve_backend(backend: str) -> str:
+    """The engine backend to use: ``"auto"`` is ``"numba"`` where numba is installed, else
+    ``"numpy"``; other names pass through (and are checked by ``make_simulator``)."""
+    if backend == "auto":
+        import importlib.util
+
+        return "numba" if importlib.util.find_spec("numba") is not None else "numpy"
+    return backend
+
+
 def dask_executor(address: str) -> Executor:
     """A :class:`concurrent.futures.Executor` on the Dask scheduler at ``address``.
 
@@ -257,7 +267,8 @@ def run_sweep(
             shut down.
         scheduler: address of a Dask scheduler (``tcp://host:8786``), instead of ``executor``.
         batch_size: trials per task, integrated together.
-        backend: engine backend (``"numpy"``, or ``"numba"`` where available).
+        backend: engine backend: ``"numpy"``, ``"numba"``, or ``"auto"`` (numba where
+            installed). Stored rows are keyed by the resolved name.
         max_workers: processes of the default pool (default: all cores).
         progress: show a tqdm bar (trials done, clogs, ETA); or a callable
             ``progress(done, total, clogs)`` called after each task.
@@ -280,6 +291,7 @@ def run_sweep(
     if executor is not None and scheduler is not None:
         raise ValueError("give either executor or scheduler, not both")
     points = expand_grid(base, grid)
+    backend = resolve_backend(backend)
     from .engine import make_simulator
 
     make_simulator(points[0].params, backend)  # unknown backend -> ValueError, before any work

@@ -64,7 +64,10 @@ def test_fig2_pipeline_recovers_table1(tmp_path):
     out = tmp_path / "out"
     out.mkdir()
     _fill(out / "results.sqlite", "fig2", prob)
-    assert cli.main(["reproduce", "fig2", "--out", str(out), "--no-progress"]) == 0
+    assert (
+        cli.main(["reproduce", "fig2", "--out", str(out), "--backend", "numpy", "--no-progress"])
+        == 0
+    )
     fits = _fits(out / "fig2_fits.csv")
     assert len(fits) == 4
     for f in fits:
@@ -84,7 +87,10 @@ def test_fig3_pipeline_recovers_master_curve_C(tmp_path):
     out = tmp_path / "out"
     out.mkdir()
     _fill(out / "results.sqlite", "fig3", prob)
-    assert cli.main(["reproduce", "fig3", "--out", str(out), "--no-progress"]) == 0
+    assert (
+        cli.main(["reproduce", "fig3", "--out", str(out), "--backend", "numpy", "--no-progress"])
+        == 0
+    )
     fits = [f for f in _fits(out / "fig3_fits.csv") if f["fit"] == "P_c"]
     same_unit = fits[0]
     assert "same unit" in same_unit["x"]
