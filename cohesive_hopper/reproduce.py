@@ -18,9 +18,9 @@ its standard error, delta and w/delta), ``<target>_fits.csv``, ``<target>.png`` 
 
 ``quick=True`` runs a *reduced scene* so the whole pipeline finishes in minutes: N = 16
 droplets, RK4 at dt = 2 t0 with 3 Jacobi sweeps, a denser start (fill fraction 0.5), the exit
-opened at max speed < 0.1 g_s, a clog at max speed < 1e-5 g_s, fewer points and 8 trials per
-point, and g_s and phi_c both multiplied by :data:`QUICK_SCALE` (which keeps delta, hence
-w/delta, nearly the paper's while the flow runs 3x faster). Its numbers test
+opened at max speed < 0.1 g_s, a clog at max speed < 1e-5 g_s, 4 opening widths (fig3, supp),
+8 trials per point, and g_s and phi_c both multiplied by :data:`QUICK_SCALE` (which keeps
+delta, hence w/delta, nearly the paper's while the flow runs 3x faster). Its numbers test
 the machinery, not the paper; its report says so.
 """
 
@@ -73,8 +73,8 @@ QUICK_SCENE: dict[str, Any] = {
 }
 QUICK_SCALE = 3.0
 QUICK_TRIALS = 8
-QUICK_PHI_C = (1e-4, 2e-4)
-QUICK_W_OVER_D = (2.0, 3.0, 4.0)
+QUICK_PHI_C = PHI_C
+QUICK_W_OVER_D = (2.0, 2.5, 3.0, 4.0)
 PAPER_C_SIM = (0.690, 0.004)
 
 
@@ -111,18 +111,14 @@ def plan(
             "QUICK MODE: reduced scene, not the paper's: "
             + ", ".join(f"{k} = {v}" for k, v in QUICK_SCENE.items())
             + f"; g_s and phi_c multiplied by {QUICK_SCALE:g} (delta nearly unchanged); "
-            f"fewer points; {trials} trials per point. Differences from the paper are expected "
+            f"{trials} trials per point. Differences from the paper are expected "
             f"and say nothing about the model."
         )
     points: list[dict[str, Any]] = []
     if target == "fig2":
         t2 = data.load("table2_simulation")
-        t1 = data.load("table1_simulation")
         for phi in PHI_C:
             gs = t2["g_s"][np.isclose(t2["phi_c"], phi)]
-            if quick:  # the three table values closest to the paper's g0
-                g0 = float(t1["g0"][np.isclose(t1["phi_c"], phi)][0])
-                gs = gs[np.argsort(np.abs(gs - g0), kind="stable")[:3]]
             for g in sorted(float(x) for x in gs):
                 points.append({"w_over_d": 3.0, "phi_c": phi * scale, "g_s": g * scale})
     else:
@@ -214,11 +210,16 @@ def _fmt(v: float, e: float | None = None) -> str:
 
 
 def _cmp_row(
-    name: str, fit: tuple[float, float] | None, ref: tuple[float, float] | None, note: str = ""
+    name: str,
+    fit: tuple[float, float] | None,
+    ref: tuple[float, float] | None,
+    note: str = "",
+    comparable: bool = True,
 ) -> str:
+    """A report line; ``comparable=False`` shows the paper's value without a difference."""
     ours = _fmt(*fit) if fit else "no fit"
     paper = _fmt(*ref) if ref else "n/a"
-    if fit and ref and np.isfinite(fit[1]):
+    if fit and ref and comparable and np.isfinite(fit[1]):
         z = z_score(fit[0], fit[1], ref[0], ref[1])
         zs = f"{z:+.1f}"
     else:
@@ -348,17 +349,24 @@ def analyse_fig3(rows: list[dict[str, Any]], pl: Plan) -> tuple[list[dict], list
     for label, factor in readings:
         fpc, fs, why = _master_fits(rows, "w_over_delta", N, factor)
         out_fits[factor] = (fpc, fs)
-        ref = PAPER_C_SIM if N == 190 else None
-        note = "" if N == 190 else f"paper's C is for N = 190; here N = {N:g}"
+        ok = N == 190
+        note = "" if ok else f"not comparable: the paper's C is for N = 190, here N = {N:g}; "
         lines.append(
-            _cmp_row(f"C from P_c, {label}", fpc["C"] if fpc else None, ref, note or why[:80])
+            _cmp_row(
+                f"C from P_c, {label}",
+                fpc["C"] if fpc else None,
+                PAPER_C_SIM,
+                (note + why)[:120],
+                comparable=ok,
+            )
         )
         lines.append(
             _cmp_row(
                 f"C from <s>, {label}",
                 fs["C"] if fs else None,
-                ref,
-                "paper: the same C as from P_c",
+                PAPER_C_SIM,
+                note + "the paper uses the same C as from P_c",
+                comparable=ok,
             )
         )
         for nm, f in (("P_c", fpc), ("s", fs)):
@@ -394,7 +402,9 @@ def analyse_supp(rows: list[dict[str, Any]], pl: Plan) -> tuple[list[dict], list
                 f"C from <s>(w/d), phi_c = {phi:g}",
                 fs["C"] if fs else None,
                 ref,
-                "Supp. Table 3 as printed (its values repeat Table 1's g0)",
+                "Supp. Table 3 as printed (its values repeat Table 1's g0)"
+                + ("" if N == 190 else f"; not comparable: N = {N:g}"),
+                comparable=N == 190,
             )
         )
         lines.append(
@@ -631,7 +641,7 @@ def _write_report(
         "## Fitted numbers beside the paper's",
         "",
     ]
-    if pl.scale != 1.0:
+    if pl.scale != 1.0 and pl.target == "fig2":
         txt += [
             f"(paper values of g0 and b multiplied by the quick scale {pl.scale:g}; phi_c "
             "labels are the paper's)",
