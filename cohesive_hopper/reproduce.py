@@ -44,6 +44,7 @@ from .analysis import (
     fit_master_pc,
     fit_master_s,
     fit_sigmoid,
+    master_pc,
     master_s,
     mean_sem,
     poisson_error,
@@ -234,6 +235,33 @@ _TABLE_HEAD = [
 
 
 # -- analyses ---------------------------------------------------------------------------------
+def published_check() -> list[str]:
+    """Report lines: are the paper's tables consistent with each other, and under which unit?
+
+    At g = g0 (Supp. Table 1) P_c = 1/2. Supp. Table 2 gives delta(g) with delta^2 g constant per
+    phi_c, hence delta at g0; the master curve (C = 0.690, N = 190) then predicts P_c at
+    x = w/delta for w/d = 3 under the two readings of delta's unit. Only numbers printed in the
+    paper enter.
+    """
+    t1, t2 = data.load("table1_simulation"), data.load("table2_simulation")
+    out = [
+        "| phi_c | g0 (Table 1) | delta/d at g0 (Table 2) | x = (w/d)/(delta/d) | P_c(x), "
+        "Eq. 6 | x if delta is in units of R | P_c there |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for phi, g0 in zip(t1["phi_c"], t1["g0"], strict=True):
+        sel = np.isclose(t2["phi_c"], phi)
+        a = float(np.mean(t2["delta"][sel] ** 2 * t2["g_s"][sel]))
+        d = math.sqrt(a / g0)
+        x = 3.0 / d
+        out.append(
+            f"| {phi:g} | {g0:g} | {d:.3f} | {x:.3f} | "
+            f"{float(master_pc(x, PAPER_C_SIM[0])):.2f} | {2 * x:.3f} | "
+            f"{float(master_pc(2 * x, PAPER_C_SIM[0])):.1e} |"
+        )
+    return out
+
+
 def analyse_fig2(rows: list[dict[str, Any]], pl: Plan) -> tuple[list[dict], list[str], dict]:
     """Eq. 1 per phi_c and g0 = k phi_c; returns (fit rows, report lines, plot data)."""
     t1 = data.load("table1_simulation")
@@ -271,7 +299,10 @@ def analyse_fig2(rows: list[dict[str, Any]], pl: Plan) -> tuple[list[dict], list
         )
         lines.append(_cmp_row(f"g0 (phi_c = {phi:g})", g0, ref_g0, why[:80]))
         lines.append(_cmp_row(f"b (phi_c = {phi:g})", b, ref_b))
-        plot["curves"][phi] = (g, k / np.maximum(n, 1), np.array([r["P_c_err"] for r in pts]), fit)
+        werr = np.array(
+            [[r["P_c"] - r["P_c_lo"] for r in pts], [r["P_c_hi"] - r["P_c"] for r in pts]]
+        )
+        plot["curves"][phi] = (g, k / np.maximum(n, 1), werr, fit)
         if g0:
             plot["g0"].append((phi, g0[0], g0[1]))
     # g0 against phi_c, line through the origin: ours and the paper's (refitted from Table 1)
@@ -485,7 +516,7 @@ def plot_target(target: str, rows: list[dict[str, Any]], pdata: dict, path: Path
             a.errorbar(
                 x,
                 [r["P_c"] for r in sub],
-                yerr=[r["P_c_err"] for r in sub],
+                yerr=[[r["P_c"] - r["P_c_lo"] for r in sub], [r["P_c_hi"] - r["P_c"] for r in sub]],
                 fmt="o",
                 capsize=2,
                 label=f"phi_c = {phi:g}",
@@ -648,6 +679,16 @@ def _write_report(
             "",
         ]
     txt += lines
+    if pl.target in ("fig2", "fig3"):
+        txt += [
+            "",
+            "## The paper's own numbers, checked against each other",
+            "",
+            "At g0 the paper has P_c = 1/2; its master curve should agree there. "
+            "The delta unit that makes it agree is the one the paper used:",
+            "",
+        ]
+        txt += published_check()
     txt += [
         "",
         "## Points",
@@ -661,5 +702,13 @@ def _write_report(
             f"| {r['w_over_delta']:.3f} | {r['trials']} | {r['clogs']} | "
             f"{_fmt(r['P_c'], r['P_c_err'])} | {_fmt(r['s_mean'], r['s_sem'])} |"
         )
-    txt += ["", f"Figure: `{fig.name}`" if fig else f"Figure not drawn: {fig_note}", ""]
+    txt += [
+        "",
+        "P_c errors in this table: Poisson, sqrt(clogs)/trials (the paper's); the figure draws "
+        "the Wilson 68 % interval (P_c_lo, P_c_hi in the points CSV). <s>: mean +- standard "
+        "error, with s = N for a hopper that emptied.",
+        "",
+        f"Figure: `{fig.name}`" if fig else f"Figure not drawn: {fig_note}",
+        "",
+    ]
     path.write_text("\n".join(txt))

@@ -107,3 +107,45 @@ def test_reproduce_rejects_bad_input_before_work(tmp_path):
     assert not (tmp_path / "o").exists()
     assert cli.main(["reproduce", "fig2", "--out", str(tmp_path / "a" / "b")]) == 2
     assert cli.main(["reproduce", "fig2", "--preset", "nope", "--out", str(tmp_path / "o")]) == 2
+
+
+def test_sweep_and_export_commands(tmp_path, capsys):
+    db, out_csv = tmp_path / "s.sqlite", tmp_path / "s.csv"
+    sets = ["n=8", "numerics.dt=2.0", "solver=jacobi", "max_time=20.0", "fill_fraction=0.5"]
+    argv = [
+        "sweep",
+        "--grid",
+        "g_s=0.03,0.04",
+        "--trials",
+        "1",
+        "--store",
+        str(db),
+        "--backend",
+        "numpy",
+        "--workers",
+        "1",
+        "--no-progress",
+    ]
+    for s in sets:
+        argv += ["--set", s]
+    assert cli.main(argv) == 0
+    assert "ran 2" in capsys.readouterr().out
+    assert cli.main(argv) == 0
+    assert "ran 0 (0 clogged), 2 already stored" in capsys.readouterr().out
+    assert cli.main(["export", str(db), str(out_csv)]) == 0
+    rows = list(csv.DictReader(open(out_csv)))
+    assert [r["point.g_s"] for r in rows] in (["0.03", "0.04"], ["0.04", "0.03"])
+    assert cli.main(["sweep", "--grid", "bogus=1", "--trials", "1", "--store", str(db)]) == 2
+    assert "unknown parameter 'bogus'" in capsys.readouterr().err
+
+
+def test_published_check_uses_the_printed_numbers():
+    from cohesive_hopper.reproduce import published_check
+
+    row = published_check()[2].split("|")
+    # phi_c = 7.5e-5: delta(g0 = 0.008) from the printed delta(0.01) = 0.898 by delta ~ g^-1/2
+    x_hand = 3.0 / (0.898 * math.sqrt(0.01 / 0.008))
+    assert float(row[4]) == pytest.approx(x_hand, rel=3e-3)
+    assert float(row[5]) == pytest.approx(
+        1 - math.exp(-190 / math.expm1(0.69 * (x_hand**2 - 1))), abs=0.02
+    )
