@@ -55,6 +55,10 @@ def sweep_seed(root_seed: int, key: str, trial: int) -> int:
     return trial_seed(root_seed, *_key_words(key), trial)
 
 
+class SweepError(RuntimeError):
+    """Some tasks of a sweep failed (e.g. a numerical instability); the others were stored."""
+
+
 @dataclass(frozen=True)
 class Point:
     """One grid point: swept values, full parameters and key."""
@@ -277,6 +281,8 @@ def run_sweep(
         A :class:`SweepSummary`.
 
     Raises:
+        SweepError: after the sweep, if some tasks raised (their trials are not stored; every
+            other task's are).
         ValueError: before any work, for an empty grid, an unknown parameter name or invalid
             value, ``trials`` < 1, a bad ``batch_size``, an unwritable or missing output folder,
             or a store file that is not a result store.
@@ -309,6 +315,7 @@ def run_sweep(
         total = len(points) * trials
         todo = sum(len(t.trials) for t in tasks)
         ran = clogged = 0
+        failed: list[tuple[Task, BaseException]] = []
         bar = _Progress(todo, progress is True)
         own = None
         try:
@@ -326,7 +333,12 @@ def run_sweep(
                 futures: dict[Future, Task] = {ex.submit(run_task, t): t for t in tasks}
                 for fut in as_completed(futures):
                     task = futures[fut]
-                    done = [(i, TrialResult.from_dict(d)) for i, d in fut.result()]
+                    try:
+                        out_task = fut.result()
+                    except Exception as e:  # keep storing the others; report at the end
+                        failed.append((task, e))
+                        continue
+                    done = [(i, TrialResult.from_dict(d)) for i, d in out_task]
                     db.add(task.key, task.backend, task.values, task.params_json, done)
                     n_clog = sum(r.clogged for _, r in done)
                     ran += len(done)
@@ -338,6 +350,13 @@ def run_sweep(
             bar.close()
             if own is not None:
                 _shutdown(own)
+    if failed:
+        task, err = failed[0]
+        raise SweepError(
+            f"{len(failed)} of {len(tasks)} tasks failed ({ran} trials stored in "
+            f"{str(out)!r}; re-running retries the rest). First: point {task.values}, trials "
+            f"{list(task.trials)}: {type(err).__name__}: {err}"
+        ) from err
     return SweepSummary(
         store=str(out),
         points=len(points),

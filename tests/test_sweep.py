@@ -201,3 +201,14 @@ def test_dask_local_cluster_gives_the_same_table(tmp_path, reference):
     assert s.ran == 2 * TRIALS
     with ResultStore(db) as st:
         assert st.rows() == reference
+
+
+def test_a_failing_task_does_not_lose_the_others(tmp_path):
+    from cohesive_hopper.sweep import SweepError
+
+    db = tmp_path / "r.sqlite"
+    # dt = 40 t0 is far beyond the RK4 stability limit (~3 t0): that point raises
+    with ThreadPoolExecutor(2) as ex, pytest.raises(SweepError, match="1 of 2 tasks failed"):
+        run_sweep(_base(), {"numerics.dt": [2.0, 40.0]}, 1, db, executor=ex, progress=False)
+    with ResultStore(db) as st:
+        assert [t.point for t in st.trials()] == [{"numerics.dt": 2.0}]
