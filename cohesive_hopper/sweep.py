@@ -163,12 +163,18 @@ def make_tasks(
     batch_size: int,
     skip: Callable[[Point], set[int]] | None = None,
 ) -> list[Task]:
-    """Split the missing trials of every point into tasks of at most ``batch_size``."""
-    tasks = []
+    """Split the missing trials of every point into tasks of at most ``batch_size``.
+
+    Tasks are interleaved across points (first batch of every point, then the second...), so a
+    sweep stopped early has statistics on every point rather than all trials of a few.
+    """
+    per_point: list[list[Task]] = []
     for pt in points:
         have = skip(pt) if skip is not None else set()
         todo = [i for i in range(trials) if i not in have]
         pj = canonical_params_json(pt.params)
+        tasks: list[Task] = []
+        per_point.append(tasks)
         for s in range(0, len(todo), batch_size):
             idx = tuple(todo[s : s + batch_size])
             tasks.append(
@@ -181,7 +187,8 @@ def make_tasks(
                     seeds=tuple(sweep_seed(root_seed, pt.key, i) for i in idx),
                 )
             )
-    return tasks
+    rounds = itertools.zip_longest(*per_point)
+    return [t for r in rounds for t in r if t is not None]
 
 
 def run_task(task: Task) -> list[tuple[int, dict[str, Any]]]:
