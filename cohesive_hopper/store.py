@@ -146,6 +146,8 @@ class ResultStore:
         folder = self.path.parent if str(self.path.parent) else Path(".")
         if not folder.is_dir():
             raise ValueError(f"output folder {str(folder)!r} does not exist")
+        if self.path.is_dir():
+            raise ValueError(f"store path {str(self.path)!r} is a folder; give a file name")
         exists = self.path.exists() and self.path.stat().st_size > 0
         if exists:
             # an SQLite file without any table holds nothing to lose (e.g. a creation killed
