@@ -217,12 +217,13 @@ def _cmp_row(
     note: str = "",
     comparable: bool = True,
 ) -> str:
-    """A report line; ``comparable=False`` shows the paper's value without a difference."""
+    """A report line; ``comparable=False`` puts the difference in parentheses."""
     ours = _fmt(*fit) if fit else "no fit"
     paper = _fmt(*ref) if ref else "n/a"
-    if fit and ref and comparable and np.isfinite(fit[1]):
+    if fit and ref and np.isfinite(fit[1]):
         z = z_score(fit[0], fit[1], ref[0], ref[1])
-        zs = f"{z:+.1f}"
+        # in parentheses: computed, but the two numbers do not describe the same system
+        zs = f"{z:+.1f}" if comparable else f"({z:+.1f})"
     else:
         zs = "n/a"
     return f"| {name} | {ours} | {paper} | {zs} | {note} |"
@@ -297,8 +298,9 @@ def analyse_fig2(rows: list[dict[str, Any]], pl: Plan) -> tuple[list[dict], list
                 "note": why,
             }
         )
-        lines.append(_cmp_row(f"g0 (phi_c = {phi:g})", g0, ref_g0, why[:80]))
-        lines.append(_cmp_row(f"b (phi_c = {phi:g})", b, ref_b))
+        red = "not comparable: reduced scene (N = 16); " if pl.quick else ""
+        lines.append(_cmp_row(f"g0 (phi_c = {phi:g})", g0, ref_g0, (red + why)[:120], not pl.quick))
+        lines.append(_cmp_row(f"b (phi_c = {phi:g})", b, ref_b, red, not pl.quick))
         werr = np.array(
             [[r["P_c"] - r["P_c_lo"] for r in pts], [r["P_c_hi"] - r["P_c"] for r in pts]]
         )
@@ -323,8 +325,10 @@ def analyse_fig2(rows: list[dict[str, Any]], pl: Plan) -> tuple[list[dict], list
             "slope g0 / phi_c (w/d = 3)",
             ours["k"] if ours else None,
             paper_line["k"],
-            f"paper value refitted from Supp. Table 1; chi2/dof = "
+            ("not comparable: reduced scene (N = 16); " if pl.quick else "")
+            + f"paper value refitted from Supp. Table 1; chi2/dof = "
             f"{paper_line.statistic:.1f}/{paper_line.dof}",
+            not pl.quick,
         )
     )
     if ours is not None:
@@ -510,9 +514,12 @@ def plot_target(target: str, rows: list[dict[str, Any]], pdata: dict, path: Path
     else:
         key = "w_over_delta" if target == "fig3" else "w_over_d"
         fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
-        for phi in sorted({r["phi_c_paper"] for r in rows}):
+        phis = sorted({r["phi_c_paper"] for r in rows})
+        for j, phi in enumerate(phis):
             sub = [r for r in rows if r["phi_c_paper"] == phi and np.isfinite(r["P_c"])]
             x = np.array([r[key] for r in sub])
+            if target == "supp":  # the same w/d for every phi_c: shift the markers apart
+                x = x + 0.02 * (j - (len(phis) - 1) / 2)
             a.errorbar(
                 x,
                 [r["P_c"] for r in sub],
@@ -670,6 +677,9 @@ def _write_report(
         "(cohesive_hopper.cohesion.delta_over_d)",
         "",
         "## Fitted numbers beside the paper's",
+        "",
+        "Difference: (this run - paper) / sqrt(err^2 + err_paper^2); in parentheses where the "
+        "two numbers do not describe the same system.",
         "",
     ]
     if pl.scale != 1.0 and pl.target == "fig2":
