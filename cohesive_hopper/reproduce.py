@@ -20,7 +20,8 @@ its standard error, delta and w/delta), ``<target>_fits.csv``, ``<target>.png`` 
 droplets, RK4 at dt = 2 t0 with 3 Jacobi sweeps, a denser start (fill fraction 0.5), the exit
 opened at max speed < 0.1 g_s, a clog at max speed < 1e-5 g_s, 4 opening widths (fig3, supp),
 8 trials per point, and g_s and phi_c both multiplied by :data:`QUICK_SCALE` (which keeps
-delta, hence w/delta, nearly the paper's while the flow runs 3x faster). Its numbers test
+delta within 5-19 % of the paper's, F_c growing a little faster than phi_c, while the flow
+runs 3x faster). Its numbers test
 the machinery, not the paper; its report says so.
 """
 
@@ -111,7 +112,7 @@ def plan(
         notes.append(
             "QUICK MODE: reduced scene, not the paper's: "
             + ", ".join(f"{k} = {v}" for k, v in QUICK_SCENE.items())
-            + f"; g_s and phi_c multiplied by {QUICK_SCALE:g} (delta nearly unchanged); "
+            + f"; g_s and phi_c multiplied by {QUICK_SCALE:g} (delta 5-19 % above the paper's); "
             f"{trials} trials per point. Differences from the paper are expected "
             f"and say nothing about the model."
         )
@@ -301,10 +302,7 @@ def analyse_fig2(rows: list[dict[str, Any]], pl: Plan) -> tuple[list[dict], list
         red = "not comparable: reduced scene (N = 16); " if pl.quick else ""
         lines.append(_cmp_row(f"g0 (phi_c = {phi:g})", g0, ref_g0, (red + why)[:120], not pl.quick))
         lines.append(_cmp_row(f"b (phi_c = {phi:g})", b, ref_b, red, not pl.quick))
-        werr = np.array(
-            [[r["P_c"] - r["P_c_lo"] for r in pts], [r["P_c_hi"] - r["P_c"] for r in pts]]
-        )
-        plot["curves"][phi] = (g, k / np.maximum(n, 1), werr, fit)
+        plot["curves"][phi] = (g, k / np.maximum(n, 1), _wilson_bars(pts), fit)
         if g0:
             plot["g0"].append((phi, g0[0], g0[1]))
     # g0 against phi_c, line through the origin: ours and the paper's (refitted from Table 1)
@@ -461,6 +459,13 @@ def analyse_supp(rows: list[dict[str, Any]], pl: Plan) -> tuple[list[dict], list
     return fits, lines, {"per": per, "N": N}
 
 
+def _wilson_bars(rows: list[dict[str, Any]]) -> np.ndarray:
+    """Asymmetric error bars [2, m] of the Wilson 68 % interval (clipped at 0 for rounding)."""
+    return np.array(
+        [[r["P_c"] - r["P_c_lo"] for r in rows], [r["P_c_hi"] - r["P_c"] for r in rows]]
+    ).clip(min=0.0)
+
+
 # -- figures ----------------------------------------------------------------------------------
 def _pyplot():
     try:
@@ -523,7 +528,7 @@ def plot_target(target: str, rows: list[dict[str, Any]], pdata: dict, path: Path
             a.errorbar(
                 x,
                 [r["P_c"] for r in sub],
-                yerr=[[r["P_c"] - r["P_c_lo"] for r in sub], [r["P_c_hi"] - r["P_c"] for r in sub]],
+                yerr=_wilson_bars(sub),
                 fmt="o",
                 capsize=2,
                 label=f"phi_c = {phi:g}",

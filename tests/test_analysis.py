@@ -191,3 +191,11 @@ def test_simulation_delta_matches_paper_table2():
     for phi, g, d in zip(t2["phi_c"], t2["g_s"], t2["delta"], strict=True):
         p = presets.paper(phi_c=float(phi), g_s=float(g), g_max=0.04)
         assert simulation_delta_over_d(p) == pytest.approx(d, rel=0.012)
+
+
+def test_wilson_interval_holds_p_at_the_edges():
+    n = np.arange(1, 300)
+    lo, hi = wilson_interval(n, n)
+    assert np.all(hi >= 1.0) and np.all(lo < 1.0)
+    lo, hi = wilson_interval(0 * n, n)
+    assert np.all(lo <= 0.0) and np.all(hi > 0.0)

@@ -55,7 +55,8 @@ def wilson_interval(
     den = 1.0 + z**2 / n
     mid = (p + z**2 / (2 * n)) / den
     half = z * np.sqrt(p * (1 - p) / n + z**2 / (4 * n**2)) / den
-    return mid - half, mid + half
+    # the interval always holds p; keep it so against rounding at p = 0 or 1
+    return np.minimum(mid - half, p), np.maximum(mid + half, p)
 
 
 @dataclass(frozen=True)
