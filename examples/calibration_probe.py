@@ -9,7 +9,7 @@ Settings: the paper's scene with RK4 at dt = 0.5 t0 and 3 Jacobi sweeps (the pro
 dt did not change P_c there), the compiled backend, one trial per task so that each finished
 trial is stored at once. Stop it at any time; running it again resumes.
 
-    python examples/calibration_probe.py TRIALS [all|low|high]
+    python examples/calibration_probe.py TRIALS [all|low|high|mid1|mid2]
 """
 
 import sys
@@ -19,7 +19,13 @@ from cohesive_hopper.analysis import wilson_interval
 from cohesive_hopper.store import ResultStore, point_key
 from cohesive_hopper.sweep import run_sweep
 
-POINTS = {"low": {"phi_c": 7.5e-5, "g_s": 0.008}, "high": {"phi_c": 2e-4, "g_s": 0.019}}
+# the paper's g0 of each phi_c (Supp. Table 1, right)
+POINTS = {
+    "low": {"phi_c": 7.5e-5, "g_s": 0.008},
+    "high": {"phi_c": 2e-4, "g_s": 0.019},
+    "mid1": {"phi_c": 1e-4, "g_s": 0.0101},
+    "mid2": {"phi_c": 1.5e-4, "g_s": 0.0147},
+}
 
 if __name__ == "__main__":
     trials = int(sys.argv[1]) if len(sys.argv) > 1 else 8

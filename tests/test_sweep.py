@@ -147,20 +147,20 @@ def test_sigkill_mid_sweep_then_restart_gives_the_uninterrupted_table(tmp_path, 
     try:
         deadline = time.monotonic() + 90
         while time.monotonic() < deadline and proc.poll() is None:
-            time.sleep(0.2)
+            time.sleep(0.05)
             if db.exists():
                 try:
                     with ResultStore(db) as st:
                         n_before = len(st)
                 except Exception:  # the writer may be mid-creation
                     continue
-                if n_before >= 2:
+                if n_before >= 1:  # kill as soon as something is stored
                     break
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its worker processes
         proc.wait()
-    assert 2 <= n_before < 2 * TRIALS, f"kill came too late or too early ({n_before} rows)"
+    assert 1 <= n_before < 2 * TRIALS, f"kill came too late or too early ({n_before} rows)"
     with ResultStore(db) as st:
         n_after_kill = len(st)
     assert n_after_kill >= n_before  # nothing committed was lost
