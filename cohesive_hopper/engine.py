@@ -176,6 +176,38 @@ class TrialResult:
         return cls(**d)
 
 
+def initial_state(params: Params, seeds: Sequence[int]) -> State:
+    """A new batch at rest with the exit closed: radii and random non-overlapping placement from
+    each trial's own ``numpy.random.default_rng(seed)`` (every backend starts from this)."""
+    seeds = [int(s) for s in seeds]
+    if not seeds:
+        raise ValueError("seeds must hold at least one seed")
+    k, n = len(seeds), params.droplets.n
+    pos = np.empty((k, n, 2))
+    rad = np.empty((k, n))
+    for t, s in enumerate(seeds):
+        rng = np.random.default_rng(s)
+        rad[t] = geometry.draw_radii(params, rng)
+        pos[t] = geometry.place_droplets(params, rad[t], rng)
+    return State(
+        pos=pos,
+        vel=np.zeros((k, n, 2)),
+        radius=rad,
+        alive=np.ones((k, n), bool),
+        exited=np.zeros((k, n), bool),
+        exit_time=np.full((k, n), np.nan),
+        time=np.zeros(k),
+        g=np.full(k, params.gravity.g_s),
+        floor=np.ones(k, bool),
+        phase=np.zeros(k, np.int8),
+        steps=np.zeros(k, np.int64),
+        settle_steps=np.zeros(k, np.int64),
+        settle_time=np.zeros(k),
+        seed=np.asarray(seeds, np.int64),
+        status=np.full(k, "", dtype="<U8"),
+    )
+
+
 class Simulator:
     """The reference (NumPy) engine for one :class:`Params`, decided once.
 
@@ -210,33 +242,7 @@ class Simulator:
     # -- construction -----------------------------------------------------------------------
     def init(self, seeds: Sequence[int]) -> State:
         """A new batch: radii and random non-overlapping placement from each trial's seed."""
-        seeds = [int(s) for s in seeds]
-        if not seeds:
-            raise ValueError("seeds must hold at least one seed")
-        k, n = len(seeds), self.params.droplets.n
-        pos = np.empty((k, n, 2))
-        rad = np.empty((k, n))
-        for t, s in enumerate(seeds):
-            rng = np.random.default_rng(s)
-            rad[t] = geometry.draw_radii(self.params, rng)
-            pos[t] = geometry.place_droplets(self.params, rad[t], rng)
-        return State(
-            pos=pos,
-            vel=np.zeros((k, n, 2)),
-            radius=rad,
-            alive=np.ones((k, n), bool),
-            exited=np.zeros((k, n), bool),
-            exit_time=np.full((k, n), np.nan),
-            time=np.zeros(k),
-            g=np.full(k, self.params.gravity.g_s),
-            floor=np.ones(k, bool),
-            phase=np.zeros(k, np.int8),
-            steps=np.zeros(k, np.int64),
-            settle_steps=np.zeros(k, np.int64),
-            settle_time=np.zeros(k),
-            seed=np.asarray(seeds, np.int64),
-            status=np.full(k, "", dtype="<U8"),
-        )
+        return initial_state(self.params, seeds)
 
     # -- physics ------------------------------------------------------------------------------
     def forces(

@@ -127,6 +127,31 @@ def get(name: str) -> Tableau:
 Field = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
+def _stages(
+    x: np.ndarray, v_guess: np.ndarray, h: np.ndarray, field: Field, tab: Tableau
+) -> list[np.ndarray]:
+    """The stage velocities k_l = v(x + h sum_m a_lm k_m), in order, each warm-started from the
+    previous one."""
+    ks: list[np.ndarray] = []
+    v = v_guess
+    for row in tab.a:
+        xs = x
+        for coef, kk in zip(row, ks, strict=False):
+            if coef != 0.0:
+                xs = xs + (h * coef) * kk
+        v = field(xs, v)
+        ks.append(v)
+    return ks
+
+
+def _combine(ks: list[np.ndarray], weights: tuple[float, ...]) -> np.ndarray:
+    """sum_l w_l k_l, summed in stage order."""
+    out = ks[0] * weights[0]
+    for coef, kk in zip(weights[1:], ks[1:], strict=True):
+        out = out + coef * kk
+    return out
+
+
 def rk_step(
     x: np.ndarray, v_guess: np.ndarray, dt: np.ndarray, field: Field, tab: Tableau
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -143,19 +168,8 @@ def rk_step(
         (x_new, v_last): new positions and the last stage's velocities (next warm start).
     """
     h = dt[:, None, None]
-    ks: list[np.ndarray] = []
-    v = v_guess
-    for row in tab.a:
-        xs = x
-        for coef, kk in zip(row, ks, strict=False):
-            if coef != 0.0:
-                xs = xs + (h * coef) * kk
-        v = field(xs, v)
-        ks.append(v)
-    incr = ks[0] * tab.b[0]
-    for coef, kk in zip(tab.b[1:], ks[1:], strict=True):
-        incr = incr + coef * kk
-    return x + h * incr, v
+    ks = _stages(x, v_guess, h, field, tab)
+    return x + h * _combine(ks, tab.b), ks[-1]
 
 
 def embedded_step(
@@ -189,24 +203,11 @@ def embedded_step(
         where the step is rejected.
     """
     h = dt[:, None, None]
-    ks: list[np.ndarray] = []
-    v = v_guess
-    for row in tab.a:
-        xs = x
-        for coef, kk in zip(row, ks, strict=False):
-            if coef != 0.0:
-                xs = xs + (h * coef) * kk
-        v = field(xs, v)
-        ks.append(v)
-    incr = ks[0] * tab.b[0]
-    for coef, kk in zip(tab.b[1:], ks[1:], strict=True):
-        incr = incr + coef * kk
-    x_new = x + h * incr
+    ks = _stages(x, v_guess, h, field, tab)
+    v = ks[-1]
+    x_new = x + h * _combine(ks, tab.b)
     assert tab.e is not None
-    ev = ks[0] * tab.e[0]
-    for coef, kk in zip(tab.e[1:], ks[1:], strict=True):
-        ev = ev + coef * kk
-    ev = np.abs(h * ev)
+    ev = np.abs(h * _combine(ks, tab.e))
     err = np.where(alive[..., None], ev, 0.0).reshape(len(dt), -1).max(axis=1, initial=0.0) / atol
     finite = np.isfinite(err)
     accepted = finite & (err <= 1.0) & (dt > 0)

@@ -102,7 +102,15 @@ from typing import Any
 import numpy as np
 
 from .. import forces, geometry, neighbors
-from ..engine import DONE, NumericalInstabilityError, Simulator, State, TrialResult, run_batch
+from ..engine import (
+    DONE,
+    NumericalInstabilityError,
+    Simulator,
+    State,
+    TrialResult,
+    initial_state,
+    run_batch,
+)
 from ..params import Params
 
 ATTRACTION_MODES = ("callback", "batched", "off")
@@ -612,32 +620,11 @@ class PymunkSimulator:
             raise ValueError(
                 "seeds must be distinct within one pymunk batch (trials are found by seed)"
             )
-        k, n = len(seeds), self.params.droplets.n
-        pos = np.empty((k, n, 2))
-        rad = np.empty((k, n))
-        self._trials = {}
-        for t, s in enumerate(seeds):
-            rng = np.random.default_rng(s)
-            rad[t] = geometry.draw_radii(self.params, rng)
-            pos[t] = geometry.place_droplets(self.params, rad[t], rng)
-            self._trials[s] = _Trial(self, s, rad[t], pos[t])
-        return State(
-            pos=pos,
-            vel=np.zeros((k, n, 2)),
-            radius=rad,
-            alive=np.ones((k, n), bool),
-            exited=np.zeros((k, n), bool),
-            exit_time=np.full((k, n), np.nan),
-            time=np.zeros(k),
-            g=np.full(k, self.params.gravity.g_s),
-            floor=np.ones(k, bool),
-            phase=np.zeros(k, np.int8),
-            steps=np.zeros(k, np.int64),
-            settle_steps=np.zeros(k, np.int64),
-            settle_time=np.zeros(k),
-            seed=np.asarray(seeds, np.int64),
-            status=np.full(k, "", dtype="<U8"),
-        )
+        state = initial_state(self.params, seeds)
+        self._trials = {
+            s: _Trial(self, s, state.radius[t], state.pos[t]) for t, s in enumerate(seeds)
+        }
+        return state
 
     def trial_space(self, seed: int) -> Any:
         """The ``pymunk.Space`` of the trial ``seed`` (for drawing or inspection)."""
