@@ -6,7 +6,9 @@ dt = 0.1 t0, the original code's lagged viscous solve, clog at max speed < 1e-12
 g_s = 0.01). The scene (w/d, phi_c, g_s) is passed as overrides.
 
 ``fast``: the same model with the cheapest numerics found indistinguishable from ``paper`` in
-clog probability and mean avalanche size (evidence and commands in ``docs/speed.md``):
+clog probability and mean avalanche size on a reduced scene (N = 30, 200 + 200 trials; evidence
+and commands in ``docs/speed.md``). At the full N = 190 it has not been compared with ``paper``;
+its full-size Fig. 2 puts g0 4-19 % above the published values (``docs/reproduction.md``):
 explicit Euler at dt = 2.5 t0 with 3 warm-started Jacobi sweeps per evaluation (about 55-60 %
 of the linear stability limit of settled packings, 4.3 - 4.6 t0 for euler + jacobi at
 N = 16 - 190), settling at 3 t0, and a clog declared once every droplet in the hopper moves
