@@ -146,8 +146,8 @@ def default_params(
         w_over_d: opening over diameter w/d.
         phi_c: cohesion strength.
         dt: time step [t0]. The default 2 t0 (20x the paper's 0.1 t0) stays below the RK4
-            stability limit of a settled packing with the viscous coupling (~3.2 t0,
-            ``physics.md`` section 7); ``dt=0.1, solver="lagged"`` gives the paper's numerics.
+            stability limit of a settled packing with the jacobi solve (5.8 t0 at N = 190,
+            ``docs/speed.md``); ``dt=0.1, solver="lagged"`` gives the paper's numerics.
         solver: velocity solve (``"jacobi"``: 3 warm-started sweeps, within ~1e-4 of exact).
         integrator: time integrator (the paper's classical RK4).
 

@@ -2,7 +2,7 @@
 
 The paper defines, for its simulations, delta = sqrt(F_c / (rho g_s pi R)) with rho = 3 / (4 pi)
 and F_c "the force needed to pull apart two particles from the equilibrium position". Two readings
-of F_c are offered (``physics.md`` section 4):
+of F_c are offered:
 
 * ``"equilibrium"`` (default): the depletion force at the equilibrium overlap of a free pair, where
   the Durian spring balances the attraction, f0 (1 - r/2R) = |F_dep(r)|;

@@ -6,7 +6,7 @@ trial are summed in a fixed order, the velocity solve stops on each trial's own 
 protocol decisions (open the exit, declare a clog) are taken per trial at fixed step counts. Hence
 k trials in one batch equal the same trials run one by one, bit for bit.
 
-Protocol of one trial (paper, simulation section; ``physics.md`` section 5):
+Protocol of one trial (the paper's simulation section):
 
 1. draw radii and place the droplets at random, without overlap, in the hopper closed by a floor;
 2. let them settle until every droplet above the exit moves slower than ``settle_speed * g_s``;
@@ -461,7 +461,7 @@ class Simulator:
         Returns ``new`` with its chatter counters updated.
 
         Just above the stability limit a packing does not blow up: its stiffest mode saturates
-        into a bounded oscillation and the packing never comes to rest (``physics.md`` 7).
+        into a bounded oscillation and the packing never comes to rest.
         Over the ``n_steps`` (>= 20) of one call a trial chatters when its fastest droplet in
         the hopper is not slowing down (speed at the end >= half the speed at the start, and
         above the clog threshold), while either

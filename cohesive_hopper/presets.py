@@ -15,8 +15,12 @@ N = 16 - 190), settling at 3 t0, and a clog declared once every droplet in the h
 slower than 1e-6 g_s (the packing has then relaxed far enough never to flow again: continued to
 the paper's 1e-10 g_s, none did). It is meant for the compiled backend (``backend="numba"``).
 
-``rl``: what the Gymnasium environment steps: ``fast``'s numerics (the agent tilts the chamber
-between decisions, so the clog threshold is the env's own business).
+``rl``: what the Gymnasium environment steps (``cohesive_hopper_envs.default_params``): the paper's
+force laws and hopper with 40 droplets, phi_c = 1e-4, g_max = 0.04 (the packing settles at
+g_s = g_max), classical RK4 at dt = 2 t0 with 3 warm-started Jacobi sweeps (below the RK4 + jacobi
+stability limit of settled packings, about 5.8 t0), placement at area fraction 0.5 so settling is
+short, and the protocol checked every 20 steps. The agent tilts the chamber between decisions, so
+the clog indicator is the environment's own.
 """
 
 from __future__ import annotations
@@ -55,9 +59,26 @@ def fast(**overrides: Any) -> Params:
     return p.updated(overrides) if overrides else p
 
 
+RL_SCENE: dict[str, Any] = {
+    "n": 40,
+    "w_over_d": 3.0,
+    "phi_c": 1e-4,
+    "g_s": 0.04,
+    "g_max": 0.04,
+    "numerics.dt": 2.0,
+    "integrator": "rk4",
+    "solver": "jacobi",
+    "sweeps": 3,
+    "fill_fraction": 0.5,
+    "check_every": 20,
+}
+
+
 def rl(**overrides: Any) -> Params:
-    """The Gymnasium environment's setting: ``fast``'s numerics; keyword overrides."""
-    return fast(**overrides)
+    """The Gymnasium environment's scene (see module doc); keyword overrides."""
+    changes = dict(RL_SCENE)
+    changes.update(overrides)
+    return paper().updated(changes)
 
 
 PRESETS: dict[str, Callable[..., Params]] = {"paper": paper, "fast": fast, "rl": rl}

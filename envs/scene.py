@@ -10,7 +10,7 @@ laws, units and hopper shape and changes only what sets the cost:
   from about 1.8 at the smallest tilt to 5.8 at the largest: low tilts clog, high tilts flow;
 * g_max = 0.04 (g_s = g_max sin(theta)); the packing settles at g_s = g_max;
 * classical RK4 at dt = 2 t0 with 3 warm-started Jacobi sweeps: below the linear stability limit
-  of the settled packing with the viscous solve (~3.2 t0 for RK4, ``physics.md`` section 7), with
+  of the settled packing with the warm-started Jacobi solve (about 5.8 t0 for RK4), with
   room for the stiffer contacts of a tilted, compressed packing;
 * droplets placed at area fraction 0.5 (denser than the paper's 0.35) so settling is short.
 """
@@ -21,27 +21,15 @@ from typing import Any
 
 from cohesive_hopper import Params, presets
 
-DEFAULT_SCENE: dict[str, Any] = {
-    "n": 40,
-    "w_over_d": 3.0,
-    "phi_c": 1e-4,
-    "g_s": 0.04,
-    "g_max": 0.04,
-    "numerics.dt": 2.0,
-    "integrator": "rk4",
-    "solver": "jacobi",
-    "sweeps": 3,
-    "fill_fraction": 0.5,
-    "check_every": 20,
-}
+#: the scene's parameters (the library's ``rl`` preset)
+DEFAULT_SCENE: dict[str, Any] = presets.RL_SCENE
 
 
 def default_params(**overrides: Any) -> Params:
-    """The environment's default scene (see module doc), with overrides by short or dotted name.
+    """The environment's default scene (see module doc): ``presets.rl``, with overrides by short
+    or dotted name.
 
     Example:
         ``default_params(n=12)`` for a tiny scene in tests.
     """
-    changes = dict(DEFAULT_SCENE)
-    changes.update(overrides)
-    return presets.paper().updated(changes)
+    return presets.rl(**overrides)

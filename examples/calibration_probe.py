@@ -1,6 +1,6 @@
 """Calibration probe: P_c at the paper's g0 values (w/d = 3, N = 190), where the paper has 1/2.
 
-Answers the calibration question of the project's physics notes (section 4): with the default
+Answers the calibration question of the cohesion strength: with the default
 cohesion calibration (delta of Supp. Table 2 read in units of d, a = 0.046, kT = 0.42), is the
 clogging probability at the published g0 near 1/2? Under the literal reading (delta in units of
 R, a quarter of the cohesion) a prototype measured P_c = 0.07 +- 0.03 and 0.03 +- 0.03 there.

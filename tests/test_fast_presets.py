@@ -56,7 +56,9 @@ def test_settle_dt_is_used_only_while_settling():
 
 def test_presets_are_registered_and_validated():
     assert presets.get("fast").numerics.integrator == "euler"
-    assert presets.get("rl").numerics == presets.fast().numerics
+    # rl is what the Gymnasium environment steps by default
+    envs = pytest.importorskip("cohesive_hopper_envs")
+    assert presets.get("rl") == envs.default_params()
     assert presets.get("paper").numerics.dt == 0.1
     with pytest.raises(ValueError, match="settle_dt"):
         presets.fast(settle_dt=-1.0)

@@ -1,4 +1,4 @@
-"""Fits of the paper's laws (``physics.md`` section 6), on arrays; results carry their errors.
+"""Fits of the paper's laws (Eqs. 1, 5 and 6), on arrays; results carry their errors.
 
 * Eq. 1, the sigmoid P_c(g) = 1 / (1 + exp((g - g0) / b)): :func:`fit_sigmoid`, a binomial
   maximum-likelihood fit (logistic regression, Newton-Raphson) of the clog counts.
