@@ -18,11 +18,6 @@ import numpy as np
 from cohesive_hopper import make_simulator, presets, run_trials
 
 
-def settled_state(sim, k: int, steps: int = 3000):
-    st = sim.init(list(range(k)))
-    return sim.advance(st, steps)
-
-
 def bench_steps(backend: str, n_steps: int) -> list[dict]:
     rows = []
     base = presets.paper(w_over_d=3.0, phi_c=1e-4, g_s=0.01)

@@ -27,7 +27,13 @@ import time
 import numpy as np
 
 from cohesive_hopper import make_simulator, presets, run_trials, trial_seed
-from cohesive_hopper.engine import SETTLING
+from cohesive_hopper.analysis.observables import (
+    compression,
+    cover_fraction,
+    discharge_rate,
+    two_proportion_p,
+)
+from cohesive_hopper.engine import settled_piles as settled
 
 
 def scene(**kw):
@@ -35,54 +41,6 @@ def scene(**kw):
     base = {"n": 30, "w_over_d": 3.0, "phi_c": 0.0, "g_s": 0.03}
     base.update(kw)
     return presets.paper(**base).updated({"numerics.dt": 1.0, "integrator": "euler"})
-
-
-def discharge_rate(exit_times: np.ndarray, n: int, lo: float = 0.2, hi: float = 0.8) -> float:
-    """Droplets per unit time between the lo*n-th and hi*n-th exits (steady part of the flow);
-    NaN if fewer than hi*n droplets left."""
-    i1, i2 = int(round(lo * n)), int(round(hi * n))
-    if len(exit_times) <= i2:
-        return math.nan
-    return (i2 - i1) / (exit_times[i2] - exit_times[i1])
-
-
-def two_proportion_p(k1: int, n1: int, k2: int, n2: int) -> float:
-    """Two-sided p-value of the pooled two-proportion z-test of k1/n1 against k2/n2."""
-    p = (k1 + k2) / (n1 + n2)
-    if p in (0.0, 1.0):
-        return 1.0
-    z = (k1 / n1 - k2 / n2) / math.sqrt(p * (1 - p) * (1 / n1 + 1 / n2))
-    return math.erfc(abs(z) / math.sqrt(2))
-
-
-def cover_fraction(pos: np.ndarray, rad: np.ndarray, window: tuple[float, ...], m: int = 200):
-    """Area fraction of the rectangle ``window`` (x0, x1, y0, y1) covered by discs (grid count)."""
-    x0, x1, y0, y1 = window
-    gx, gy = np.meshgrid(np.linspace(x0, x1, m), np.linspace(y0, y1, m))
-    pts = np.stack([gx.ravel(), gy.ravel()], 1)
-    d2 = ((pts[:, None, :] - pos[None]) ** 2).sum(-1)
-    return float((d2 < rad[None] ** 2).any(1).mean())
-
-
-def compression(pos: np.ndarray, rad: np.ndarray) -> float:
-    """Mean (r / (R_i + R_j))^2 over overlapping pairs: the area factor that removes a soft
-    pile's elastic compression (1 for a hard pile)."""
-    d = np.linalg.norm(pos[:, None] - pos[None], axis=-1)
-    q = (d / (rad[:, None] + rad[None]))[np.triu_indices(len(rad), 1)]
-    q = q[q < 1.0]
-    return float(np.mean(q) ** 2) if q.size else 1.0
-
-
-def settled(sim, seeds):
-    """(pos, radius) of each trial when its exit opens."""
-    st = sim.init(seeds)
-    out = [None] * len(seeds)
-    while any(o is None for o in out):
-        st = sim.update_protocol(sim.advance(st, sim.params.protocol.check_every))
-        for t in range(st.k):
-            if out[t] is None and st.phase[t] != SETTLING:
-                out[t] = (st.pos[t].copy(), st.radius[t].copy())
-    return out
 
 
 BACKENDS = ("numpy", "pymunk-batched")

@@ -628,6 +628,19 @@ class Simulator:
 BACKENDS = ("numpy", "numba", "pymunk", "pymunk-batched")
 
 
+def settled_piles(sim: Simulator, seeds: Sequence[int]) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(positions [n, 2], radii [n]) of each trial at the moment its exit opens: the settled pile
+    of the protocol, from any backend's simulator."""
+    st = sim.init(seeds)
+    out: list[tuple[np.ndarray, np.ndarray] | None] = [None] * len(seeds)
+    while any(o is None for o in out):
+        st = sim.update_protocol(sim.advance(st, sim.params.protocol.check_every))
+        for t in range(st.k):
+            if out[t] is None and st.phase[t] != SETTLING:
+                out[t] = (st.pos[t].copy(), st.radius[t].copy())
+    return [o for o in out if o is not None]
+
+
 def make_simulator(params: Params, backend: str = "numpy") -> Simulator:
     """The engine of ``backend`` for ``params``.
 
