@@ -1,12 +1,15 @@
-"""Trials of one numerical setting on the reduced scene, appended to a JSON-lines file.
+"""Trials of one numerical setting on a comparison scene, appended to a JSON-lines file.
 
-    python benchmarks/reduced_campaign.py SETTING --trials M [--root R] [--start S] [--out F]
+    python benchmarks/reduced_campaign.py SETTING --trials M [--scene reduced|full] [--root R]
+        [--start S] [--batch K] [--out F]
 
-The reduced scene is N = 30 droplets, w/d = 2, phi_c = 1e-4, g_s = 0.03, where the clog
+The ``reduced`` scene is N = 30 droplets, w/d = 2, phi_c = 1e-4, g_s = 0.03, where the clog
 probability is about 1/2 and a trial costs about a second with the ``fast`` preset on the
-compiled backend. SETTING names the numerics (see SETTINGS). Each line of the output holds the
-setting, the trial's seed index and its TrialResult. Trial i uses trial_seed(R, i), so runs can
-be split into several calls (--start) and merged.
+compiled backend. The ``full`` scene is the paper's standard scene, N = 190, w/d = 3,
+phi_c = 1e-4, g_s = 0.01 (P_c about 1/2 in the paper's Fig. 2). SETTING names the numerics (see
+SETTINGS). Each line of the output holds the setting, the scene, the trial's seed index and its
+TrialResult. Trial i uses trial_seed(R, i), so runs can be split into several calls (--start)
+and merged; K trials share one engine call (the result of a trial does not depend on K).
 """
 
 from __future__ import annotations
@@ -17,7 +20,11 @@ import time
 
 from cohesive_hopper import presets, run_trials, trial_seed
 
-SCENE = {"n": 30, "w_over_d": 2.0, "phi_c": 1e-4, "g_s": 0.03}
+SCENES = {
+    "reduced": {"n": 30, "w_over_d": 2.0, "phi_c": 1e-4, "g_s": 0.03},
+    "full": {"n": 190, "w_over_d": 3.0, "phi_c": 1e-4, "g_s": 0.01},
+}
+SCENE = SCENES["reduced"]
 
 SETTINGS = {
     # name: (preset, overrides)
@@ -43,13 +50,17 @@ SETTINGS = {
     "rk4_lagged_1": ("paper", {"numerics.dt": 1.0}),
     "rk4_lagged_0.5": ("paper", {"numerics.dt": 0.5}),
     "rk4_exact_2": ("paper", {"numerics.dt": 2.0, "solver": "exact"}),
+    # the paper's integration of the discharge (RK4, 0.1 t0, lagged) with the two shortcuts of
+    # the protocol that are checked on their own: settling at 60 % of the RK4 + lagged limit
+    # (2.0 t0 at N = 190) and the early clog declaration at 1e-6 g_s
+    "paper_early": ("paper", {"settle_dt": 1.2, "protocol.clog_speed": 1e-6}),
 }
 
 
-def params_of(setting: str):
-    """Params of a named setting on the reduced scene."""
+def params_of(setting: str, scene: str = "reduced"):
+    """Params of a named setting on a named scene."""
     preset, over = SETTINGS[setting]
-    return presets.get(preset, **SCENE).updated(over)
+    return presets.get(preset, **SCENES[scene]).updated(over)
 
 
 def main() -> None:
@@ -58,18 +69,26 @@ def main() -> None:
     ap.add_argument("--trials", type=int, default=200)
     ap.add_argument("--start", type=int, default=0)
     ap.add_argument("--root", type=int, default=2024)
+    ap.add_argument("--scene", choices=sorted(SCENES), default="reduced")
+    ap.add_argument("--batch", type=int, default=1, help="trials per engine call")
     ap.add_argument("--out", default="benchmarks/results/reduced.jsonl")
     ap.add_argument("--backend", default="numba")
     a = ap.parse_args()
-    p = params_of(a.setting)
+    if a.batch < 1:
+        ap.error(f"--batch must be >= 1; got {a.batch}")
+    p = params_of(a.setting, a.scene)
     idx = list(range(a.start, a.start + a.trials))
-    seeds = [trial_seed(a.root, i) for i in idx]
     t = time.perf_counter()
     with open(a.out, "a") as fh:
-        for i, s in zip(idx, seeds, strict=True):
-            (r,) = run_trials(p, [s], batch_size=1, backend=a.backend)
-            rec = {"setting": a.setting, "root": a.root, "index": i, "result": r.to_dict()}
-            fh.write(json.dumps(rec) + "\n")
+        for lo in range(0, len(idx), a.batch):
+            chunk = idx[lo : lo + a.batch]
+            seeds = [trial_seed(a.root, i) for i in chunk]
+            results = run_trials(p, seeds, batch_size=len(seeds), backend=a.backend)
+            for i, r in zip(chunk, results, strict=True):
+                rec = {"setting": a.setting, "root": a.root, "index": i, "result": r.to_dict()}
+                if a.scene != "reduced":
+                    rec["scene"] = a.scene
+                fh.write(json.dumps(rec) + "\n")
             fh.flush()
     print(f"{a.setting}: {a.trials} trials in {time.perf_counter() - t:.0f} s")
 
