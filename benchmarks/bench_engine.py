@@ -2,6 +2,8 @@
 
     python benchmarks/bench_engine.py steps          # us per RK4 step, N = 190, k = 1 and 10
     python benchmarks/bench_engine.py full-trial     # one `paper` trial to its end (long)
+    python benchmarks/bench_engine.py drop           # whole `fast` trials, removed droplets
+                                                     # kept in the arrays or dropped from them
 
 Absolute times vary on a shared machine; compare figures from one run.
 """
@@ -15,7 +17,7 @@ import time
 
 import numpy as np
 
-from cohesive_hopper import make_simulator, presets, run_trials
+from cohesive_hopper import make_simulator, presets, run_trials, trial_seed
 
 
 def bench_steps(backend: str, n_steps: int) -> list[dict]:
@@ -71,19 +73,58 @@ def full_trial(backend: str, seed: int) -> dict:
     return out
 
 
+def bench_drop(backend: str, trials: int, batch: int, repeats: int = 2) -> dict:
+    """Whole ``fast`` trials on the standard scene with removed droplets kept in the arrays and
+    dropped from them (engine.drop_removed), interleaved, best of ``repeats``; the results must
+    be identical."""
+    p = presets.fast(w_over_d=3.0, phi_c=1e-4, g_s=0.01)
+    seeds = [trial_seed(11, i) for i in range(trials)]
+    best = {False: np.inf, True: np.inf}
+    res = {}
+    run_trials(p.updated(n=12), seeds[:1], backend=backend)  # warm-up (compilation)
+    for _ in range(repeats):
+        for drop in (False, True):
+            t = time.perf_counter()
+            res[drop] = run_trials(p, seeds, batch_size=batch, backend=backend, drop=drop)
+            best[drop] = min(best[drop], time.perf_counter() - t)
+    for a, b in zip(res[False], res[True], strict=True):
+        if (a.status, a.avalanche) != (b.status, b.avalanche) or not np.array_equal(
+            a.exit_times, b.exit_times
+        ):
+            raise AssertionError(f"dropping removed droplets changed trial {a.seed}")
+    out = {
+        "backend": backend,
+        "trials": trials,
+        "batch": batch,
+        "avalanches": [r.avalanche for r in res[True]],
+        "kept_s": best[False],
+        "dropped_s": best[True],
+        "speedup": best[False] / best[True],
+    }
+    print(json.dumps(out))
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("what", choices=["steps", "full-trial"])
+    ap.add_argument("what", choices=["steps", "full-trial", "drop"])
     ap.add_argument("--backend", default="numpy")
     ap.add_argument("--steps", type=int, default=200)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--trials", type=int, default=4, help="drop: trials per setting")
+    ap.add_argument("--batch", type=int, default=4, help="drop: trials per batch")
     ap.add_argument("--json", default=None)
     a = ap.parse_args()
     print(
         f"# {platform.processor() or platform.machine()}, python {platform.python_version()}, "
         f"numpy {np.__version__}"
     )
-    res = bench_steps(a.backend, a.steps) if a.what == "steps" else full_trial(a.backend, a.seed)
+    if a.what == "steps":
+        res = bench_steps(a.backend, a.steps)
+    elif a.what == "drop":
+        res = bench_drop(a.backend, a.trials, a.batch)
+    else:
+        res = full_trial(a.backend, a.seed)
     if a.json:
         with open(a.json, "w") as fh:
             json.dump(res, fh, indent=1)

@@ -217,6 +217,8 @@ class Simulator:
     """
 
     backend = "numpy"
+    #: the droplet axis may shrink between calls (see :func:`drop_removed`)
+    drops_removed = True
 
     def __init__(self, params: Params) -> None:
         self.params = params
@@ -627,6 +629,50 @@ class Simulator:
 
 BACKENDS = ("numpy", "numba", "pymunk", "pymunk-batched")
 
+#: shrink a batch's arrays once the droplets left in its fullest trial fall to this fraction of n
+DROP_FRACTION = 0.8
+
+
+def drop_removed(state: State) -> tuple[State, list[np.ndarray]]:
+    """Take the droplets removed below the channel out of the batch's arrays.
+
+    Each trial keeps its droplets in their order, those still in the system first; the droplet
+    axis shrinks to the largest number left in any trial (in the other trials the extra slots
+    hold removed droplets, masked as before). Every droplet taken out has been discharged, so
+    ``n - n_exited`` (droplets left) and the empty criterion ``n_exited == n`` keep their
+    meaning; what the arrays no longer hold is the exit time of each droplet taken out, which is
+    returned per trial. Pairs are relabelled in the same order, every per-droplet sum runs over
+    the same terms in the same order, and the sums over the droplet axis (the conjugate-gradient
+    dot products) are sequential, so the trajectories are unchanged bit for bit.
+
+    Returns:
+        (state, gone): the shrunk state (its pair list is rebuilt on the next step) and, for each
+        trial, the absolute exit times of the droplets taken out [time].
+    """
+    left = state.alive.sum(axis=1)
+    keep = int(left.max(initial=0))
+    order = np.argsort(~state.alive, axis=1, kind="stable")  # alive first, each in its order
+    kept, out = order[:, :keep], order[:, keep:]
+    if not np.take_along_axis(state.exited, out, axis=1).all():  # pragma: no cover - invariant
+        raise AssertionError("a droplet removed from the system was never discharged")
+    gone = [state.exit_time[t, out[t]] for t in range(state.k)]
+
+    def take(a: np.ndarray) -> np.ndarray:
+        idx = kept if a.ndim == 2 else kept[..., None]
+        return np.take_along_axis(a, idx, axis=1)
+
+    new = dataclasses.replace(
+        state,
+        pos=take(state.pos),
+        vel=take(state.vel),
+        radius=take(state.radius),
+        alive=take(state.alive),
+        exited=take(state.exited),
+        exit_time=take(state.exit_time),
+        pairs=None,
+    )
+    return new, gone
+
 
 def settled_piles(sim: Simulator, seeds: Sequence[int]) -> list[tuple[np.ndarray, np.ndarray]]:
     """(positions [n, 2], radii [n]) of each trial at the moment its exit opens: the settled pile
@@ -675,17 +721,23 @@ def run_batch(
     seeds: Sequence[int],
     backend: str = "numpy",
     progress: Callable[[TrialResult], None] | None = None,
+    drop: bool = True,
 ) -> list[TrialResult]:
     """Run the whole protocol for the trials ``seeds`` in one batch.
 
-    Trials leave the batch as they finish (so finished trials cost nothing);
-    ``progress(result)`` is called for each as it ends. Results come back in seed order.
+    Trials leave the batch as they finish (so finished trials cost nothing), and with ``drop``
+    discharged droplets leave the arrays once they are removed below the channel (see
+    :func:`drop_removed`; results are the same bit for bit, only cheaper; backends that keep
+    their own bodies, like pymunk, keep every droplet). ``progress(result)`` is called for each
+    trial as it ends. Results come back in seed order.
     """
     sim = make_simulator(params, backend)
+    drop = drop and getattr(sim, "drops_removed", False)
     state = sim.init(seeds)
     every = params.protocol.check_every
     slot = np.arange(len(seeds))
     out: list[TrialResult | None] = [None] * len(seeds)
+    gone: list[list[np.ndarray]] = [[] for _ in seeds]  # exit times of droplets taken out
     t_start = _time.perf_counter()
     while state.k:
         state = sim.advance(state, every)
@@ -695,13 +747,29 @@ def run_batch(
             wall = (_time.perf_counter() - t_start) / len(seeds)
             for t in np.flatnonzero(done):
                 res = sim.result(state, t, wall)
+                if gone[slot[t]]:
+                    res = _with_gone(res, gone[slot[t]], float(state.settle_time[t]))
                 out[slot[t]] = res
                 if progress is not None:
                     progress(res)
             keep = np.flatnonzero(~done)
             state = state.select(keep)
             slot = slot[keep]
+        if drop and state.k and state.alive.sum(axis=1).max() <= DROP_FRACTION * state.n:
+            state, taken = drop_removed(state)
+            for t, times in enumerate(taken):
+                gone[slot[t]].append(times)
     return [r for r in out if r is not None]
+
+
+def _with_gone(res: TrialResult, gone: list[np.ndarray], settle_time: float) -> TrialResult:
+    """``res`` with the droplets taken out of the arrays (:func:`drop_removed`) counted back."""
+    times = np.concatenate(gone) - settle_time
+    return dataclasses.replace(
+        res,
+        avalanche=res.avalanche + times.size,
+        exit_times=np.sort(np.concatenate([res.exit_times, times])),
+    )
 
 
 def run_trials(
@@ -710,6 +778,7 @@ def run_trials(
     batch_size: int = 8,
     backend: str = "numpy",
     progress: Callable[[TrialResult], None] | None = None,
+    drop: bool = True,
 ) -> list[TrialResult]:
     """Run trials with the given seeds, ``batch_size`` at a time; same results for any batch size.
 
@@ -719,13 +788,14 @@ def run_trials(
         batch_size: trials integrated together in one array.
         backend: engine backend name.
         progress: called with each :class:`TrialResult` as it finishes.
+        drop: take removed droplets out of the arrays (:func:`drop_removed`); same results.
     """
     if isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1:
         raise ValueError(f"batch_size must be an integer >= 1, got {batch_size!r}")
     seeds = list(seeds)
     out: list[TrialResult] = []
     for s in range(0, len(seeds), batch_size):
-        out.extend(run_batch(params, seeds[s : s + batch_size], backend, progress))
+        out.extend(run_batch(params, seeds[s : s + batch_size], backend, progress, drop))
     return out
 
 

@@ -100,7 +100,11 @@ def make_cg(tol: float, max_iter: int = 10_000) -> Solver:
         k, n = cp.k, cp.n
 
         def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-            return np.sum((a * b).reshape(k, 2 * n), axis=1)
+            # sequential (not pairwise) sums: a trial's dot product then does not depend on the
+            # length of the droplet axis, which shrinks as droplets leave (engine.drop_removed)
+            if n == 0:
+                return np.zeros(k)
+            return np.cumsum((a * b).reshape(k, 2 * n), axis=1)[:, -1]
 
         def per_trial(x: np.ndarray) -> np.ndarray:
             return np.repeat(x, n)[:, None]

@@ -12,7 +12,7 @@ of the adaptive ones), exit recording and removal below the channel.
 Agreement with the reference. Every trial is integrated on its own (a loop over trials, each with
 its own Verlet list), and every sum is taken in the reference's order: pair forces accumulated in
 the (i, j)-sorted pair order exactly as :func:`numpy.bincount` does, the three wall objects summed
-left to right, and the conjugate-gradient dot products with NumPy's pairwise summation. Pairs
+left to right, and the conjugate-gradient dot products sequentially, as the reference does. Pairs
 beyond the interaction range contribute an exact zero, so a per-trial list that differs from the
 reference's batch list by such pairs gives the same sums. Short trajectories therefore agree with
 the reference to rounding (tested to 1e-9 relative over 100 steps for every integrator and
@@ -64,96 +64,16 @@ class TrialPairs:
 
 
 @njit
-def _pairwise_block(a, lo, n):  # pragma: no cover - compiled
-    """NumPy's unrolled sum of a[lo:lo+n] for n <= 128 (8 partial sums, then the rest)."""
-    if n < 8:
-        res = 0.0
-        for q in range(lo, lo + n):
-            res += a[q]
-        return res
-    r0 = a[lo]
-    r1 = a[lo + 1]
-    r2 = a[lo + 2]
-    r3 = a[lo + 3]
-    r4 = a[lo + 4]
-    r5 = a[lo + 5]
-    r6 = a[lo + 6]
-    r7 = a[lo + 7]
-    q = 8
-    while q < n - (n % 8):
-        r0 += a[lo + q]
-        r1 += a[lo + q + 1]
-        r2 += a[lo + q + 2]
-        r3 += a[lo + q + 3]
-        r4 += a[lo + q + 4]
-        r5 += a[lo + q + 5]
-        r6 += a[lo + q + 6]
-        r7 += a[lo + q + 7]
-        q += 8
-    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-    while q < n:
-        res += a[lo + q]
-        q += 1
-    return res
-
-
-@njit
-def _pairwise_sum(a, lo, n):  # pragma: no cover - compiled
-    """NumPy's pairwise summation of a[lo:lo+n] (same blocking, same rounding).
-
-    Blocks of at most 128 are split in halves rounded to multiples of 8 and the halves added,
-    as in NumPy's ``pairwise_sum``; the recursion runs on an explicit stack (recursive numba
-    functions do not survive the on-disk cache).
-    """
-    if n <= 128:
-        return _pairwise_block(a, lo, n)
-    s_lo = np.empty(128, np.int64)
-    s_n = np.empty(128, np.int64)
-    s_vis = np.empty(128, np.int64)
-    vals = np.empty(128)
-    top = 0
-    nv = 0
-    s_lo[0] = lo
-    s_n[0] = n
-    s_vis[0] = 0
-    top = 1
-    while top > 0:
-        top -= 1
-        clo = s_lo[top]
-        cn = s_n[top]
-        if cn <= 128:
-            vals[nv] = _pairwise_block(a, clo, cn)
-            nv += 1
-        elif s_vis[top] == 0:
-            n2 = cn // 2
-            n2 -= n2 % 8
-            s_vis[top] = 1
-            top += 1
-            s_lo[top] = clo + n2
-            s_n[top] = cn - n2
-            s_vis[top] = 0
-            top += 1
-            s_lo[top] = clo
-            s_n[top] = n2
-            s_vis[top] = 0
-            top += 1
-        else:
-            right = vals[nv - 1]
-            left = vals[nv - 2]
-            nv -= 2
-            vals[nv] = left + right
-            nv += 1
-    return vals[0]
-
-
-@njit
 def _dot(x, y, tmp):  # pragma: no cover - compiled
-    """sum(x * y) over a trial's [n, 2] arrays, as ``np.sum((x*y).reshape(2n))``."""
+    """sum(x * y) over a trial's [n, 2] arrays, left to right in (droplet, coordinate) order, as
+    the reference's ``np.cumsum`` (sequential, so zero entries of removed droplets, or their
+    absence, do not change it)."""
     n = x.shape[0]
+    res = 0.0
     for q in range(n):
-        tmp[2 * q] = x[q, 0] * y[q, 0]
-        tmp[2 * q + 1] = x[q, 1] * y[q, 1]
-    return _pairwise_sum(tmp, 0, 2 * n)
+        res += x[q, 0] * y[q, 0]
+        res += x[q, 1] * y[q, 1]
+    return res
 
 
 @njit
