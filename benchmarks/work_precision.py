@@ -2,6 +2,7 @@
 
     python benchmarks/work_precision.py trajectory [--out benchmarks/results]
     python benchmarks/work_precision.py physics RESULTS.jsonl [...] [--out benchmarks/results]
+        [--scene reduced|full] [--ref SETTING]
 
 ``trajectory`` (a): from one state of the reduced scene in mid-discharge (N = 30, w/d = 2,
 phi_c = 1e-4, g_s = 0.03, a few droplets out), every integrator / solver / dt integrates the
@@ -141,25 +142,33 @@ def _stats(recs):
     }
 
 
-def physics(files: list[str], out: Path) -> None:
-    """Part (b): P_c and <s> of each setting against the paper's setting."""
+SCENE_LABELS = {
+    "reduced": "reduced scene N = 30, w/d = 2, phi_c = 1e-4, g_s = 0.03",
+    "full": "standard scene N = 190, w/d = 3, phi_c = 1e-4, g_s = 0.01",
+}
+
+
+def physics(files: list[str], out: Path, ref_name: str = "paper", scene: str = "reduced") -> None:
+    """Part (b): P_c and <s> of each setting against the reference setting ``ref_name``."""
     by: dict[str, list] = {}
     for f in files:
         for line in Path(f).read_text().splitlines():
             rec = json.loads(line)
-            by.setdefault(rec["setting"], []).append(rec)
+            if rec.get("scene", "reduced") == scene:
+                by.setdefault(rec["setting"], []).append(rec)
     st = {k: _stats(v) for k, v in by.items()}
-    ref = st.get("paper")
+    ref = st.get(ref_name)
+    stem = "work_precision_physics" if scene == "reduced" else f"work_precision_physics_{scene}"
     lines = [
-        "(b) clog probability and mean avalanche vs the paper's setting, reduced scene "
-        "N = 30, w/d = 2, phi_c = 1e-4, g_s = 0.03 (compiled backend)",
+        f"(b) clog probability and mean avalanche vs the {ref_name} setting, "
+        f"{SCENE_LABELS[scene]} (compiled backend)",
         f"{'setting':16s} {'M':>4s} {'P_c':>12s} {'<s>':>12s} {'wall/trial_s':>12s} "
         f"{'steps':>8s} {'dP_c/sigma':>10s} {'d<s>/sigma':>10s}",
     ]
     rows = []
     for k, v in sorted(st.items(), key=lambda kv: kv[1]["wall"]):
         zp = zs = math.nan
-        if ref is not None and k != "paper":
+        if ref is not None and k != ref_name:
             zp = (v["pc"] - ref["pc"]) / math.hypot(v["pc_se"], ref["pc_se"])
             zs = (v["s"] - ref["s"]) / math.hypot(v["s_se"], ref["s_se"])
             rows.append(
@@ -177,7 +186,13 @@ def physics(files: list[str], out: Path) -> None:
             f"{k:16s} {v['m']:4d} {v['pc']:6.3f}+-{v['pc_se']:.3f} {v['s']:6.2f}+-{v['s_se']:.2f}"
             f" {v['wall']:12.2f} {v['steps']:8.0f} {zp:10.2f} {zs:10.2f}"
         )
-    (out / "work_precision_physics.txt").write_text("\n".join(lines) + "\n")
+    if ref is not None:
+        # smallest P_c difference a two-sided 5 % test detects with 80 % power at these sizes
+        for k, v in st.items():
+            if k != ref_name:
+                d = (1.96 + 0.84) * math.hypot(v["pc_se"], ref["pc_se"])
+                lines.append(f"{k}: detectable P_c difference (80 % power, 5 % level) ~ {d:.2f}")
+    (out / f"{stem}.txt").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     if rows:
         import matplotlib
@@ -198,12 +213,12 @@ def physics(files: list[str], out: Path) -> None:
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("wall time per trial [s] (compiled backend)")
-        ax.set_ylabel("|P_c - P_c(paper)| (1 sigma bars)")
-        ax.set_title("(b) clog probability error vs the paper's setting")
+        ax.set_ylabel(f"|P_c - P_c({ref_name})| (1 sigma bars)")
+        ax.set_title(f"(b) clog probability error vs {ref_name}, {scene} scene")
         ax.legend(fontsize=7)
         ax.grid(True, which="both", alpha=0.3)
         fig.tight_layout()
-        fig.savefig(out / "work_precision_physics.png", dpi=120)
+        fig.savefig(out / f"{stem}.png", dpi=120)
         plt.close(fig)
 
 
@@ -212,13 +227,15 @@ def main() -> None:
     ap.add_argument("part", choices=("trajectory", "physics"))
     ap.add_argument("files", nargs="*")
     ap.add_argument("--out", default="benchmarks/results")
+    ap.add_argument("--ref", default="paper", help="physics: the reference setting")
+    ap.add_argument("--scene", default="reduced", choices=sorted(SCENE_LABELS))
     a = ap.parse_args()
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     if a.part == "trajectory":
         trajectory(out)
     else:
-        physics(a.files, out)
+        physics(a.files, out, a.ref, a.scene)
 
 
 if __name__ == "__main__":
