@@ -2,8 +2,8 @@
 
     python benchmarks/bench_engine.py steps          # us per RK4 step, N = 190, k = 1 and 10
     python benchmarks/bench_engine.py full-trial     # one `paper` trial to its end (long)
-    python benchmarks/bench_engine.py drop           # whole `fast` trials, removed droplets
-                                                     # kept in the arrays or dropped from them
+    python benchmarks/bench_engine.py drop           # a step in mid-discharge, removed
+                                                     # droplets kept in or dropped from arrays
 
 Absolute times vary on a shared machine; compare figures from one run.
 """
@@ -18,6 +18,7 @@ import time
 import numpy as np
 
 from cohesive_hopper import make_simulator, presets, run_trials, trial_seed
+from cohesive_hopper.engine import DONE, drop_removed
 
 
 def bench_steps(backend: str, n_steps: int) -> list[dict]:
@@ -73,33 +74,36 @@ def full_trial(backend: str, seed: int) -> dict:
     return out
 
 
-def bench_drop(backend: str, trials: int, batch: int, repeats: int = 2) -> dict:
-    """Whole ``fast`` trials on the standard scene with removed droplets kept in the arrays and
-    dropped from them (engine.drop_removed), interleaved, best of ``repeats``; the results must
-    be identical."""
-    p = presets.fast(w_over_d=3.0, phi_c=1e-4, g_s=0.01)
-    seeds = [trial_seed(11, i) for i in range(trials)]
-    best = {False: np.inf, True: np.inf}
-    res = {}
-    run_trials(p.updated(n=12), seeds[:1], backend=backend)  # warm-up (compilation)
+def bench_drop(backend: str, steps: int, repeats: int = 3) -> dict:
+    """Cost of a step in mid-discharge with the removed droplets kept in the arrays and dropped
+    from them (engine.drop_removed): a ``fast`` trial at w/d = 4 (it flows) is run until half of
+    its droplets have been removed below the channel, then both states are stepped, interleaved,
+    best of ``repeats``; the two must give the same positions."""
+    p = presets.fast(w_over_d=4.0, phi_c=1e-4, g_s=0.01)
+    prep = make_simulator(p, "numba" if backend == "numba" else "numpy")
+    st = prep.init([trial_seed(11, 0)])
+    while st.alive.sum() > p.droplets.n // 2 and st.phase[0] != DONE:
+        st = prep.update_protocol(prep.advance(st, p.protocol.check_every))
+    small, _ = drop_removed(st)
+    sim = make_simulator(p, backend)
+    sim.advance(small, 2)  # warm-up (and compilation)
+    best = {"kept": np.inf, "dropped": np.inf}
     for _ in range(repeats):
-        for drop in (False, True):
+        for name, s0 in (("kept", st), ("dropped", small)):
             t = time.perf_counter()
-            res[drop] = run_trials(p, seeds, batch_size=batch, backend=backend, drop=drop)
-            best[drop] = min(best[drop], time.perf_counter() - t)
-    for a, b in zip(res[False], res[True], strict=True):
-        if (a.status, a.avalanche) != (b.status, b.avalanche) or not np.array_equal(
-            a.exit_times, b.exit_times
-        ):
-            raise AssertionError(f"dropping removed droplets changed trial {a.seed}")
+            end = sim.advance(s0, steps)
+            best[name] = min(best[name], (time.perf_counter() - t) / steps)
+            if name == "kept":
+                ref = end.pos[0][st.alive[0]]
+            elif not np.array_equal(ref, end.pos[0][: ref.shape[0]]):
+                raise AssertionError("dropping removed droplets changed the trajectory")
     out = {
         "backend": backend,
-        "trials": trials,
-        "batch": batch,
-        "avalanches": [r.avalanche for r in res[True]],
-        "kept_s": best[False],
-        "dropped_s": best[True],
-        "speedup": best[False] / best[True],
+        "n": st.n,
+        "left": int(st.alive.sum()),
+        "us_per_step_kept": best["kept"] * 1e6,
+        "us_per_step_dropped": best["dropped"] * 1e6,
+        "speedup": best["kept"] / best["dropped"],
     }
     print(json.dumps(out))
     return out
@@ -111,8 +115,6 @@ def main() -> None:
     ap.add_argument("--backend", default="numpy")
     ap.add_argument("--steps", type=int, default=200)
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--trials", type=int, default=4, help="drop: trials per setting")
-    ap.add_argument("--batch", type=int, default=4, help="drop: trials per batch")
     ap.add_argument("--json", default=None)
     a = ap.parse_args()
     print(
@@ -122,7 +124,7 @@ def main() -> None:
     if a.what == "steps":
         res = bench_steps(a.backend, a.steps)
     elif a.what == "drop":
-        res = bench_drop(a.backend, a.trials, a.batch)
+        res = bench_drop(a.backend, a.steps)
     else:
         res = full_trial(a.backend, a.seed)
     if a.json:
