@@ -42,6 +42,16 @@ SETTINGS = {
             "protocol.clog_speed": 1e-6,
         },
     ),
+    "euler_jacobi_3.5": (
+        "paper",
+        {
+            "integrator": "euler",
+            "solver": "jacobi",
+            "numerics.dt": 3.5,
+            "settle_dt": 3.0,
+            "protocol.clog_speed": 1e-6,
+        },
+    ),
     "heun_lagged_1": (
         "paper",
         {"integrator": "heun", "numerics.dt": 1.0, "settle_dt": 1.2, "protocol.clog_speed": 1e-6},
