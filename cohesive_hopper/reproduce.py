@@ -435,9 +435,10 @@ def analyse_supp(rows: list[dict[str, Any]], pl: Plan) -> tuple[list[dict], list
                 f"C from <s>(w/d), phi_c = {phi:g}",
                 fs["C"] if fs else None,
                 ref,
-                "Supp. Table 3 as printed (its values repeat Table 1's g0)"
-                + ("" if N == 190 else f"; not comparable: N = {N:g}"),
-                comparable=N == 190,
+                # the printed column repeats Table 1's g0, so it cannot be compared with a C
+                "not comparable: Supp. Table 3 as printed repeats Table 1's g0 in its C column"
+                + ("" if N == 190 else f"; N = {N:g}"),
+                comparable=False,
             )
         )
         lines.append(
