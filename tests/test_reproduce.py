@@ -100,6 +100,15 @@ def test_fig3_pipeline_recovers_master_curve_C(tmp_path):
     assert "literal" in fits[1]["x"] and float(fits[1]["C"]) > 2 * C
     assert float(fits[1]["statistic"]) > float(same_unit["statistic"]) + 10
     assert math.isfinite(float(fits[1]["C_err"]))
+    # supp re-uses the same trials; Table 3's printed C column holds g0 values, and a C is
+    # never set against them as if comparable (no bare difference in standard errors)
+    args = ["reproduce", "supp", "--out", str(out), "--backend", "numpy", "--no-progress"]
+    assert cli.main(args) == 0
+    rows = [ln for ln in (out / "supp_report.md").read_text().splitlines() if "C from <s>" in ln]
+    assert len(rows) == 4
+    for ln in rows:
+        cells = [c.strip() for c in ln.split("|")]
+        assert cells[4][:1] not in ("+", "-") and "not comparable" in cells[5], ln
 
 
 def test_reproduce_rejects_bad_input_before_work(tmp_path):
