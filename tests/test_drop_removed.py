@@ -13,6 +13,15 @@ from cohesive_hopper.engine import DISCHARGING
 SOLVERS = ["exact", "lagged", "jacobi", "none"]
 
 
+def _flowing(**over):
+    """A wide hopper that empties; a short channel (droplets removed 2 R below the exit) brings
+    the removals early."""
+    base = dict(
+        n=12, w_over_d=4.0, g_s=0.04, fill_fraction=0.5, settle_speed=0.05, channel_length=2.0
+    )
+    return tiny(**{**base, **over})
+
+
 def _discharging(p, seeds, backend="numpy"):
     """A batch in mid-discharge with droplets removed, and its simulator."""
     sim = make_simulator(p, backend)
@@ -29,16 +38,7 @@ def _discharging(p, seeds, backend="numpy"):
 def test_shrunk_arrays_integrate_the_same_droplets_bit_for_bit(solver, backend):
     if backend == "numba":
         pytest.importorskip("numba")
-    # a short channel (droplets removed 2 R below the exit) brings the removals early
-    p = tiny(
-        n=12,
-        w_over_d=4.0,
-        g_s=0.04,
-        fill_fraction=0.5,
-        settle_speed=0.05,
-        channel_length=2.0,
-        solver=solver,
-    )
+    p = _flowing(solver=solver)
     sim, st = _discharging(p, [trial_seed(4, 1), trial_seed(4, 2)], backend)
     small, gone = engine.drop_removed(st)
     left = st.alive.sum(axis=1)
@@ -74,15 +74,7 @@ def test_whole_trials_are_the_same_with_and_without_dropping(backend, monkeypatc
         return real(state)
 
     monkeypatch.setattr(engine, "drop_removed", counting)
-    p = tiny(
-        n=12,
-        w_over_d=4.0,
-        phi_c=5e-5,
-        g_s=0.04,
-        fill_fraction=0.5,
-        settle_speed=0.05,
-        channel_length=2.0,
-    )
+    p = _flowing(phi_c=5e-5)
     seeds = [trial_seed(9, i) for i in range(3)]
     kept = run_trials(p, seeds, batch_size=3, backend=backend, drop=False)
     assert not calls
