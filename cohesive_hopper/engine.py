@@ -755,7 +755,12 @@ def run_batch(
             keep = np.flatnonzero(~done)
             state = state.select(keep)
             slot = slot[keep]
-        if drop and state.k and state.alive.sum(axis=1).max() <= DROP_FRACTION * state.n:
+        if (
+            drop
+            and state.k
+            and state.n
+            and state.alive.sum(axis=1).max() <= DROP_FRACTION * state.n
+        ):
             state, taken = drop_removed(state)
             for t, times in enumerate(taken):
                 gone[slot[t]].append(times)
