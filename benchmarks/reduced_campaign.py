@@ -24,7 +24,6 @@ SCENES = {
     "reduced": {"n": 30, "w_over_d": 2.0, "phi_c": 1e-4, "g_s": 0.03},
     "full": {"n": 190, "w_over_d": 3.0, "phi_c": 1e-4, "g_s": 0.01},
 }
-SCENE = SCENES["reduced"]
 
 SETTINGS = {
     # name: (preset, overrides)
