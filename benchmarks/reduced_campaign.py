@@ -9,7 +9,10 @@ compiled backend. The ``full`` scene is the paper's standard scene, N = 190, w/d
 phi_c = 1e-4, g_s = 0.01 (P_c about 1/2 in the paper's Fig. 2). SETTING names the numerics (see
 SETTINGS). Each line of the output holds the setting, the scene, the trial's seed index and its
 TrialResult. Trial i uses trial_seed(R, i), so runs can be split into several calls (--start)
-and merged; K trials share one engine call (the result of a trial does not depend on K).
+and merged; K trials share one engine call (the result of a trial does not depend on K). A
+trial the engine stops with NumericalInstabilityError (dt above the stability limit of one of its
+packings, or chatter) is written as a line with "error" instead of "result": a setting that loses
+trials that way fails the comparison whatever its statistics.
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ import argparse
 import json
 import time
 
-from cohesive_hopper import presets, run_trials, trial_seed
+from cohesive_hopper import NumericalInstabilityError, presets, run_trials, trial_seed
 
 SCENES = {
     "reduced": {"n": 30, "w_over_d": 2.0, "phi_c": 1e-4, "g_s": 0.03},
@@ -51,6 +54,16 @@ SETTINGS = {
             "protocol.clog_speed": 1e-6,
         },
     ),
+    "euler_jacobi_4.0": (
+        "paper",
+        {
+            "integrator": "euler",
+            "solver": "jacobi",
+            "numerics.dt": 4.0,
+            "settle_dt": 3.0,
+            "protocol.clog_speed": 1e-6,
+        },
+    ),
     "heun_lagged_1": (
         "paper",
         {"integrator": "heun", "numerics.dt": 1.0, "settle_dt": 1.2, "protocol.clog_speed": 1e-6},
@@ -70,6 +83,14 @@ def params_of(setting: str, scene: str = "reduced"):
     """Params of a named setting on a named scene."""
     preset, over = SETTINGS[setting]
     return presets.get(preset, **SCENES[scene]).updated(over)
+
+
+def _one(p, seed: int, backend: str):
+    """One trial's result, or the message of the instability error that stopped it."""
+    try:
+        return run_trials(p, [seed], backend=backend)[0]
+    except NumericalInstabilityError as e:
+        return str(e)
 
 
 def main() -> None:
@@ -92,9 +113,16 @@ def main() -> None:
         for lo in range(0, len(idx), a.batch):
             chunk = idx[lo : lo + a.batch]
             seeds = [trial_seed(a.root, i) for i in chunk]
-            results = run_trials(p, seeds, batch_size=len(seeds), backend=a.backend)
+            try:
+                results = run_trials(p, seeds, batch_size=len(seeds), backend=a.backend)
+            except NumericalInstabilityError:
+                results = [_one(p, s, a.backend) for s in seeds]  # find the trials that fail
             for i, r in zip(chunk, results, strict=True):
-                rec = {"setting": a.setting, "root": a.root, "index": i, "result": r.to_dict()}
+                rec = {"setting": a.setting, "root": a.root, "index": i}
+                if isinstance(r, str):
+                    rec["error"] = r
+                else:
+                    rec["result"] = r.to_dict()
                 if a.scene != "reduced":
                     rec["scene"] = a.scene
                 fh.write(json.dumps(rec) + "\n")

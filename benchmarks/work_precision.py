@@ -124,6 +124,8 @@ def _plot(rows, path: Path, xlabel: str, ylabel: str, title: str) -> None:
 
 
 def _stats(recs):
+    errors = sum("error" in r for r in recs)
+    recs = [r for r in recs if "result" in r]
     m = len(recs)
     c = np.array([r["result"]["clogged"] for r in recs], float)
     s = np.array([r["result"]["avalanche"] for r in recs], float)
@@ -131,6 +133,7 @@ def _stats(recs):
     pc = c.mean()
     return {
         "m": m,
+        "errors": errors,
         "pc": pc,
         "pc_se": math.sqrt(max(pc * (1 - pc), 1.0 / m) / m),
         "s": s.mean(),
@@ -186,6 +189,12 @@ def physics(files: list[str], out: Path, ref_name: str = "paper", scene: str = "
             f"{k:16s} {v['m']:4d} {v['pc']:6.3f}+-{v['pc_se']:.3f} {v['s']:6.2f}+-{v['s_se']:.2f}"
             f" {v['wall']:12.2f} {v['steps']:8.0f} {zp:10.2f} {zs:10.2f}"
         )
+    for k, v in st.items():
+        if v["errors"]:
+            lines.append(
+                f"{k}: FAILS, {v['errors']} of {v['m'] + v['errors']} trials stopped by "
+                "NumericalInstabilityError (statistics above are of the others)"
+            )
     if ref is not None:
         # smallest P_c difference a two-sided 5 % test detects with 80 % power at these sizes
         for k, v in st.items():
