@@ -101,6 +101,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             max_workers=args.workers,
             progress=not args.no_progress,
             command=command,
+            overrides=_parse_set(args.set),
         )
         s = out.summary
         print(
@@ -123,6 +124,17 @@ def _parse_value(text: str) -> object:
     return text
 
 
+def _parse_set(items: list[str]) -> dict[str, object]:
+    """``--set NAME=VALUE`` items as a dict of parsed values."""
+    out: dict[str, object] = {}
+    for kv in items:
+        name, sep, value = kv.partition("=")
+        if not sep or not name:
+            raise ValueError(f"--set items must look like NAME=VALUE; got {kv!r}")
+        out[name] = _parse_value(value)
+    return out
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
     from .sweep import run_sweep
 
@@ -134,9 +146,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         grid[name] = [_parse_value(v) for v in vals.split(",") if v != ""]
     base = presets.get(args.preset)
     if args.set:
-        base = base.updated(
-            {k: _parse_value(v) for k, v in (kv.partition("=")[::2] for kv in args.set)}
-        )
+        base = base.updated(_parse_set(args.set))
     s = run_sweep(
         base,
         grid,
@@ -277,6 +287,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="reduced scene (N=16, dt=2 t0, fewer points and trials) finishing in minutes",
     )
     r.add_argument("--out", default="reproduction", help="output folder (default reproduction)")
+    r.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        help="NAME=VALUE set on the preset for every point (repeatable), e.g. numerics.dt=2.5",
+    )
     _executor_args(r)
     r.set_defaults(func=cmd_reproduce)
 

@@ -31,6 +31,7 @@ import csv
 import math
 import os
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -94,9 +95,18 @@ class Plan:
 
 
 def plan(
-    target: str, trials: int | None = None, quick: bool = False, preset: str = "paper"
+    target: str,
+    trials: int | None = None,
+    quick: bool = False,
+    preset: str = "paper",
+    overrides: Mapping[str, Any] | None = None,
 ) -> Plan:
-    """The points of ``target`` (see module doc); ``trials`` defaults to 100 (8 if quick)."""
+    """The points of ``target`` (see module doc); ``trials`` defaults to 100 (8 if quick).
+
+    ``overrides`` (names as in :meth:`Params.updated`, e.g. ``{"numerics.dt": 2.5}``) are set
+    on the preset after the quick scene, for every point; the points' own w/d, phi_c and g_s
+    win over them.
+    """
     if target not in TARGETS:
         raise ValueError(f"target must be one of {', '.join(TARGETS)}; got {target!r}")
     if trials is None:
@@ -115,6 +125,12 @@ def plan(
             + f"; g_s and phi_c multiplied by {QUICK_SCALE:g} (delta 5-19 % above the paper's); "
             f"{trials} trials per point. Differences from the paper are expected "
             f"and say nothing about the model."
+        )
+    if overrides:
+        base = base.updated(dict(overrides))
+        notes.append(
+            "numerics and parameters set on the preset: "
+            + ", ".join(f"{k} = {v}" for k, v in overrides.items())
         )
     points: list[dict[str, Any]] = []
     if target == "fig2":
@@ -589,6 +605,7 @@ def reproduce(
     max_workers: int | None = None,
     progress: bool = True,
     command: str | None = None,
+    overrides: Mapping[str, Any] | None = None,
 ) -> Reproduction:
     """Run (or resume) ``target``'s sweep into ``out``, fit, draw and write the report.
 
@@ -600,8 +617,9 @@ def reproduce(
         backend, preset, scheduler, root_seed, batch_size, max_workers, progress: as in
             :func:`cohesive_hopper.sweep.run_sweep` / :func:`cohesive_hopper.presets.get`.
         command: the command line to quote in the report.
+        overrides: parameters set on the preset for every point (see :func:`plan`).
     """
-    pl = plan(target, trials, quick, preset)
+    pl = plan(target, trials, quick, preset, overrides)
     backend = resolve_backend(backend)
     outp = Path(out)
     if not outp.parent.is_dir():
