@@ -1,9 +1,10 @@
 """Do early-declared clogs ever flow again? Continue them to the paper's criterion.
 
-    python benchmarks/early_clog_check.py --trials 60 [--batch 10]
+    python benchmarks/early_clog_check.py --trials 60 [--batch 10] [--scene reduced|full]
 
 Runs ``fast`` (clog declared below 1e-6 g_s) on the reduced scene (N = 30, w/d = 2,
-phi_c = 1e-4, g_s = 0.03), then continues every clogged trial with the same numerics until the
+phi_c = 1e-4, g_s = 0.03) or the full standard scene (N = 190, w/d = 3, phi_c = 1e-4,
+g_s = 0.01), then continues every clogged trial with the same numerics until the
 paper's criterion (every droplet in the hopper slower than 1e-10 g_s) and counts the trials that
 discharged another droplet meanwhile, and the simulated time the early declaration saved.
 """
@@ -17,7 +18,10 @@ import numpy as np
 from cohesive_hopper import make_simulator, presets, trial_seed
 from cohesive_hopper.engine import DISCHARGING, DONE
 
-SCENE = {"n": 30, "w_over_d": 2.0, "phi_c": 1e-4, "g_s": 0.03}
+SCENES = {
+    "reduced": {"n": 30, "w_over_d": 2.0, "phi_c": 1e-4, "g_s": 0.03},
+    "full": {"n": 190, "w_over_d": 3.0, "phi_c": 1e-4, "g_s": 0.01},
+}
 
 
 def run_to_done(sim, state, max_checks=20_000):
@@ -36,8 +40,9 @@ def main() -> None:
     ap.add_argument("--trials", type=int, default=60)
     ap.add_argument("--batch", type=int, default=10)
     ap.add_argument("--root", type=int, default=5150)
+    ap.add_argument("--scene", choices=sorted(SCENES), default="reduced")
     a = ap.parse_args()
-    p = presets.fast(**SCENE)
+    p = presets.fast(**SCENES[a.scene])
     sim = make_simulator(p, "numba")
     strict = make_simulator(p.updated({"protocol.clog_speed": 1e-10}), "numba")
     n_clog = n_flowed = n_strict = 0
@@ -57,9 +62,10 @@ def main() -> None:
         n_strict += int((c.status == "clogged").sum())
         saved += list(c.time - t_before)
     print(
-        f"{a.trials} trials, {n_clog} declared clogged at 1e-6 g_s; continued to 1e-10 g_s: "
-        f"{n_strict} reached it, {n_flowed} discharged another droplet; simulated time saved "
-        f"per clog: mean {np.mean(saved):.0f}, max {np.max(saved):.0f} time units"
+        f"{a.scene} scene, {a.trials} trials, {n_clog} declared clogged at 1e-6 g_s; continued "
+        f"to 1e-10 g_s: {n_strict} reached it, {n_flowed} discharged another droplet; "
+        f"simulated time saved per clog: mean {np.mean(saved):.0f}, max {np.max(saved):.0f}"
+        " time units"
     )
 
 

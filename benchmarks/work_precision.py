@@ -16,8 +16,10 @@ every method converges at first order: the chart shows where that floor sits. Wr
 ``physics`` (b): reads the JSON-lines files written by ``benchmarks/reduced_campaign.py`` and
 compares each setting's clog probability P_c and mean avalanche <s> with the ``paper`` setting's
 (binomial standard error sqrt(P (1 - P) / M) for P_c, standard error of the mean for <s>, the
-two added in quadrature for the differences), against the mean wall time per trial. Writes
-``work_precision_physics.{txt,png}``.
+two added in quadrature for the differences), against the mean number of steps per trial (the
+table also has the wall time, which depends on the load of the machine during each run).
+Trials stopped by NumericalInstabilityError are counted and fail their setting. Writes
+``work_precision_physics.{txt,png}`` (``work_precision_physics_full.*`` with ``--scene full``).
 """
 
 from __future__ import annotations
@@ -180,7 +182,7 @@ def physics(files: list[str], out: Path, ref_name: str = "paper", scene: str = "
                     "",
                     0,
                     0,
-                    v["wall"],
+                    v["steps"],
                     abs(v["pc"] - ref["pc"]),
                     math.hypot(v["pc_se"], ref["pc_se"]),
                 )
@@ -210,18 +212,19 @@ def physics(files: list[str], out: Path, ref_name: str = "paper", scene: str = "
         import matplotlib.pyplot as plt
 
         fig, ax = plt.subplots(figsize=(7, 5))
-        for k, _, _, _, w, d, se in rows:
+        for k, _, _, _, steps, d, se in rows:
             ax.errorbar(
-                [w],
+                [steps],
                 [max(d, 1e-3)],
                 yerr=[[min(se, max(d, 1e-3) * 0.99)], [se]],
                 fmt="o",
                 capsize=3,
-                label=k,
+                label=f"{k} (z = {d / se:.1f})",
             )
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_xlabel("wall time per trial [s] (compiled backend)")
+        # steps, not wall time: the trials of different settings ran at different machine loads
+        ax.set_xlabel("steps per trial (velocity evaluations per step: Euler 1, Heun 2, RK4 4)")
         ax.set_ylabel(f"|P_c - P_c({ref_name})| (1 sigma bars)")
         ax.set_title(f"(b) clog probability error vs {ref_name}, {scene} scene")
         ax.legend(fontsize=7)

@@ -117,3 +117,14 @@ def test_whole_trial_above_limit_raises_below_runs():
         run_trials(p.updated({"numerics.dt": 1.4}), [1], backend="numba")
     (res,) = run_trials(p.updated({"numerics.dt": 0.5}), [1], backend="numba")
     assert res.status in ("empty", "clogged")
+
+
+def test_fast_preset_steps_below_the_limit(packing):
+    """The ``fast`` preset's discharge and settling steps sit below the linear stability limit
+    of its integrator and solver on a settled packing, with room for the spread of that limit
+    between packings (4.04-4.95 t0 over the paper's parameter points at N = 190)."""
+    p, _, lin = packing
+    f = presets.fast().numerics
+    limit = S.theory_limit(lin, f.integrator, f.solver, sweeps=f.sweeps) / p.t0
+    assert f.dt < 0.9 * limit
+    assert f.settle_dt < 0.9 * limit
