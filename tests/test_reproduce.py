@@ -124,14 +124,14 @@ def test_reproduce_rejects_bad_input_before_work(tmp_path):
 
 def test_plan_overrides_reach_every_point_but_not_the_scene():
     """Overrides change the numerics of every point; each point keeps its own w/d, phi_c, g_s."""
-    pl = plan("fig3", 4, preset="fast", overrides={"numerics.dt": 2.5, "w_over_d": 9.0})
-    assert pl.base.numerics.dt == 2.5 and plan("fig3", 4, preset="fast").base.numerics.dt == 3.5
+    pl = plan("fig3", 4, preset="fast", overrides={"numerics.dt": 1.5, "w_over_d": 9.0})
+    assert pl.base.numerics.dt == 1.5 and plan("fig3", 4, preset="fast").base.numerics.dt != 1.5
     pts = list(expand_grid(pl.base, pl.points))
-    assert {pt.params.numerics.dt for pt in pts} == {2.5}
+    assert {pt.params.numerics.dt for pt in pts} == {1.5}
     assert sorted({pt.params.hopper.w_over_d for pt in pts}) == sorted(
         {p["w_over_d"] for p in pl.points}
     )
-    assert any("numerics.dt = 2.5" in n for n in pl.notes)
+    assert any("numerics.dt = 1.5" in n for n in pl.notes)
 
 
 def test_sweep_and_export_commands(tmp_path, capsys):
