@@ -8,12 +8,11 @@ The directories of each campaign hold what ``cohesive-hopper reproduce`` writes
 are used). At every parameter point found in both, the clog counts are compared by a two-proportion
 z-test (pooled P, skipped where both campaigns clogged every trial or none) and the mean avalanche
 sizes by a Welch z; the sum of the squared z over the points is chi-squared with one degree of
-freedom per point under the hypothesis that both numerics sample the same physics. The fitted g0
-(Eq. 1 per phi_c) and C (Eq. 6 and Eq. 5 against w/delta, delta in units of d) are compared by z =
-(B - A) / sqrt(err_A^2 + err_B^2). The tests treat the two campaigns as independent samples: with
-the same seeds but different numerics the chaotic discharges decorrelate (at the standard point
-outcomes of two Euler steps agree trial by trial as often as chance, docs/speed.md). Prints a
-Markdown report (and writes it with --out).
+freedom per point under the hypothesis that both numerics sample the same physics, and sum z /
+sqrt(n) (the combined z) tests for a shift of one sign. The fitted g0 (Eq. 1 per phi_c) and C (Eq.
+6 and Eq. 5 against w/delta, delta in units of d) are compared by z = (B - A) / sqrt(err_A^2 +
+err_B^2). The two campaigns are independent samples: the seed of a reproduce trial depends on its
+point's full parameters, numerics included. Prints a Markdown report (and writes it with --out).
 """
 
 from __future__ import annotations
@@ -60,7 +59,8 @@ def point_tests(a: list[dict[str, str]], b: list[dict[str, str]]) -> dict[str, f
         chi2 = sum(v * v for v in z)
         out[f"chi2_{name}"] = chi2
         out[f"p_{name}"] = float(stats.chi2.sf(chi2, len(z))) if z else math.nan
-        out[f"mean_z_{name}"] = sum(z) / len(z) if z else math.nan
+        # a shift of one sign at every point: sum z / sqrt(n) is N(0, 1) under the hypothesis
+        out[f"comb_z_{name}"] = sum(z) / math.sqrt(len(z)) if z else math.nan
         out[f"max_abs_z_{name}"] = max((abs(v) for v in z), default=math.nan)
     return out
 
@@ -72,8 +72,8 @@ def _z(a: float, ea: float, b: float, eb: float) -> float:
 def report(da: list[Path], db: list[Path], la: str, lb: str) -> str:
     lines = [f"# {lb} against {la}", ""]
     lines += [
-        "| target | points | chi2 / dof of P_c (p) | mean z, max abs z | "
-        "chi2 / dof of <s> (p) | mean z, max abs z |",
+        "| target | points | chi2 / dof of P_c (p) | combined z, max abs z | "
+        "chi2 / dof of <s> (p) | combined z, max abs z |",
         "|---|---|---|---|---|---|",
     ]
     for target in ("fig2", "fig3"):
@@ -84,9 +84,9 @@ def report(da: list[Path], db: list[Path], la: str, lb: str) -> str:
         lines.append(
             f"| {target} | {t['points_pc']} / {t['points_s']} "
             f"| {t['chi2_pc']:.1f} / {t['points_pc']} ({t['p_pc']:.2f}) "
-            f"| {t['mean_z_pc']:+.2f}, {t['max_abs_z_pc']:.2f} "
+            f"| {t['comb_z_pc']:+.2f}, {t['max_abs_z_pc']:.2f} "
             f"| {t['chi2_s']:.1f} / {t['points_s']} ({t['p_s']:.2f}) "
-            f"| {t['mean_z_s']:+.2f}, {t['max_abs_z_s']:.2f} |"
+            f"| {t['comb_z_s']:+.2f}, {t['max_abs_z_s']:.2f} |"
         )
     lines += ["", f"| fitted | {la} | {lb} | z |", "|---|---|---|---|"]
     fa, fb = _read(da, "fig2_fits.csv"), _read(db, "fig2_fits.csv")
