@@ -21,17 +21,24 @@ import math
 from pathlib import Path
 
 import numpy as np
+from scipy import stats
 
 
-def read_fits(folder: Path) -> dict[float, tuple[float, float, float, float]]:
-    """phi_c (paper's value) -> (g0, g0_err, paper_g0, paper_g0_err) from ``fig2_fits.csv``."""
+def read_fits(folder: Path, scaled: bool = False) -> dict[float, tuple[float, float, float, float]]:
+    """phi_c (paper's value) -> (g0, g0_err, paper_g0, paper_g0_err) from ``fig2_fits.csv``.
+
+    With ``scaled`` the error is multiplied by sqrt(max(1, deviance / dof)) of the Eq. 1 fit
+    (the quasi-binomial correction for counts that scatter more than Eq. 1 allows)."""
     out = {}
     with (folder / "fig2_fits.csv").open() as fh:
         for r in csv.DictReader(fh):
             if r["g0"]:
+                err = float(r["g0_err"])
+                if scaled:
+                    err *= math.sqrt(max(1.0, float(r["deviance"]) / max(int(r["dof"]), 1)))
                 out[float(r["phi_c_paper"])] = (
                     float(r["g0"]),
-                    float(r["g0_err"]),
+                    err,
                     float(r["paper_g0"]),
                     float(r["paper_g0_err"]),
                 )
@@ -48,58 +55,102 @@ def line_fit(x: np.ndarray, y: np.ndarray, e: np.ndarray) -> tuple[float, ...]:
     return float(a), math.sqrt(cov[0, 0]), float(k), math.sqrt(cov[1, 1]), chi2
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--run", nargs=2, action="append", metavar=("DT", "DIR"), required=True)
-    ap.add_argument("--out", type=Path, default=Path("docs/reproduction/dt-scan"))
-    a = ap.parse_args()
-    runs = sorted((float(dt), read_fits(Path(d))) for dt, d in a.run)
-    dts = np.array([dt for dt, _ in runs])
-    phis = sorted(set.intersection(*(set(f) for _, f in runs)))
-    head = " | ".join(f"g0, dt = {dt:g} t0" for dt in dts)
+def analyse(a_runs: list[tuple[str, str]], scaled: bool) -> tuple[list[str], list, np.ndarray]:
+    """Report lines, plot data and the steps of the campaigns ``a_runs`` [(dt, folder)]."""
+    runs = sorted(
+        ((float(dt), Path(d).name, read_fits(Path(d), scaled)) for dt, d in a_runs),
+        key=lambda r: r[0],
+    )
+    dts = np.array([dt for dt, _, _ in runs])
+    phis = sorted(set.intersection(*(set(f) for _, _, f in runs)))
+    head = " | ".join(f"g0, {dt:g} t0 ({name})" for dt, name, _ in runs)
     lines = [
-        "# Fig. 2: g0 against the Euler discharge step",
+        "g0 errors: "
+        + (
+            "scaled by sqrt(deviance / dof) of each Eq. 1 fit (quasi-binomial)."
+            if scaled
+            else "inverse Fisher information of the binomial fit (as in the reports)."
+        ),
         "",
-        f"| phi_c | {head} | paper | "
-        + " | ".join(f"dt {dt:g} - {dts[0]:g} (z)" for dt in dts[1:])
-        + " | line: g0(0) | slope k [1/t0] | chi2 / dof | g0(0) - paper (z) |",
-        "|---" * (4 + 2 * (len(dts) - 1) + 3) + "|",
+        f"| phi_c | {head} | paper | constant: chi2 / dof | line: g0(0) | slope k [1/t0] "
+        "| line: chi2 / dof | g0(0) - paper (z) |",
+        "|---" * (len(runs) + 7) + "|",
     ]
-    plot = []
+    plot, chi_c, dof_c, kz = [], 0.0, 0, []
     for phi in phis:
-        g = np.array([f[phi][0] for _, f in runs])
-        e = np.array([f[phi][1] for _, f in runs])
-        pg, pe = runs[0][1][phi][2], runs[0][1][phi][3]
-        diffs = [
-            f"{g[i] - g[0]:+.5f} ({(g[i] - g[0]) / math.hypot(e[i], e[0]):+.1f})"
-            for i in range(1, len(g))
-        ]
+        g = np.array([f[phi][0] for _, _, f in runs])
+        e = np.array([f[phi][1] for _, _, f in runs])
+        pg, pe = runs[0][2][phi][2], runs[0][2][phi][3]
+        w = 1 / e**2
+        mean = float(np.sum(w * g) / np.sum(w))
+        c2 = float(np.sum(w * (g - mean) ** 2))
+        chi_c, dof_c = chi_c + c2, dof_c + len(g) - 1
         cells = [f"{phi:g}", *(f"{v:.5f} +- {s:.5f}" for v, s in zip(g, e, strict=True))]
-        cells += [f"{pg:.4f} +- {pe:.4f}", *diffs]
-        if len(dts) >= 3:
+        cells += [f"{pg:.4f} +- {pe:.4f}", f"{c2:.1f} / {len(g) - 1}"]
+        if len(set(dts)) >= 2 and len(dts) >= 3:
             g00, g0e, k, ke, chi2 = line_fit(dts, g, e)
-            z = (g00 - pg) / math.hypot(g0e, pe)
+            kz.append(k / ke)
             cells += [
                 f"{g00:.5f} +- {g0e:.5f}",
                 f"{k:+.5f} +- {ke:.5f}",
                 f"{chi2:.1f} / {len(dts) - 2}",
-                f"{z:+.1f}",
+                f"{(g00 - pg) / math.hypot(g0e, pe):+.1f}",
             ]
         else:
             cells += ["", "", "", ""]
         lines.append("| " + " | ".join(cells) + " |")
         plot.append((phi, g / pg, e / pg, pe / pg))
-    # the phi_c are independent campaigns: the z of one step difference add as sum / sqrt(n)
-    for i in range(1, len(dts)):
-        zs = [
-            (f[phi][0] - runs[0][1][phi][0]) / math.hypot(f[phi][1], runs[0][1][phi][1])
-            for phi in phis
-            for f in [runs[i][1]]
-        ]
-        lines.append(
-            f"\ndt {dts[i]:g} - {dts[0]:g} t0 over the {len(zs)} phi_c: combined z = "
-            f"{sum(zs) / math.sqrt(len(zs)):+.2f} (sum z / sqrt(n))"
+    lines.append("")
+    pooled = []
+    for phi in phis:
+        g = np.array([f[phi][0] for _, _, f in runs])
+        w = np.array([1 / f[phi][1] ** 2 for _, _, f in runs])
+        m, me = float(np.sum(w * g) / np.sum(w)), float(1 / np.sqrt(np.sum(w)))
+        pg, pe = runs[0][2][phi][2], runs[0][2][phi][3]
+        pooled.append(
+            f"{phi:g}: {m:.5f} +- {me:.5f} ({100 * (m / pg - 1):+.0f} %, "
+            f"z = {(m - pg) / math.hypot(me, pe):+.1f})"
         )
+    lines.append("All campaigns pooled, g0 against the paper's: " + "; ".join(pooled) + ".")
+    lines.append(
+        f"g0 the same at every step (a constant per phi_c): chi2 = {chi_c:.1f} / {dof_c} "
+        f"(p = {stats.chi2.sf(chi_c, dof_c):.3f})."
+    )
+    if kz:
+        lines.append(
+            f"Slopes over the {len(kz)} phi_c (independent campaigns): combined z = "
+            f"{sum(kz) / math.sqrt(len(kz)):+.2f} (sum k / err / sqrt(n))."
+        )
+    # pairwise, each campaign against the others' mean at the same phi_c set: who stands out
+    for i, (dt, name, f) in enumerate(runs):
+        zs = []
+        for phi in phis:
+            others = [(r[2][phi][0], r[2][phi][1]) for j, r in enumerate(runs) if j != i]
+            ow = np.array([1 / x[1] ** 2 for x in others])
+            om = float(np.sum(ow * np.array([x[0] for x in others])) / np.sum(ow))
+            zs.append((f[phi][0] - om) / math.hypot(f[phi][1], 1 / math.sqrt(np.sum(ow))))
+        lines.append(
+            f"{name} (dt = {dt:g} t0) against the weighted mean of the others: z = "
+            + ", ".join(f"{z:+.1f}" for z in zs)
+            + f"; combined {sum(zs) / math.sqrt(len(zs)):+.2f}"
+        )
+    return lines, plot, dts
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--run", nargs=2, action="append", metavar=("DT", "DIR"), required=True)
+    ap.add_argument("--out", type=Path, default=Path("docs/reproduction/dt-scan"))
+    a = ap.parse_args()
+    names = ", ".join(f"{Path(d).name} (dt = {dt} t0)" for dt, d in a.run)
+    lines = ["# Fig. 2: g0 against the Euler discharge step", "", f"Campaigns: {names}.", ""]
+    fisher, plot, dts = analyse(a.run, scaled=False)
+    lines += ["## As fitted", "", *fisher, ""]
+    if all(
+        "deviance" in next(csv.DictReader((Path(d) / "fig2_fits.csv").open())) for _, d in a.run
+    ):
+        scaled, _, _ = analyse(a.run, scaled=True)
+        lines += ["## Allowing for the lack of fit of Eq. 1", "", *scaled, ""]
     text = "\n".join(lines) + "\n"
     print(text, end="")
     a.out.mkdir(parents=True, exist_ok=True)

@@ -5,19 +5,21 @@ N = 190 droplets, polydispersity 0.01, f0 = 10, B = b = c = 1, 45 degree walls, 
 dt = 0.1 t0, the original code's lagged viscous solve, clog at max speed < 1e-12 (= 1e-10 g_s at
 g_s = 0.01). The scene (w/d, phi_c, g_s) is passed as overrides.
 
-``fast``: the same model with cheap numerics found indistinguishable from ``paper`` in clog
-probability and mean avalanche size (evidence, commands, and why the cheaper Euler step of
-3.5 t0 that also passes was not adopted: ``docs/speed.md``): on a
-reduced scene (N = 30, 200 + 200 trials) and at the full standard point (N = 190, w/d = 3,
-phi_c = 1e-4, g_s = 0.01: P_c 0.625 +- 0.034 over 200 trials against 0.590 +- 0.049 over 100 with
-the paper's integration; that test resolves only differences of about 0.19). Its full-size
-Fig. 2 and Fig. 3 put g0 4-19 % and C 11 % above the published values
-(``docs/reproduction.md``). Numerics: explicit Euler at dt = 2.5 t0 with 3 warm-started Jacobi
-sweeps per evaluation (about 55-60 % of the linear stability limit of settled packings,
-4.3 - 4.6 t0 for euler + jacobi at N = 16 - 190), settling at 3 t0, and a clog declared once
-every droplet in the hopper moves slower than 1e-6 g_s (the packing has then relaxed far enough
-never to flow again: continued to the paper's 1e-10 g_s, none did). It is meant for the
-compiled backend (``backend="numba"``).
+``fast``: the same model with the cheapest numerics found indistinguishable from ``paper`` in
+clog probability and mean avalanche size (evidence and commands: ``docs/speed.md``): explicit
+Euler at dt = 3.5 t0 with 3 warm-started Jacobi sweeps per evaluation, settling at 3 t0, and a
+clog declared once every droplet in the hopper moves slower than 1e-6 g_s (the packing has then
+relaxed far enough never to flow again: continued to the paper's 1e-10 g_s, none did). Against
+``paper`` on a reduced scene (N = 30, 200 + 200 trials): P_c 0.510 +- 0.035 against
+0.530 +- 0.035. Against the paper's integration at the full standard point (N = 190, w/d = 3,
+phi_c = 1e-4, g_s = 0.01, 100 + 100 trials): 0.630 +- 0.048 against 0.590 +- 0.049. Whole
+full-size Fig. 2 campaigns at 1.5, 2.5 (twice) and 3.5 t0 give the same g0 within their errors
+(chi2 14.8 / 12 for one g0 per phi_c; no trend with dt, combined z of the slopes +1.3); the next
+candidate step, 4.0 t0, fails at the standard point (P_c 0.740 +- 0.044, z = +2.3). dt is 80 %
+of the euler + jacobi linear stability limit of the standard settled packing (4.38 t0) and
+87 % of the lowest limit found over the packings of the paper's parameter points (4.04 t0).
+Meant for the compiled backend (``backend="numba"``). Results of the earlier 2.5 t0 step:
+``numerics.dt=2.5``.
 
 ``rl``: what the Gymnasium environment steps (``cohesive_hopper_envs.default_params``): the paper's
 force laws and hopper with 40 droplets, phi_c = 1e-4, g_max = 0.04 (the packing settles at
@@ -53,7 +55,7 @@ def fast(**overrides: Any) -> Params:
     p = paper().updated(
         {
             "numerics.integrator": "euler",
-            "numerics.dt": 2.5,
+            "numerics.dt": 3.5,
             "numerics.solver": "jacobi",
             "numerics.sweeps": 3,
             "numerics.settle_dt": 3.0,

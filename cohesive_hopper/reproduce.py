@@ -312,6 +312,10 @@ def analyse_fig2(rows: list[dict[str, Any]], pl: Plan) -> tuple[list[dict], list
                 "paper_g0_err": ref_g0[1],
                 "paper_b": ref_b[0],
                 "paper_b_err": ref_b[1],
+                # binomial deviance of the Eq. 1 fit: ~dof if P_c(g) follows Eq. 1 within the
+                # binomial noise; larger means the g0, b errors (Fisher) are too small
+                "deviance": fit.statistic if fit else math.nan,
+                "dof": fit.dof if fit else 0,
                 "note": why,
             }
         )
@@ -321,6 +325,15 @@ def analyse_fig2(rows: list[dict[str, Any]], pl: Plan) -> tuple[list[dict], list
         plot["curves"][phi] = (g, k / np.maximum(n, 1), _wilson_bars(pts), fit)
         if g0:
             plot["g0"].append((phi, g0[0], g0[1]))
+    devs = [f"{f['deviance']:.1f}/{f['dof']}" for f in fits if np.isfinite(f["deviance"])]
+    if devs:
+        lines.append(
+            "\nEq. 1 fits, binomial deviance / dof per phi_c: "
+            + ", ".join(devs)
+            + ". About 1 per degree of freedom if P_c(g_s) follows Eq. 1 within the binomial "
+            "noise; where it is larger, the g0 and b errors above (inverse Fisher information) "
+            "understate the uncertainty by about sqrt(deviance / dof)."
+        )
     # g0 against phi_c, line through the origin: ours and the paper's (refitted from Table 1)
     paper_line = fit_line_origin(t1["phi_c"], t1["g0"], t1["g0_err"])
     good = [f for f in fits if np.isfinite(f["g0_err"]) and f["g0_err"] > 0]

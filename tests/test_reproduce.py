@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy import stats
 
 from cohesive_hopper import TrialResult, cli, data
 from cohesive_hopper.analysis import master_pc, sigmoid, simulation_w_over_delta
@@ -73,7 +74,12 @@ def test_fig2_pipeline_recovers_table1(tmp_path):
     for f in fits:
         g0, e = float(f["g0"]), float(f["g0_err"])
         assert abs(g0 - float(f["paper_g0"])) < 4 * e, f
+    # the counts follow Eq. 1 exactly, so the fits' binomial deviance is chi-squared(dof)
+    dev, dof = sum(float(f["deviance"]) for f in fits), sum(int(f["dof"]) for f in fits)
+    assert dof == 19 - 2 * 4
+    assert stats.chi2.ppf(0.0005, dof) < dev < stats.chi2.ppf(0.9995, dof)
     rep = (out / "fig2_report.md").read_text()
+    assert "binomial deviance / dof per phi_c" in rep
     assert "g0 (phi_c = 7.5e-05)" in rep and "ran 0 trials (1900 found stored)" in rep
     assert "QUICK" not in rep
     pytest.importorskip("matplotlib")
