@@ -24,6 +24,9 @@ from pathlib import Path
 
 from scipy import stats
 
+from cohesive_hopper.analysis import z_score
+from cohesive_hopper.analysis.observables import two_proportion_z
+
 
 def _read(dirs: list[Path], name: str) -> list[dict[str, str]]:
     """Rows of the first ``name`` found in ``dirs`` (empty if none has it)."""
@@ -48,12 +51,13 @@ def point_tests(a: list[dict[str, str]], b: list[dict[str, str]]) -> dict[str, f
             continue
         na, nb = int(ra["trials"]) - int(ra["timeouts"]), int(rb["trials"]) - int(rb["timeouts"])
         ca, cb = int(ra["clogs"]), int(rb["clogs"])
-        pool = (ca + cb) / (na + nb)
-        if 0.0 < pool < 1.0:
-            zp.append((cb / nb - ca / na) / math.sqrt(pool * (1 - pool) * (1 / na + 1 / nb)))
-        se = math.hypot(float(ra["s_sem"]), float(rb["s_sem"]))
-        if se > 0:
-            zs.append((float(rb["s_mean"]) - float(ra["s_mean"])) / se)
+        if 0 < ca + cb < na + nb:  # skipped where both clogged every trial or none
+            zp.append(two_proportion_z(cb, nb, ca, na))
+        z = z_score(
+            float(rb["s_mean"]), float(rb["s_sem"]), float(ra["s_mean"]), float(ra["s_sem"])
+        )
+        if math.isfinite(z):
+            zs.append(z)
     out = {"points_pc": len(zp), "points_s": len(zs)}
     for name, z in (("pc", zp), ("s", zs)):
         chi2 = sum(v * v for v in z)
@@ -63,10 +67,6 @@ def point_tests(a: list[dict[str, str]], b: list[dict[str, str]]) -> dict[str, f
         out[f"comb_z_{name}"] = sum(z) / math.sqrt(len(z)) if z else math.nan
         out[f"max_abs_z_{name}"] = max((abs(v) for v in z), default=math.nan)
     return out
-
-
-def _z(a: float, ea: float, b: float, eb: float) -> float:
-    return (b - a) / math.hypot(ea, eb)
 
 
 def report(da: list[Path], db: list[Path], la: str, lb: str) -> str:
@@ -103,7 +103,7 @@ def report(da: list[Path], db: list[Path], la: str, lb: str) -> str:
         )
         lines.append(
             f"| g0 (phi_c = {float(ra['phi_c_paper']):g}) | {ga:.5f} +- {ea:.5f} "
-            f"| {gb:.5f} +- {eb:.5f} | {_z(ga, ea, gb, eb):+.2f} |"
+            f"| {gb:.5f} +- {eb:.5f} | {z_score(gb, eb, ga, ea):+.2f} |"
         )
     ca, cb = _read(da, "fig3_fits.csv"), _read(db, "fig3_fits.csv")
     for ra, rb in zip(ca, cb, strict=False):
@@ -112,7 +112,7 @@ def report(da: list[Path], db: list[Path], la: str, lb: str) -> str:
         a, ea, b, eb = (float(ra["C"]), float(ra["C_err"]), float(rb["C"]), float(rb["C_err"]))
         lines.append(
             f"| C from {ra['fit']} (w/delta) | {a:.4f} +- {ea:.4f} | {b:.4f} +- {eb:.4f} "
-            f"| {_z(a, ea, b, eb):+.2f} |"
+            f"| {z_score(b, eb, a, ea):+.2f} |"
         )
     return "\n".join(lines) + "\n"
 

@@ -4,13 +4,16 @@
 
 Each ``--run`` names a step (in units of t0) and the folder where ``cohesive-hopper reproduce
 fig2`` wrote that campaign (``fig2_fits.csv``: Eq. 1 fits of g0 per phi_c with standard
-errors). For each phi_c the script tabulates g0 at every step beside the paper's (Supplemental
-Table 1), the difference of each step from the smallest with its z (the campaigns use
-independent seeds: the seed of a trial depends on the point's full parameters), and a
-weighted straight line g0 = g0(0) + k dt through all steps, with its chi-squared and the
-extrapolated g0(0) against the paper's. Euler is first order, so a bias linear in dt is what a
-smooth dependence on the step gives at small dt; near the stability limit it need not be
-linear, and chi-squared says whether it is. Writes ``g0_vs_dt.md`` and ``g0_vs_dt.png``.
+errors); several campaigns may share a step. For each phi_c the script tabulates g0 of every
+campaign beside the paper's (Supplemental Table 1), the chi-squared of one g0 for all campaigns,
+and a weighted straight line g0 = g0(0) + k dt with its chi-squared and the extrapolated g0(0)
+against the paper's; then the pooled g0 against the paper's, the combined z of the slopes, and
+each campaign against the weighted mean of the others (the campaigns are independent samples:
+the seed of a trial depends on the point's full parameters). Euler is first order, so a bias
+linear in dt is what a smooth dependence on the step gives at small dt; near the stability limit
+it need not be linear, and chi-squared says whether it is. When the fits carry their deviance,
+everything is repeated with the errors scaled by sqrt(deviance / dof). Writes ``g0_vs_dt.md``
+and ``g0_vs_dt.png``.
 """
 
 from __future__ import annotations
@@ -22,6 +25,8 @@ from pathlib import Path
 
 import numpy as np
 from scipy import stats
+
+from cohesive_hopper.analysis import z_score
 
 
 def read_fits(folder: Path, scaled: bool = False) -> dict[float, tuple[float, float, float, float]]:
@@ -43,6 +48,12 @@ def read_fits(folder: Path, scaled: bool = False) -> dict[float, tuple[float, fl
                     float(r["paper_g0_err"]),
                 )
     return out
+
+
+def weighted_mean(v: np.ndarray, e: np.ndarray) -> tuple[float, float]:
+    """Inverse-variance weighted mean of ``v`` with errors ``e``, and its error."""
+    w = 1.0 / np.asarray(e) ** 2
+    return float(np.sum(w * v) / np.sum(w)), float(1.0 / np.sqrt(np.sum(w)))
 
 
 def line_fit(x: np.ndarray, y: np.ndarray, e: np.ndarray) -> tuple[float, ...]:
@@ -76,15 +87,18 @@ def analyse(a_runs: list[tuple[str, str]], scaled: bool) -> tuple[list[str], lis
         "| line: chi2 / dof | g0(0) - paper (z) |",
         "|---" * (len(runs) + 7) + "|",
     ]
-    plot, chi_c, dof_c, kz = [], 0.0, 0, []
+    plot, chi_c, dof_c, kz, pooled = [], 0.0, 0, [], []
     for phi in phis:
         g = np.array([f[phi][0] for _, _, f in runs])
         e = np.array([f[phi][1] for _, _, f in runs])
         pg, pe = runs[0][2][phi][2], runs[0][2][phi][3]
-        w = 1 / e**2
-        mean = float(np.sum(w * g) / np.sum(w))
-        c2 = float(np.sum(w * (g - mean) ** 2))
+        mean, mean_err = weighted_mean(g, e)
+        c2 = float(np.sum((g - mean) ** 2 / e**2))
         chi_c, dof_c = chi_c + c2, dof_c + len(g) - 1
+        pooled.append(
+            f"{phi:g}: {mean:.5f} +- {mean_err:.5f} ({100 * (mean / pg - 1):+.0f} %, "
+            f"z = {z_score(mean, mean_err, pg, pe):+.1f})"
+        )
         cells = [f"{phi:g}", *(f"{v:.5f} +- {s:.5f}" for v, s in zip(g, e, strict=True))]
         cells += [f"{pg:.4f} +- {pe:.4f}", f"{c2:.1f} / {len(g) - 1}"]
         if len(set(dts)) >= 2 and len(dts) >= 3:
@@ -94,23 +108,13 @@ def analyse(a_runs: list[tuple[str, str]], scaled: bool) -> tuple[list[str], lis
                 f"{g00:.5f} +- {g0e:.5f}",
                 f"{k:+.5f} +- {ke:.5f}",
                 f"{chi2:.1f} / {len(dts) - 2}",
-                f"{(g00 - pg) / math.hypot(g0e, pe):+.1f}",
+                f"{z_score(g00, g0e, pg, pe):+.1f}",
             ]
         else:
             cells += ["", "", "", ""]
         lines.append("| " + " | ".join(cells) + " |")
         plot.append((phi, g / pg, e / pg, pe / pg))
     lines.append("")
-    pooled = []
-    for phi in phis:
-        g = np.array([f[phi][0] for _, _, f in runs])
-        w = np.array([1 / f[phi][1] ** 2 for _, _, f in runs])
-        m, me = float(np.sum(w * g) / np.sum(w)), float(1 / np.sqrt(np.sum(w)))
-        pg, pe = runs[0][2][phi][2], runs[0][2][phi][3]
-        pooled.append(
-            f"{phi:g}: {m:.5f} +- {me:.5f} ({100 * (m / pg - 1):+.0f} %, "
-            f"z = {(m - pg) / math.hypot(me, pe):+.1f})"
-        )
     lines.append("All campaigns pooled, g0 against the paper's: " + "; ".join(pooled) + ".")
     lines.append(
         f"g0 the same at every step (a constant per phi_c): chi2 = {chi_c:.1f} / {dof_c} "
@@ -125,10 +129,8 @@ def analyse(a_runs: list[tuple[str, str]], scaled: bool) -> tuple[list[str], lis
     for i, (dt, name, f) in enumerate(runs):
         zs = []
         for phi in phis:
-            others = [(r[2][phi][0], r[2][phi][1]) for j, r in enumerate(runs) if j != i]
-            ow = np.array([1 / x[1] ** 2 for x in others])
-            om = float(np.sum(ow * np.array([x[0] for x in others])) / np.sum(ow))
-            zs.append((f[phi][0] - om) / math.hypot(f[phi][1], 1 / math.sqrt(np.sum(ow))))
+            others = np.array([r[2][phi][:2] for j, r in enumerate(runs) if j != i])
+            zs.append(z_score(f[phi][0], f[phi][1], *weighted_mean(others[:, 0], others[:, 1])))
         lines.append(
             f"{name} (dt = {dt:g} t0) against the weighted mean of the others: z = "
             + ", ".join(f"{z:+.1f}" for z in zs)

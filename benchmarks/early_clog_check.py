@@ -14,14 +14,10 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
+from reduced_campaign import SCENES  # the comparison scenes, from the script beside this one
 
 from cohesive_hopper import make_simulator, presets, trial_seed
 from cohesive_hopper.engine import DISCHARGING, DONE
-
-SCENES = {
-    "reduced": {"n": 30, "w_over_d": 2.0, "phi_c": 1e-4, "g_s": 0.03},
-    "full": {"n": 190, "w_over_d": 3.0, "phi_c": 1e-4, "g_s": 0.01},
-}
 
 
 def run_to_done(sim, state, max_checks=20_000):

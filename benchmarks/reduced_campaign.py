@@ -28,42 +28,27 @@ SCENES = {
     "full": {"n": 190, "w_over_d": 3.0, "phi_c": 1e-4, "g_s": 0.01},
 }
 
+
+def _euler_jacobi(dt: float) -> dict:
+    """Overrides of ``paper`` for Euler + jacobi (3 sweeps) at ``dt`` t0, with ``fast``'s
+    settling step (3 t0) and early clog (1e-6 g_s)."""
+    return {
+        "integrator": "euler",
+        "solver": "jacobi",
+        "numerics.dt": dt,
+        "settle_dt": 3.0,
+        "protocol.clog_speed": 1e-6,
+    }
+
+
 SETTINGS = {
     # name: (preset, overrides)
     "paper": ("paper", {}),
     "fast": ("fast", {}),
     "fast_clog1e-10": ("fast", {"protocol.clog_speed": 1e-10}),
     "euler_lagged_1": ("paper", {"integrator": "euler", "numerics.dt": 1.0}),
-    "euler_jacobi_2.5": (
-        "paper",
-        {
-            "integrator": "euler",
-            "solver": "jacobi",
-            "numerics.dt": 2.5,
-            "settle_dt": 3.0,
-            "protocol.clog_speed": 1e-6,
-        },
-    ),
-    "euler_jacobi_3.5": (
-        "paper",
-        {
-            "integrator": "euler",
-            "solver": "jacobi",
-            "numerics.dt": 3.5,
-            "settle_dt": 3.0,
-            "protocol.clog_speed": 1e-6,
-        },
-    ),
-    "euler_jacobi_4.0": (
-        "paper",
-        {
-            "integrator": "euler",
-            "solver": "jacobi",
-            "numerics.dt": 4.0,
-            "settle_dt": 3.0,
-            "protocol.clog_speed": 1e-6,
-        },
-    ),
+    # the fast family: Euler + 3 Jacobi sweeps, settling at 3 t0, clog declared at 1e-6 g_s
+    **{f"euler_jacobi_{dt}": ("paper", _euler_jacobi(dt)) for dt in (2.5, 3.5, 4.0)},
     "heun_lagged_1": (
         "paper",
         {"integrator": "heun", "numerics.dt": 1.0, "settle_dt": 1.2, "protocol.clog_speed": 1e-6},

@@ -12,6 +12,7 @@ from cohesive_hopper.analysis.observables import (
     cover_fraction,
     discharge_rate,
     two_proportion_p,
+    two_proportion_z,
 )
 
 
@@ -39,3 +40,6 @@ def test_two_proportion_p():
     assert two_proportion_p(0, 10, 0, 10) == 1.0
     # z = 0.2 / sqrt(0.5 * 0.5 * 2 / 100) = 2.828...: p = erfc(z / sqrt 2)
     assert two_proportion_p(60, 100, 40, 100) == pytest.approx(math.erfc(2.8284271 / math.sqrt(2)))
+    assert two_proportion_z(60, 100, 40, 100) == pytest.approx(2.8284271)
+    assert two_proportion_z(40, 100, 60, 100) == pytest.approx(-2.8284271)
+    assert two_proportion_z(10, 10, 10, 10) == 0.0

@@ -25,17 +25,22 @@ def discharge_rate(exit_times: np.ndarray, n: int, lo: float = 0.2, hi: float = 
     return (i2 - i1) / (exit_times[i2] - exit_times[i1])
 
 
-def two_proportion_p(k1: int, n1: int, k2: int, n2: int) -> float:
-    """Two-sided p-value of the pooled two-proportion z-test of k1/n1 against k2/n2.
+def two_proportion_z(k1: int, n1: int, k2: int, n2: int) -> float:
+    """Pooled two-proportion z of k1/n1 against k2/n2 (positive when k1/n1 is the larger).
 
     z = (p1 - p2) / sqrt(p (1 - p) (1/n1 + 1/n2)) with the pooled p = (k1 + k2) / (n1 + n2);
-    1.0 when the pooled proportion is 0 or 1 (no evidence of a difference).
+    0.0 when the pooled proportion is 0 or 1 (no evidence of a difference).
     """
     p = (k1 + k2) / (n1 + n2)
     if p in (0.0, 1.0):
-        return 1.0
-    z = (k1 / n1 - k2 / n2) / math.sqrt(p * (1 - p) * (1 / n1 + 1 / n2))
-    return math.erfc(abs(z) / math.sqrt(2))
+        return 0.0
+    return (k1 / n1 - k2 / n2) / math.sqrt(p * (1 - p) * (1 / n1 + 1 / n2))
+
+
+def two_proportion_p(k1: int, n1: int, k2: int, n2: int) -> float:
+    """Two-sided p-value of the pooled two-proportion z-test (:func:`two_proportion_z`) of
+    k1/n1 against k2/n2; 1.0 when the pooled proportion is 0 or 1."""
+    return math.erfc(abs(two_proportion_z(k1, n1, k2, n2)) / math.sqrt(2))
 
 
 def cover_fraction(
