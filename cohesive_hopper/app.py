@@ -58,7 +58,7 @@ from scipy.spatial import cKDTree
 from . import geometry, presets
 from .cohesion import delta_over_d
 from .engine import NumericalInstabilityError, Simulator, make_simulator, trial_seed
-from .params import Params
+from .params import Params, g_from_tilt
 
 INSTALL_HINT = (
     "the interactive hopper needs pygame (pygame-ce); install it with "
@@ -427,7 +427,7 @@ class Session:
     @property
     def g(self) -> float:
         """Effective gravity g_s = g_max sin(theta) of the current tilt."""
-        return max(0.0, self.params.gravity.g_max * math.sin(math.radians(self.tilt_deg)))
+        return max(0.0, g_from_tilt(self.tilt_deg, self.params.gravity.g_max))
 
     @property
     def phi_c(self) -> float:

@@ -111,26 +111,6 @@ def closest_points(
     return sep.reshape(*shape, no, 2), dist.reshape(*shape, no)
 
 
-def fill_height(params: Params) -> float:
-    """Height H of the hopper region whose area holds the droplets at ``fill_fraction``.
-
-    The region between the walls from y = 0 to H has area w H + H^2 / tan(alpha); the droplets
-    cover N pi R^2 <1 + sigma^2>."""
-    n = params.droplets.n
-    r = params.droplets.radius
-    area = (
-        n
-        * math.pi
-        * r
-        * r
-        * (1 + params.droplets.polydispersity**2)
-        / (params.protocol.fill_fraction)
-    )
-    w = params.opening
-    k = 1.0 / math.tan(math.radians(params.hopper.wall_angle_deg))
-    return (-w + math.sqrt(w * w + 4 * k * area)) / (2 * k) + r
-
-
 def draw_radii(params: Params, rng: np.random.Generator) -> np.ndarray:
     """Radii [n]: Gaussian with relative width sigma, clipped at +-3 sigma, rescaled to mean R."""
     n, r0, s = params.droplets.n, params.droplets.radius, params.droplets.polydispersity
@@ -157,7 +137,7 @@ def place_droplets(
     al = math.radians(params.hopper.wall_angle_deg)
     cot = 1.0 / math.tan(al)
     nrm_l = np.array([math.sin(al), math.cos(al)])  # inward normal of the left slanted wall
-    h = fill_height(params)
+    h = params.fill_height
     pos = np.empty((n, 2))
     order = np.argsort(-radii, kind="stable")
     placed = 0

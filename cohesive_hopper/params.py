@@ -19,6 +19,8 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import Any
 
+import numpy as np
+
 INTEGRATORS = ("euler", "heun", "rk4", "bs32")
 SOLVERS = ("exact", "lagged", "jacobi", "none")
 WALL_LAWS = ("durian", "linear")
@@ -53,6 +55,17 @@ def _check(
 def _check_choice(name: str, value: str, choices: tuple[str, ...]) -> None:
     if value not in choices:
         raise ValueError(f"{name} must be one of {', '.join(choices)}; got {value!r}")
+
+
+def g_from_tilt(tilt_deg: Any, g_max: float) -> Any:
+    """Effective gravity of a chamber tilted by ``tilt_deg`` degrees: g_s = g_max sin(theta).
+
+    The one place the tilt -> g_s map is written (the Gymnasium env, the interactive program and
+    :meth:`Gravity.from_tilt` call it). Works on floats and on numpy arrays [deg] -> [g units].
+    """
+    if np.ndim(tilt_deg) == 0:
+        return g_max * math.sin(math.radians(tilt_deg))
+    return g_max * np.sin(np.radians(tilt_deg))
 
 
 @dataclass(frozen=True)
@@ -188,7 +201,7 @@ class Gravity:
     def from_tilt(cls, tilt_deg: float, g_max: float = 0.04) -> Gravity:
         """Gravity for a chamber tilted by ``tilt_deg`` degrees: g_s = g_max sin(theta)."""
         _check("tilt_deg", tilt_deg, 0.0, 90.0, lo_open=True)
-        return cls(g_s=g_max * math.sin(math.radians(tilt_deg)), g_max=g_max)
+        return cls(g_s=float(g_from_tilt(tilt_deg, g_max)), g_max=g_max)
 
     @property
     def tilt_deg(self) -> float:
@@ -308,7 +321,7 @@ class Params:
         ):
             if not isinstance(getattr(self, name), cls):
                 raise ValueError(f"{name} must be a {cls.__name__}, got {getattr(self, name)!r}")
-        r_max = self.droplets.radius * (1 + 3 * self.droplets.polydispersity)
+        r_max = self.r_max
         if self.opening <= 2 * r_max:
             raise ValueError(
                 f"w_over_d must exceed the droplet size: opening w = {self.opening:.3g} must be "
@@ -334,14 +347,29 @@ class Params:
         return self.hopper.w_over_d * 2.0 * self.droplets.radius
 
     @property
+    def r_max(self) -> float:
+        """Largest droplet radius R (1 + 3 sigma) [length] (radii are clipped at 3 sigma)."""
+        return self.droplets.radius * (1 + 3 * self.droplets.polydispersity)
+
+    @property
+    def fill_height(self) -> float:
+        """Height H of the hopper region whose area holds the droplets at ``fill_fraction``.
+
+        The region between the walls from y = 0 to H has area w H + H^2 / tan(alpha); the
+        droplets cover N pi R^2 <1 + sigma^2> / fill_fraction of it [length]."""
+        d = self.droplets
+        area = d.n * math.pi * d.radius**2 * (1 + d.polydispersity**2) / self.protocol.fill_fraction
+        w = self.opening
+        k = 1.0 / math.tan(math.radians(self.hopper.wall_angle_deg))
+        return (-w + math.sqrt(w * w + 4 * k * area)) / (2 * k) + d.radius
+
+    @property
     def wall_height(self) -> float:
         """Height of the slanted walls [length]: given, or room for the droplets placed at
         ``protocol.fill_fraction`` plus 20 % headroom."""
         if self.hopper.height is not None:
             return self.hopper.height
-        from .geometry import fill_height
-
-        return 1.2 * fill_height(self) + 4.0 * self.droplets.radius
+        return 1.2 * self.fill_height + 4.0 * self.droplets.radius
 
     # -- updating -----------------------------------------------------------------------
     @staticmethod

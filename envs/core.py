@@ -20,6 +20,7 @@ import numpy as np
 
 from cohesive_hopper import Params, State, make_simulator
 from cohesive_hopper.cohesion import RHO, cohesion_force
+from cohesive_hopper.params import g_from_tilt
 from cohesive_hopper.render import build_scene, rasterize
 
 from . import tasks
@@ -206,7 +207,7 @@ class HopperCore:
         self.backend = backend
         self.sim = make_simulator(params, backend)
         self.g_max = params.gravity.g_max
-        self.g_settle = tasks.tilt_to_g(self.theta_max, self.g_max)
+        self.g_settle = g_from_tilt(self.theta_max, self.g_max)
         self.reward_fn = {"discharge": self._discharge_reward, "dose": self._dose_reward}[task]
         self.done_fn = {"discharge": tasks.discharge_done, "dose": tasks.dose_done}[task]
         # F_c does not depend on g_s; delta(g_s) = sqrt(F_c / (rho g_s pi R)) follows per step
@@ -243,8 +244,8 @@ class HopperCore:
         )
 
     def g_of(self, theta: np.ndarray) -> np.ndarray:
-        """g_s = g_max sin(theta) [k]."""
-        return self.g_max * np.sin(np.radians(theta))
+        """g_s = g_max sin(theta) [k] (:func:`cohesive_hopper.params.g_from_tilt`)."""
+        return g_from_tilt(np.asarray(theta, float), self.g_max)
 
     # -- reset ----------------------------------------------------------------------------
     def settle(self, seeds: Sequence[int]) -> State:

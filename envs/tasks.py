@@ -25,8 +25,6 @@ valve that stops the dose.
 
 from __future__ import annotations
 
-import math
-
 TASKS = ("discharge", "dose")
 
 
@@ -65,8 +63,3 @@ def dose_reward(n_before: int, n_after: int, target: int, time_cost: float) -> f
 def dose_done(n_exited: int, n_total: int, clogged: bool, target: int) -> bool:
     """``dose`` terminates when the outflow has stopped with the target reached, or when empty."""
     return (clogged and n_exited >= target) or n_exited >= n_total
-
-
-def tilt_to_g(theta_deg: float, g_max: float) -> float:
-    """g_s = g_max sin(theta) (the experiment's tilted chamber)."""
-    return g_max * math.sin(math.radians(theta_deg))

@@ -1,0 +1,98 @@
+"""Validation of user input: one helper per kind of value, one message format.
+
+Every check raises :class:`ValueError` (or :class:`TypeError` for a value of the wrong type) with
+one line that names the parameter, the value given and what is allowed, e.g.
+``phi_c must be a real number in [0, 0.1], got '1e-4' (str)``. The parameter dataclasses
+(:mod:`cohesive_hopper.params`), the Gymnasium layer and the command line all use these, so a bad
+value reads the same wherever it enters.
+
+Types are strict: a bool is not a number (``dt=True`` is refused), a string is not a number,
+numpy scalars are accepted and normalised to Python ``int`` / ``float``, and a seed is an integer
+in [0, 2^63).
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Sequence
+from typing import Any
+
+#: seeds are non-negative integers below 2^63 (they are stored as SQLite INTEGERs)
+SEED_MAX = 2**63
+
+
+def _interval(
+    lo: float | None, hi: float | None, lo_open: bool = False, hi_open: bool = False
+) -> str:
+    return (
+        f"{'(' if lo_open else '['}{'-inf' if lo is None else lo}, "
+        f"{'inf' if hi is None else hi}{')' if hi_open else ']'}"
+    )
+
+
+def _shown(value: Any) -> str:
+    return f"{value!r} ({type(value).__name__})" if isinstance(value, (str, bool)) else repr(value)
+
+
+def check_real(
+    name: str,
+    value: Any,
+    lo: float | None = None,
+    hi: float | None = None,
+    *,
+    lo_open: bool = False,
+    hi_open: bool = False,
+) -> float:
+    """``value`` as a finite Python float in the interval, else an error naming ``name``.
+
+    Accepts ints, floats and numpy real scalars; refuses bools, strings and complex numbers
+    (TypeError) and non-finite or out-of-range values (ValueError).
+    """
+    rng = _interval(lo, hi, lo_open, hi_open)
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{name} must be a real number in {rng}, got {_shown(value)}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ValueError(f"{name} must be a finite number in {rng}, got {value!r}")
+    if (lo is not None and (v < lo or (lo_open and v == lo))) or (
+        hi is not None and (v > hi or (hi_open and v == hi))
+    ):
+        raise ValueError(f"{name} must lie in {rng}, got {value!r}")
+    return v
+
+
+def check_int(name: str, value: Any, lo: int | None = None, hi: int | None = None) -> int:
+    """``value`` as a Python int in [lo, hi], else an error naming ``name``.
+
+    Accepts ints and numpy integer scalars; refuses bools and floats, even integral ones
+    (a seed of 1.5 must not become 1).
+    """
+    rng = _interval(lo, hi)
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"{name} must be an integer in {rng}, got {_shown(value)}")
+    v = int(value)
+    if (lo is not None and v < lo) or (hi is not None and v > hi):
+        raise ValueError(f"{name} must be an integer in {rng}, got {value!r}")
+    return v
+
+
+def check_bool(name: str, value: Any) -> bool:
+    """``value`` as a Python bool (``True``/``False`` or a numpy bool), else a TypeError."""
+    if isinstance(value, bool):
+        return value
+    if type(value).__name__ == "bool_":  # numpy.bool_ without importing numpy here
+        return bool(value)
+    raise TypeError(f"{name} must be True or False, got {_shown(value)}")
+
+
+def check_choice(name: str, value: Any, choices: Sequence[str]) -> str:
+    """``value`` if it is one of ``choices``, else a ValueError listing them."""
+    if not isinstance(value, str) or value not in choices:
+        raise ValueError(f"{name} must be one of {', '.join(choices)}; got {value!r}")
+    return value
+
+
+def check_seed(name: str, value: Any) -> int:
+    """A seed: an integer in [0, 2^63)."""
+    return check_int(name, value, 0, SEED_MAX - 1)
