@@ -34,9 +34,10 @@ import time
 t0 = time.perf_counter()
 import os
 os.environ["SDL_VIDEODRIVER"] = "dummy"
-from cohesive_hopper.app import HopperApp, default_params, pick_backend
+from cohesive_hopper.app import HopperApp, default_params
+from cohesive_hopper.backends import resolve_backend
 t_import = time.perf_counter()
-backend = pick_backend({backend!r})
+backend = resolve_backend({backend!r})
 app = HopperApp(params=default_params(backend, n={n}), backend=backend, seed=0)
 t_build = time.perf_counter()
 app.step_frame(1 / 60)
@@ -68,9 +69,10 @@ def startup(backend: str, n: int) -> dict:
 
 def frame_rates(backend: str, n: int, seconds: float) -> list[dict]:
     """Frames per second and simulated time per second in the three modes (see module doc)."""
-    from cohesive_hopper.app import HopperApp, default_params, pick_backend
+    from cohesive_hopper.app import HopperApp, default_params
+    from cohesive_hopper.backends import resolve_backend
 
-    backend = pick_backend(backend)
+    backend = resolve_backend(backend)
     app = HopperApp(params=default_params(backend, n=n), backend=backend, seed=0)
     s = app.session
     # fast-forward through settling (drawing nothing) so the frames below show the discharge

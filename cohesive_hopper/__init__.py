@@ -4,12 +4,12 @@ An overdamped Durian bubble model with Asakura-Oosawa depletion cohesion, after 
 Weeks and Dalnoki-Veress, "Clogging of cohesive particles in a two-dimensional hopper".
 """
 
+from .backends import BACKEND_NAMES, make_simulator, resolve_backend
 from .engine import (
     NumericalInstabilityError,
     Simulator,
     State,
     TrialResult,
-    make_simulator,
     run_batch,
     run_trials,
     trial_seed,
@@ -30,7 +30,9 @@ __all__ = [
     "Simulator",
     "State",
     "TrialResult",
+    "BACKEND_NAMES",
     "make_simulator",
+    "resolve_backend",
     "run_batch",
     "run_trials",
     "trial_seed",

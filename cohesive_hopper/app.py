@@ -56,8 +56,9 @@ from scipy.sparse.csgraph import connected_components, dijkstra
 from scipy.spatial import cKDTree
 
 from . import geometry, presets
+from .backends import make_simulator, resolve_backend
 from .cohesion import delta_over_d
-from .engine import NumericalInstabilityError, Simulator, make_simulator, trial_seed
+from .engine import NumericalInstabilityError, Simulator, trial_seed
 from .params import Params, g_from_tilt
 
 INSTALL_HINT = (
@@ -114,18 +115,6 @@ def import_pygame() -> Any:
 # ---------------------------------------------------------------------------------------------
 # scene set-up
 # ---------------------------------------------------------------------------------------------
-
-
-def pick_backend(backend: str = "auto") -> str:
-    """``"numba"`` if that backend is registered and importable, else ``"numpy"``; any other
-    name is returned as given (and checked by :func:`~cohesive_hopper.make_simulator`)."""
-    if backend != "auto":
-        return backend
-    try:
-        make_simulator(presets.paper(n=2), "numba")
-    except (ValueError, ImportError):
-        return "numpy"
-    return "numba"
 
 
 def default_params(
@@ -389,7 +378,7 @@ class Session:
             raise ValueError(f"budget must be > 0 seconds, got {budget!r}")
         if not 0 < clog_speed < 1:
             raise ValueError(f"clog_speed must lie in (0, 1), got {clog_speed!r}")
-        self.backend = pick_backend(backend)
+        self.backend = resolve_backend(backend)
         if params is None:
             params = default_params(self.backend)
         self.params = params

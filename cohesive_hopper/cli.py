@@ -9,6 +9,7 @@ import time
 from collections.abc import Sequence
 
 from . import presets
+from .backends import BACKEND_NAMES, resolve_backend
 from .cohesion import delta_over_d
 from .engine import TrialResult, run_trials, trial_seed
 
@@ -179,7 +180,8 @@ def _executor_args(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--backend",
         default="auto",
-        help="engine backend: numpy, numba, or auto (numba if installed; default)",
+        choices=BACKEND_NAMES,
+        help="engine backend: auto (numba if installed; default), " + ", ".join(BACKEND_NAMES[1:]),
     )
     p.add_argument("--preset", default="paper", help="parameter preset (default: paper)")
     p.add_argument(
@@ -211,7 +213,7 @@ def cmd_play(args: argparse.Namespace) -> int:
         os.environ["SDL_VIDEODRIVER"] = "dummy"
     from . import app
 
-    backend = app.pick_backend(args.backend)
+    backend = resolve_backend(args.backend)
     params = app.default_params(
         backend,
         n=args.n,
@@ -269,7 +271,12 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--trials", type=int, default=4)
     t.add_argument("--seed", type=int, default=0, help="root seed")
     t.add_argument("--batch", type=int, default=8, help="trials integrated together")
-    t.add_argument("--backend", default="numpy")
+    t.add_argument(
+        "--backend",
+        default="numpy",
+        choices=BACKEND_NAMES,
+        help="engine backend (default numpy, the reference; auto: numba if installed)",
+    )
     t.add_argument("--json", default=None, help="write the results to this JSON file")
     t.set_defaults(func=cmd_trial)
 
@@ -321,7 +328,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="the interactive hopper: tilt it and tune cohesion live "
         "(needs pygame: pip install cohesive-hopper[render])",
     )
-    pl.add_argument("--backend", default="auto", help="auto (numba if available), numpy, numba")
+    pl.add_argument(
+        "--backend",
+        default="auto",
+        choices=BACKEND_NAMES,
+        help="engine backend (default auto: numba if installed)",
+    )
     pl.add_argument(
         "--n",
         type=int,

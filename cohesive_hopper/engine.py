@@ -627,8 +627,6 @@ class Simulator:
         )
 
 
-BACKENDS = ("numpy", "numba", "pymunk", "pymunk-batched")
-
 #: shrink a batch's arrays once the droplets left in its fullest trial fall to this fraction of n
 DROP_FRACTION = 0.8
 
@@ -687,35 +685,6 @@ def settled_piles(sim: Simulator, seeds: Sequence[int]) -> list[tuple[np.ndarray
     return [o for o in out if o is not None]
 
 
-def make_simulator(params: Params, backend: str = "numpy") -> Simulator:
-    """The engine of ``backend`` for ``params``.
-
-    ``"numpy"``: the reference. ``"numba"``: the compiled twin
-    (:class:`cohesive_hopper.backends.numba_backend.NumbaSimulator`, same outputs); it needs the
-    ``fast`` extra and raises ImportError with the install hint when numba is missing.
-    ``"pymunk"``, ``"pymunk-batched"``: the hard-contact cross-check
-    (:class:`cohesive_hopper.backends.pymunk_backend.PymunkSimulator`, the ``pymunk`` extra).
-    """
-    if backend == "numpy":
-        return Simulator(params)
-    if backend == "numba":
-        try:
-            from .backends.numba_backend import NumbaSimulator
-        except ImportError as exc:
-            raise ImportError(
-                f"backend 'numba' needs numba ({exc}); install it with: "
-                "pip install cohesive-hopper[fast]"
-            ) from exc
-        return NumbaSimulator(params)
-    if backend in ("pymunk", "pymunk-batched"):
-        # the hard-contact cross-check: depletion through collision callbacks, or batched
-        from .backends.pymunk_backend import PymunkSimulator
-
-        attraction = "batched" if backend == "pymunk-batched" else "callback"
-        return PymunkSimulator(params, attraction=attraction)  # type: ignore[return-value]
-    raise ValueError(f"backend must be one of {', '.join(BACKENDS)}; got {backend!r}")
-
-
 def run_batch(
     params: Params,
     seeds: Sequence[int],
@@ -731,6 +700,8 @@ def run_batch(
     their own bodies, like pymunk, keep every droplet). ``progress(result)`` is called for each
     trial as it ends. Results come back in seed order.
     """
+    from .backends import make_simulator
+
     sim = make_simulator(params, backend)
     drop = drop and getattr(sim, "drops_removed", False)
     state = sim.init(seeds)

@@ -54,9 +54,10 @@ from .analysis import (
     wilson_interval,
     z_score,
 )
+from .backends import resolve_backend
 from .params import Params
 from .store import ResultStore
-from .sweep import SweepSummary, expand_grid, resolve_backend, run_sweep
+from .sweep import SweepSummary, expand_grid, run_sweep
 
 TARGETS = ("fig2", "fig3", "supp")
 PHI_C = (7.5e-5, 1e-4, 1.5e-4, 2e-4)

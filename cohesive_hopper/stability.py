@@ -31,7 +31,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import integrators
-from .engine import NumericalInstabilityError, Simulator, State, make_simulator
+from .backends import make_simulator
+from .engine import NumericalInstabilityError, Simulator, State
 from .params import Params
 
 

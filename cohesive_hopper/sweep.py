@@ -33,6 +33,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from .backends import make_simulator, resolve_backend
 from .engine import TrialResult, run_trials, trial_seed
 from .params import Params
 from .store import ResultStore, canonical_params_json, point_key
@@ -200,16 +201,6 @@ def run_task(task: Task) -> list[tuple[int, dict[str, Any]]]:
     return [(i, r.to_dict()) for i, r in zip(task.trials, res, strict=True)]
 
 
-def resolve_backend(backend: str) -> str:
-    """The engine backend to use: ``"auto"`` is ``"numba"`` where numba is installed, else
-    ``"numpy"``; other names pass through (and are checked by ``make_simulator``)."""
-    if backend == "auto":
-        import importlib.util
-
-        return "numba" if importlib.util.find_spec("numba") is not None else "numpy"
-    return backend
-
-
 def dask_executor(address: str) -> Executor:
     """A :class:`concurrent.futures.Executor` on the Dask scheduler at ``address``.
 
@@ -305,7 +296,6 @@ def run_sweep(
         raise ValueError("give either executor or scheduler, not both")
     points = expand_grid(base, grid)
     backend = resolve_backend(backend)
-    from .engine import make_simulator
 
     make_simulator(points[0].params, backend)  # unknown backend -> ValueError, before any work
     out = Path(store)

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from cohesive_hopper import Params, State, make_simulator
+from cohesive_hopper import Params, State, make_simulator, resolve_backend
 from cohesive_hopper.cohesion import RHO, cohesion_force
 from cohesive_hopper.params import g_from_tilt
 from cohesive_hopper.render import build_scene, rasterize
@@ -31,18 +31,8 @@ N_FIXED_OBS = 6
 
 
 def default_backend() -> str:
-    """``"numba"`` if the engine offers it and numba imports, else ``"numpy"`` (the reference).
-
-    Building a simulator is cheap (kernels compile on first use), so the check asks the factory
-    itself with a two-droplet scene.
-    """
-    from .scene import default_params
-
-    try:
-        make_simulator(default_params(n=2), "numba")
-    except (ValueError, ImportError):
-        return "numpy"
-    return "numba"
+    """The backend ``"auto"`` resolves to: ``"numba"`` where numba imports, else ``"numpy"``."""
+    return resolve_backend("auto")
 
 
 def _check_real(

@@ -206,18 +206,17 @@ def test_frame_budget_caps_the_steps_and_drops_the_backlog() -> None:
 
 
 def test_auto_backend_falls_back_to_numpy(monkeypatch) -> None:
-    import cohesive_hopper.app as app_mod
 
-    real = app_mod.make_simulator
+    import importlib.util
 
-    def no_numba(params, backend="numpy"):
-        if backend == "numba":
-            raise ImportError("pip install cohesive-hopper[fast]")
-        return real(params, backend)
+    from cohesive_hopper import backends
 
-    monkeypatch.setattr(app_mod, "make_simulator", no_numba)
-    assert app_mod.pick_backend("auto") == "numpy"
-    assert app_mod.pick_backend("numpy") == "numpy"
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        backends.importlib.util, "find_spec", lambda n, *a: None if n == "numba" else real(n, *a)
+    )
+    assert backends.resolve_backend("auto") == "numpy"
+    assert backends.resolve_backend("numpy") == "numpy"
     assert default_params("numpy").droplets.n == 50  # interactive with the reference engine
     assert default_params("numba").droplets.n == 190  # the paper's
 
