@@ -18,7 +18,7 @@ import time
 import numpy as np
 
 from cohesive_hopper import make_simulator, presets, run_trials, trial_seed
-from cohesive_hopper.engine import DONE, drop_removed
+from cohesive_hopper.state import DONE, drop_removed
 
 
 def bench_steps(backend: str, n_steps: int) -> list[dict]:
@@ -76,7 +76,7 @@ def full_trial(backend: str, seed: int) -> dict:
 
 def bench_drop(backend: str, steps: int, repeats: int = 3) -> dict:
     """Cost of a step in mid-discharge with the removed droplets kept in the arrays and dropped
-    from them (engine.drop_removed): a ``fast`` trial at w/d = 4 (it flows) is run until half of
+    from them (state.drop_removed): a ``fast`` trial at w/d = 4 (it flows) is run until half of
     its droplets have been removed below the channel, then both states are stepped, interleaved,
     best of ``repeats``; the two must give the same positions."""
     p = presets.fast(w_over_d=4.0, phi_c=1e-4, g_s=0.01)

@@ -57,9 +57,11 @@ from scipy.spatial import cKDTree
 
 from . import geometry, presets
 from .backends import make_simulator, resolve_backend
+from .backends.base import Backend
 from .cohesion import delta_over_d
-from .engine import NumericalInstabilityError, Simulator, trial_seed
+from .diagnostics import NumericalInstabilityError
 from .params import Params, g_from_tilt
+from .runner import trial_seed
 
 INSTALL_HINT = (
     "the interactive hopper needs pygame (pygame-ce); install it with "
@@ -382,7 +384,7 @@ class Session:
         if params is None:
             params = default_params(self.backend)
         self.params = params
-        self.sim: Simulator = make_simulator(params, self.backend)
+        self.sim: Backend = make_simulator(params, self.backend)
         self.speed = float(speed)
         self.budget = float(budget)
         self.auto_open = auto_open

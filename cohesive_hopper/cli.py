@@ -11,7 +11,8 @@ from collections.abc import Sequence
 from . import presets
 from .backends import BACKEND_NAMES, resolve_backend
 from .cohesion import delta_over_d
-from .engine import TrialResult, run_trials, trial_seed
+from .runner import run_trials, trial_seed
+from .state import TrialResult
 
 
 def _progress(total: int, stream=sys.stderr):
@@ -61,7 +62,7 @@ def cmd_trial(args: argparse.Namespace) -> int:
     print(
         f"# preset {args.preset}: N={params.droplets.n} w/d={params.hopper.w_over_d} "
         f"phi_c={params.interactions.phi_c} g_s={params.gravity.g_s} delta/d={d:.3f} "
-        f"w/delta={params.hopper.w_over_d / d:.3f}"
+        f"w/delta={params.hopper.w_over_d / d if d > 0 else float('inf'):.3f}"
     )
     print(f"{'trial':>5} {'clogged':>7} {'s':>4} {'left':>4} {'sim_time':>10} {'wall_s':>8}")
     cb = _progress(args.trials)

@@ -1,36 +1,43 @@
-"""Interaction kernels: Durian contact repulsion, Asakura-Oosawa depletion, walls.
+"""Energies of the force laws, the laws lifted to a batch, and the interaction range.
 
-Each interaction comes in tiers (as in JAX-MD's ``energy.py``): a scalar kernel of the distance
-returning the force along the separation (positive = repulsive) and, for tests, its energy; the
-same lifted to a whole batch over a pair list (:func:`pair_forces`); and a wall variant
-(:func:`wall_forces`).
+The laws themselves (contact, depletion, walls, closest points) are written once, in
+:mod:`cohesive_hopper.laws`; this module adds what the reference and the tests build on them,
+in tiers as in JAX-MD's ``energy.py``:
 
-References:
-    D. J. Durian, Phys. Rev. Lett. 75, 4780 (1995), doi:10.1103/PhysRevLett.75.4780 (bubble model).
-    S. Asakura, F. Oosawa, J. Chem. Phys. 22, 1255 (1954), doi:10.1063/1.1740347 (depletion).
-    J. C. Crocker et al., Phys. Rev. Lett. 82, 4352 (1999), doi:10.1103/PhysRevLett.82.4352
-    (overlap-volume free energy, valid for overlapping spheres).
+* the energy of each law (for the force-energy tests, F = -dU/dr by central differences);
+* the laws lifted to a whole batch over a pair list (:func:`pair_kernel`, :func:`wall_kernel`),
+  used by the NumPy backend and by pymunk's batched forces;
+* :func:`interaction_range`, the cutoff of the neighbour lists.
+
+References: see :mod:`cohesive_hopper.laws`.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
+from . import laws
 from .params import Interactions
+
+#: the laws, re-exported under the names the tests and the cohesion module use
+repulsion_force = laws.contact_force
+lens_volume_derivative = laws.lens_volume_derivative
+depletion_force = laws.depletion_force
+wall_depletion_force = laws.wall_depletion_force
+
+#: the wall repulsion law of each ``Interactions.wall_law``
+WALL_REPULSION: dict[str, Callable[..., np.ndarray]] = {
+    "durian": laws.wall_repulsion_durian,
+    "linear": laws.wall_repulsion_linear,
+}
+
 
 # ---------------------------------------------------------------------------------------------
 # Scalar kernels (arrays broadcast elementwise)
 # ---------------------------------------------------------------------------------------------
-
-
-def repulsion_force(r: np.ndarray, rsum: np.ndarray, f0: float) -> np.ndarray:
-    """Durian contact repulsion along the separation: F = f0 (1 - r / (R_i + R_j)) for r < R_i+R_j.
-
-    Vector form F_ij = f0 (1/r - 1/(R_i+R_j)) (r_i - r_j). Zero beyond contact (continuous there).
-    """
-    return np.where(r < rsum, f0 * (1.0 - r / rsum), 0.0)
 
 
 def repulsion_energy(r: np.ndarray, rsum: np.ndarray, f0: float) -> np.ndarray:
@@ -53,37 +60,6 @@ def lens_volume(r: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
     return np.where(r >= s, 0.0, np.where(r <= np.abs(p - q), small, v))
 
 
-def lens_volume_derivative(r: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """dV/dr of :func:`lens_volume` (negative inside the overlap range, zero outside).
-
-    With u = p + q - r, s = p + q, m = (p - q)^2:
-    dV/dr = pi/12 [ -2 u (r^2 + 2 r s - 3 m) / r + u^2 (r^2 + 3 m) / r^2 ].
-    For equal radii this is -pi (s^2 - r^2) / 4.
-    """
-    s = p + q
-    m = (p - q) ** 2
-    u = s - r
-    rr = np.maximum(r, 1e-300)
-    dv = (
-        math.pi
-        / 12.0
-        * (-2.0 * u * (r * r + 2 * r * s - 3 * m) / rr + u * u * (r * r + 3 * m) / (rr * rr))
-    )
-    return np.where((r < s) & (r > np.abs(p - q)), dv, 0.0)
-
-
-def depletion_force(
-    r: np.ndarray, ri: np.ndarray, rj: np.ndarray, a: float, pressure: float
-) -> np.ndarray:
-    """Asakura-Oosawa depletion force along the separation (negative = attractive).
-
-    Each droplet excludes micelle centres from a sphere of radius R + a; U = -Pi V(r) with V the
-    lens overlap of the two exclusion spheres, so F = -dU/dr = Pi dV/dr. For equal radii
-    |F| = 3 phi_c kT (4 (R + a)^2 - r^2) / (16 a^3). Range: r < R_i + R_j + 2a.
-    """
-    return pressure * lens_volume_derivative(r, ri + a, rj + a)
-
-
 def depletion_energy(
     r: np.ndarray, ri: np.ndarray, rj: np.ndarray, a: float, pressure: float
 ) -> np.ndarray:
@@ -92,17 +68,8 @@ def depletion_energy(
 
 
 def wall_repulsion_force(s: np.ndarray, radius: np.ndarray, inter: Interactions) -> np.ndarray:
-    """Droplet-wall repulsion along the wall normal for centre-to-wall distance s < R.
-
-    ``durian``: F = f0 (1/s - 1/R), with s clamped below at ``wall_clamp`` (original code).
-    ``linear``: F = f0 (1 - s/R). Both vanish continuously at s = R with stiffness f0/R^2 resp.
-    f0/R there (equal for R = 1).
-    """
-    f0 = inter.f0
-    if inter.wall_law == "durian":
-        sc = np.maximum(s, inter.wall_clamp)
-        return np.where(s < radius, f0 * (1.0 / sc - 1.0 / radius), 0.0)
-    return np.where(s < radius, f0 * (1.0 - s / radius), 0.0)
+    """The wall repulsion of ``inter.wall_law`` (:data:`WALL_REPULSION`) [force]."""
+    return WALL_REPULSION[inter.wall_law](s, radius, inter.f0, inter.wall_clamp)
 
 
 def wall_repulsion_energy(s: np.ndarray, radius: np.ndarray, inter: Interactions) -> np.ndarray:
@@ -115,21 +82,6 @@ def wall_repulsion_energy(s: np.ndarray, radius: np.ndarray, inter: Interactions
         u = u + np.where(s < c, f0 * (1.0 / c - 1.0 / radius) * (c - s), 0.0)
         return np.where(s < radius, u, 0.0)
     return np.where(s < radius, 0.5 * f0 * (radius - s) ** 2 / radius, 0.0)
-
-
-def wall_depletion_force(
-    s: np.ndarray, radius: np.ndarray, a: float, pressure: float
-) -> np.ndarray:
-    """Depletion attraction toward a flat wall (negative = attractive).
-
-    The droplet's exclusion sphere (radius p = R + a) overlaps the wall's excluded slab (the
-    layer of thickness a next to the wall) in a spherical cap of height h = R + 2a - s, volume
-    V = pi h^2 (3p - h) / 3; F = -Pi pi h (2p - h). At contact (s = R) this is 4 pi Pi a R,
-    about twice the pair value 2 pi Pi a R (1 + a / 2R).
-    """
-    p = radius + a
-    h = np.clip(radius + 2 * a - s, 0.0, 2 * p)
-    return np.where(h > 0, -pressure * math.pi * h * (2 * p - h), 0.0)
 
 
 def wall_depletion_energy(
@@ -149,29 +101,37 @@ def wall_depletion_energy(
 def pair_kernel(
     d: np.ndarray, ri: np.ndarray, rj: np.ndarray, inter: Interactions, pressure: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Total pair force along the separation and the viscous-coupling weight of each pair.
+    """The pair law lifted to a pair list: force along the separation and coupling weight.
+
+    Args:
+        d: centre distances [P]; ri, rj: radii of the pair members [P].
 
     Returns:
         (f, wv): force magnitude (positive = repulsive) [P] and 1.0 where the pair is viscously
         coupled (d < visc_range (R_i + R_j)), else 0.0 [P].
     """
-    rsum = ri + rj
-    f = repulsion_force(d, rsum, inter.f0)
-    if pressure > 0:
-        f = f + depletion_force(d, ri, rj, inter.a, pressure)
-    wv = (d < inter.visc_range * rsum).astype(float)
-    return f, wv
+    f = laws.pair_force(d, ri, rj, inter.f0, inter.a, pressure)
+    return f, laws.viscous_weight(d, ri + rj, inter.visc_range)
 
 
 def wall_kernel(
-    s: np.ndarray, radius: np.ndarray, inter: Interactions, pressure: float
+    s: np.ndarray,
+    radius: np.ndarray,
+    inter: Interactions,
+    pressure: float,
+    repulsion: Callable[..., np.ndarray],
+    attraction: bool,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Total wall force along the normal (positive = away from the wall) and coupling weight."""
-    f = wall_repulsion_force(s, radius, inter)
-    if pressure > 0 and inter.wall_attraction:
-        f = f + wall_depletion_force(s, radius, inter.a, pressure)
-    wv = (s < inter.visc_range * radius).astype(float)
-    return f, wv
+    """The wall law lifted to arrays: force along the normal (positive = away from the wall)
+    and coupling weight, for centre-to-wall distances ``s`` (any shape, ``radius`` broadcast).
+
+    ``repulsion`` (one of :data:`WALL_REPULSION`) and ``attraction`` (walls attract by
+    depletion) are the choices the simulator made when it was built.
+    """
+    f = repulsion(s, radius, inter.f0, inter.wall_clamp)
+    if attraction:
+        f = f + laws.wall_depletion_force(s, radius, inter.a, pressure)
+    return f, laws.wall_viscous_weight(s, radius, inter.visc_range)
 
 
 def interaction_range(r_max: float, inter: Interactions) -> float:

@@ -51,6 +51,9 @@ class Tableau:
             lower-order solution); ``None`` for fixed-step methods.
         error_order: order of the embedded (lower-order) solution; sets the step-size
             exponent 1 / (error_order + 1).
+        safety, min_factor, max_factor: step-size control of the adaptive methods,
+            h_new = h * clip(safety * err^(-1/(q+1)), min_factor, max_factor) (Hairer, Norsett
+            & Wanner, Solving ODEs I, section II.4). Every backend reads them from here.
     """
 
     name: str
@@ -60,11 +63,43 @@ class Tableau:
     stability_real: float
     e: tuple[float, ...] | None = None
     error_order: int = 0
+    safety: float = 0.9
+    min_factor: float = 0.2
+    max_factor: float = 5.0
 
     @property
     def adaptive(self) -> bool:
         """True for an embedded pair with error control."""
         return self.e is not None
+
+    @property
+    def stages(self) -> int:
+        """Number of stages s."""
+        return len(self.b)
+
+    @property
+    def a_matrix(self) -> np.ndarray:
+        """The stage coefficients as a padded lower-triangular array [s, s]."""
+        s = self.stages
+        a = np.zeros((s, s))
+        for i, row in enumerate(self.a):
+            a[i, : len(row)] = row
+        return a
+
+    @property
+    def b_array(self) -> np.ndarray:
+        """The weights as an array [s]."""
+        return np.asarray(self.b, float)
+
+    @property
+    def e_array(self) -> np.ndarray:
+        """The error weights as an array [s] (zeros for a fixed-step method)."""
+        return np.asarray(self.e if self.e is not None else np.zeros(self.stages), float)
+
+    @property
+    def error_exponent(self) -> float:
+        """1 / (q + 1) with q the embedded order: the exponent of the step-size control."""
+        return 1.0 / (self.error_order + 1)
 
     def amplification(self, z: np.ndarray | complex) -> np.ndarray:
         """Linear amplification factor R(z) of one step of dx/dt = lambda x, z = dt lambda.
@@ -72,11 +107,9 @@ class Tableau:
         Computed from the tableau as R(z) = 1 + z b^T (I - z A)^{-1} 1 (exact for explicit
         methods, where it is the polynomial sum_k z^k b^T A^(k-1) 1).
         """
-        s = len(self.b)
-        a = np.zeros((s, s))
-        for i, row in enumerate(self.a):
-            a[i, : len(row)] = row
-        b = np.asarray(self.b)
+        s = self.stages
+        a = self.a_matrix
+        b = self.b_array
         z = np.asarray(z, complex)
         out = np.ones_like(z)
         term = np.ones(s)
@@ -111,9 +144,6 @@ BS32 = Tableau(
 )
 
 REGISTRY: dict[str, Tableau] = {t.name: t for t in (EULER, HEUN, RK4, BS32)}
-
-# step-size control of the adaptive methods: h_new = h * clip(SAFETY err^(-1/(q+1)), MIN, MAX)
-SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 5.0
 
 
 def get(name: str) -> Tableau:
@@ -186,8 +216,9 @@ def embedded_step(
     The error of the step is err = max over living droplets and both coordinates of
     |dt sum_l e_l k_l| / atol (a max norm, so a trial's error does not depend on the summation
     order or on other trials). The step is accepted when err <= 1; the next step is
-    dt * clip(0.9 err^(-1/(q+1)), 0.2, 5) with q the embedded order (Hairer, Norsett & Wanner,
-    Solving ODEs I, section II.4, doi:10.1007/978-3-540-78862-1).
+    dt * clip(safety err^(-1/(q+1)), min_factor, max_factor) with q the embedded order and the
+    constants of the tableau (Hairer, Norsett & Wanner, Solving ODEs I, section II.4,
+    doi:10.1007/978-3-540-78862-1).
 
     Args:
         x: positions [k, n, 2].
@@ -214,10 +245,10 @@ def embedded_step(
     safe = np.where(finite & (err > 0), err, 1.0)
     fac = np.where(
         err > 0,
-        np.clip(SAFETY * safe ** (-1.0 / (tab.error_order + 1)), MIN_FACTOR, MAX_FACTOR),
-        MAX_FACTOR,
+        np.clip(tab.safety * safe ** (-tab.error_exponent), tab.min_factor, tab.max_factor),
+        tab.max_factor,
     )
-    fac = np.where(finite, fac, MIN_FACTOR)
+    fac = np.where(finite, fac, tab.min_factor)
     x_new = np.where(accepted[:, None, None], x_new, x)
     # a rejected attempt keeps the previous warm start (its velocities may be wild or non-finite)
     v = np.where(accepted[:, None, None], v, v_guess)

@@ -33,8 +33,8 @@ from typing import Any
 
 import numpy as np
 
-from .engine import TrialResult
 from .params import Params
+from .state import TrialResult
 
 SCHEMA = "cohesive-hopper-results/1"
 _MAGIC = b"SQLite format 3\x00"
@@ -117,7 +117,7 @@ class StoredTrial:
         point: the swept values of the point, {name: value}.
         params: the full parameters as a nested dict (:meth:`Params.to_dict`).
         code_version: ``cohesive_hopper.__version__`` of the code that ran it.
-        result: the :class:`~cohesive_hopper.engine.TrialResult`.
+        result: the :class:`~cohesive_hopper.state.TrialResult`.
     """
 
     point_key: str

@@ -7,7 +7,7 @@ is derived from the root seed and the trial's key (:func:`sweep_seed`: the point
 sweep gives the same stored table whatever the executor, the order of the tasks or the batching.
 
 Trials of one point are grouped into tasks of ``batch_size`` (a task shares one :class:`Params`
-and is integrated as one batch by :func:`~cohesive_hopper.engine.run_trials`), which keeps the
+and is integrated as one batch by :func:`~cohesive_hopper.runner.run_trials`), which keeps the
 per-task overhead small. Each task's trials are written to the :class:`~.store.ResultStore` in
 one transaction as soon as it finishes; re-running a sweep skips the stored trials.
 
@@ -34,8 +34,10 @@ from pathlib import Path
 from typing import Any
 
 from .backends import make_simulator, resolve_backend
-from .engine import TrialResult, run_trials, trial_seed
 from .params import Params
+from .protocol import check_runnable
+from .runner import run_trials, trial_seed
+from .state import TrialResult
 from .store import ResultStore, canonical_params_json, point_key
 
 
@@ -298,6 +300,8 @@ def run_sweep(
     backend = resolve_backend(backend)
 
     make_simulator(points[0].params, backend)  # unknown backend -> ValueError, before any work
+    for pt in points:
+        check_runnable(pt.params)
     out = Path(store)
     with ResultStore(out) as db:
         db.bind_root_seed(root_seed)

@@ -70,6 +70,9 @@ class Coupling:
 
 Solver = Callable[[np.ndarray, Coupling, np.ndarray], tuple[np.ndarray, int]]
 
+#: the largest number of conjugate-gradient iterations of one solve (every backend)
+CG_MAX_ITER = 10_000
+
 
 def solve_none(force: np.ndarray, cp: Coupling, v0: np.ndarray) -> tuple[np.ndarray, int]:
     """v = F / (c R^2): the uncoupled model."""
@@ -89,7 +92,7 @@ def make_jacobi(sweeps: int) -> Solver:
     return solve
 
 
-def make_cg(tol: float, max_iter: int = 10_000) -> Solver:
+def make_cg(tol: float, max_iter: int = CG_MAX_ITER) -> Solver:
     """Per-trial conjugate gradients on A v = F, warm-started from v0.
 
     Each trial has its own step lengths and stops on its own residual |r| <= tol |F| (2-norm over

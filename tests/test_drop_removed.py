@@ -1,4 +1,4 @@
-"""Discharged droplets leave the arrays (engine.drop_removed): same trajectories, bit for bit."""
+"""Discharged droplets leave the arrays (state.drop_removed): same trajectories, bit for bit."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import pytest
 from conftest import tiny
 from test_protocol import results_equal
 
-from cohesive_hopper import engine, make_simulator, run_trials, trial_seed
-from cohesive_hopper.engine import DISCHARGING
+from cohesive_hopper import make_simulator, protocol, run_trials, state, trial_seed
+from cohesive_hopper.state import DISCHARGING
 
 SOLVERS = ["exact", "lagged", "jacobi", "none"]
 
@@ -40,7 +40,7 @@ def test_shrunk_arrays_integrate_the_same_droplets_bit_for_bit(solver, backend):
         pytest.importorskip("numba")
     p = _flowing(solver=solver)
     sim, st = _discharging(p, [trial_seed(4, 1), trial_seed(4, 2)], backend)
-    small, gone = engine.drop_removed(st)
+    small, gone = state.drop_removed(st)
     left = st.alive.sum(axis=1)
     assert small.n == left.max() < st.n
     for t in range(st.k):
@@ -67,13 +67,13 @@ def test_whole_trials_are_the_same_with_and_without_dropping(backend, monkeypatc
     if backend == "numba":
         pytest.importorskip("numba")
     calls = []
-    real = engine.drop_removed
+    real = protocol.drop_removed
 
-    def counting(state):
-        calls.append(state.n)
-        return real(state)
+    def counting(st):
+        calls.append(st.n)
+        return real(st)
 
-    monkeypatch.setattr(engine, "drop_removed", counting)
+    monkeypatch.setattr(protocol, "drop_removed", counting)
     p = _flowing(phi_c=5e-5)
     seeds = [trial_seed(9, i) for i in range(3)]
     kept = run_trials(p, seeds, batch_size=3, backend=backend, drop=False)

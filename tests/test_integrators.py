@@ -30,7 +30,7 @@ def _fixed(sim, s, name: str, h: float, T: float) -> np.ndarray:
     tab = integrators.get(name)
     x = s.pos
     v = s.vel
-    pairs = sim._pairs(s)
+    pairs = sim.pair_list(s)
     steps = round(T / h)
     hv = np.full(1, h)
 

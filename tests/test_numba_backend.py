@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from cohesive_hopper import make_simulator, presets, run_trials, trial_seed
-from cohesive_hopper.engine import DISCHARGING
 from cohesive_hopper.params import INTEGRATORS, SOLVERS
+from cohesive_hopper.state import DISCHARGING
 
 pytest.importorskip("numba")
 

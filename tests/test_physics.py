@@ -8,7 +8,6 @@ from conftest import tiny
 from scipy.optimize import brentq
 
 from cohesive_hopper import Simulator, cohesion, forces, neighbors
-from cohesive_hopper.params import Interactions
 
 
 def single(sim, pos, floor=False, g=None):
@@ -131,4 +130,3 @@ def test_attractive_walls_can_be_switched_off():
         pairs = neighbors.build(st.pos, st.alive, sim.range, sim.skin)
         F, _ = sim.forces(st.pos, st.radius, st.alive, st.floor, st.g, pairs)
         assert (F[0, 1] < 0) == expect_pull
-        assert Interactions  # keeps the import meaningful for readers

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from conftest import tiny
 
-from cohesive_hopper import Simulator, engine, run_trials, trial_seed
+from cohesive_hopper import NumericalInstabilityError, Simulator, run_trials, trial_seed
+from cohesive_hopper.state import DONE
 
 
 def test_wide_cohesionless_hopper_empties():
@@ -35,7 +36,7 @@ def test_constructed_arch_is_a_clog():
     for _ in range(4000):
         st = sim.advance(st, p.protocol.check_every)
         st = sim.update_protocol(st)
-        if st.phase[0] == engine.DONE:
+        if st.phase[0] == DONE:
             break
     r = sim.result(st, 0)
     assert r.status == "clogged"
@@ -56,7 +57,7 @@ def test_narrow_opening_with_cohesion_clogs_and_counts_are_consistent():
     sim = Simulator(p)
     st = sim.init([trial_seed(7, i) for i in range(3)])
     seen_time = np.full(st.exit_time.shape, np.nan)
-    while (st.phase != engine.DONE).any():
+    while (st.phase != DONE).any():
         st = sim.advance(st, p.protocol.check_every)
         st = sim.update_protocol(st)
         # an exit, once recorded, is never changed or undone
@@ -87,8 +88,11 @@ def results_equal(a, b):
 
 
 def test_batch_equals_one_by_one_bit_for_bit():
-    # looser settle and clog criteria keep the test short; they are the same for both runs
+    # whole trials (settle, open, discharge, leave the batch, drop removed droplets): looser
+    # settle and clog criteria and explicit Euler at 2 t0 keep it short; the same for both runs
     p = tiny(
+        integrator="euler",
+        dt=2.0,
         n=12,
         w_over_d=2.0,
         phi_c=1.5e-4,
@@ -134,7 +138,7 @@ def test_instability_raises_instead_of_garbage():
     p = tiny(n=20, dt=40.0, fill_fraction=0.5, g_s=0.04)
     sim = Simulator(p)
     st = sim.init([2])
-    with pytest.raises(engine.NumericalInstabilityError, match="dt"):
+    with pytest.raises(NumericalInstabilityError, match="dt"):
         for _ in range(50):
             st = sim.advance(st, 20)
 
@@ -147,3 +151,15 @@ def test_bad_run_arguments():
         Simulator(p).init([])
     with pytest.raises(ValueError, match="backend"):
         run_trials(p, [1], backend="gpu")
+
+
+def test_adaptive_integrator_is_refused_by_the_protocol_before_any_work():
+    """bs32's error control locks onto the stability limit near rest, so a clog could never be
+    declared: the runner refuses it, naming the integrator and the allowed ones."""
+    p = tiny(integrator="bs32")
+    with pytest.raises(ValueError, match="integrator must be one of euler, heun, rk4"):
+        run_trials(p, [1, 2])
+    # the integrator itself still steps (stability studies, trajectories)
+    sim = Simulator(p)
+    st = sim.advance(sim.init([1]), 30)
+    assert np.isfinite(st.pos).all()

@@ -24,12 +24,11 @@ from cohesive_hopper.analysis.observables import (
     two_proportion_p,
 )
 from cohesive_hopper.cohesion import cohesion_force, equilibrium_distance
-from cohesive_hopper.engine import settled_piles as settled
 from cohesive_hopper.forces import (
     depletion_force,
     repulsion_force,
-    wall_depletion_force,
 )
+from cohesive_hopper.runner import settled_piles as settled
 
 pytest.importorskip("pymunk")
 from cohesive_hopper.backends import pymunk_backend as pb  # noqa: E402
@@ -54,22 +53,14 @@ def tiny(**kw):
 # ---------------------------------------------------------------------------------------------
 
 
-def test_scalar_force_laws_equal_the_reference_kernels():
-    inter = presets.paper(phi_c=2e-4).interactions
-    pressure = inter.osmotic_pressure
-    rng = np.random.default_rng(0)
-    for _ in range(200):
-        ri, rj = 1 + 0.03 * rng.standard_normal(2)
-        r = rng.uniform(1.5, ri + rj + 3 * inter.a)
-        ref = float(depletion_force(np.float64(r), ri, rj, inter.a, pressure))
-        assert pb.pair_depletion_scalar(r, ri, rj, inter.a, pressure) == pytest.approx(
-            ref, rel=1e-12, abs=1e-15
-        )
-        s = rng.uniform(0.5, ri + 3 * inter.a)
-        ref_w = float(wall_depletion_force(np.float64(s), ri, inter.a, pressure))
-        assert pb.wall_depletion_scalar(s, ri, inter.a, pressure) == pytest.approx(
-            ref_w, rel=1e-12, abs=1e-15
-        )
+def test_the_callbacks_use_the_reference_laws():
+    """The callbacks call cohesive_hopper.laws (whose scalar and array evaluations agree, see
+    test_laws.py), not a copy: the module has no force law of its own."""
+    import inspect
+
+    src = inspect.getsource(pb)
+    assert "laws.depletion_force(" in src and "laws.wall_depletion_force(" in src
+    assert "math.pi / 12" not in src and "def pair_depletion" not in src
 
 
 @pytest.mark.parametrize("mode", MODES)

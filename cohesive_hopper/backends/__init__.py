@@ -1,7 +1,8 @@
 """Engine backends, found by name: the one registry of the package.
 
 Every backend builds a simulator for one :class:`~cohesive_hopper.params.Params` with the same
-few methods (``init``, ``advance``; see :class:`cohesive_hopper.backends.base.Backend`). The names:
+few methods (``init``, ``advance``; the contract is :class:`cohesive_hopper.backends.base.Backend`).
+The names:
 
 * ``"numpy"``: the reference, plain NumPy, batched over trials;
 * ``"numba"``: the same model compiled (extra ``fast``);
@@ -9,13 +10,18 @@ few methods (``init``, ``advance``; see :class:`cohesive_hopper.backends.base.Ba
   cross-check (extra ``pymunk``);
 * ``"auto"``: ``"numba"`` where numba imports, else ``"numpy"``.
 
-Optional backends import their dependency only when built, and fail with an install hint.
+Optional backends import their dependency only when built, and fail with an install hint. The
+reference is imported here (it needs nothing beyond NumPy); the compiled and the pymunk backends
+only when asked for, so importing the package never imports numba or pymunk.
 """
 
 from __future__ import annotations
 
 import importlib.util
-from typing import Any
+
+from ..params import Params
+from .base import Backend
+from .numpy_backend import NumpySimulator
 
 #: backend names (``"auto"`` resolves to one of the first two)
 BACKENDS = ("numpy", "numba", "pymunk", "pymunk-batched")
@@ -46,7 +52,7 @@ def available_backends() -> tuple[str, ...]:
     return tuple(out)
 
 
-def make_simulator(params: Any, backend: str = "numpy") -> Any:
+def make_simulator(params: Params, backend: str = "numpy") -> Backend:
     """The simulator of ``backend`` (a name of :data:`BACKEND_NAMES`) for ``params``.
 
     Raises:
@@ -62,13 +68,12 @@ def make_simulator(params: Any, backend: str = "numpy") -> Any:
             f"install it with: pip install cohesive-hopper[{dep[1]}]"
         )
     if name == "numpy":
-        from ..engine import Simulator
-
-        return Simulator(params)
+        return NumpySimulator(params)
     if name == "numba":
         from .numba_backend import NumbaSimulator
 
         return NumbaSimulator(params)
     from .pymunk_backend import PymunkSimulator
 
-    return PymunkSimulator(params, attraction="batched" if name == "pymunk-batched" else "callback")
+    mode = "batched" if name == "pymunk-batched" else "callback"
+    return PymunkSimulator(params, attraction=mode)

@@ -1,22 +1,29 @@
-"""The compiled backend: the whole inner step loop of the reference engine in numba.
+"""The compiled backend: the reference engine's whole step loop in numba, parallel over trials.
 
-:class:`NumbaSimulator` is a drop-in for :class:`cohesive_hopper.engine.Simulator` (same methods,
-same :class:`~cohesive_hopper.engine.State` in and out, same protocol); only :meth:`advance`
-differs, and it runs the same model: Durian contact repulsion plus Asakura-Oosawa depletion
-over a Verlet list (cutoff = interaction range + skin, rebuilt when a droplet has moved more than
-skin / 2), the segment walls with their single closest point per wall object, the overdamped
-velocity solve (exact / lagged / jacobi / none, see :mod:`cohesive_hopper.velocity`), the
-integrator's stages (any tableau of :mod:`cohesive_hopper.integrators`, with the error control
-of the adaptive ones), exit recording and removal below the channel.
+:class:`NumbaSimulator` has the contract of every backend (same :class:`~cohesive_hopper.State`
+in and out, same protocol); it runs the same model with the same code for the physics: the force
+laws are the functions of :mod:`cohesive_hopper.laws` compiled as they are, the tableau's padded
+coefficient arrays and step-control constants come from :mod:`cohesive_hopper.integrators`, and
+the choices (wall law, wall attraction, solver, sweeps) are resolved once when the simulator is
+built into the integer codes the kernel takes. One call integrates every trial of the batch, the
+trials in parallel (``numba.prange``); each trial has its own Verlet list (cutoff = interaction
+range + skin, rebuilt when a droplet has moved more than skin / 2; built by a cell list, so a
+20,000-droplet silo costs O(N) per rebuild), and is integrated exactly as if it were alone, so the
+results are bit for bit the same on any number of threads and in any batch.
 
-Agreement with the reference. Every trial is integrated on its own (a loop over trials, each with
-its own Verlet list), and every sum is taken in the reference's order: pair forces accumulated in
-the (i, j)-sorted pair order exactly as :func:`numpy.bincount` does, the three wall objects summed
-left to right, and the conjugate-gradient dot products sequentially, as the reference does. Pairs
-beyond the interaction range contribute an exact zero, so a per-trial list that differs from the
-reference's batch list by such pairs gives the same sums. Short trajectories therefore agree with
-the reference to rounding (tested to 1e-9 relative over 100 steps for every integrator and
-solver); over whole trials the flow is chaotic and the two agree in distribution.
+Agreement with the reference. Every sum is taken in the reference's order: pair forces accumulated
+in the (i, j)-sorted pair order exactly as :func:`numpy.bincount` does (the cell list emits the
+pairs of each droplet sorted), the three wall objects summed left to right, the conjugate-gradient
+dot products sequentially. Pairs beyond the interaction range contribute an exact zero, so a
+per-trial list that differs from the reference's batch list by such pairs gives the same sums.
+Short trajectories therefore agree with the reference to rounding (tested to 1e-9 relative over
+100 steps for every integrator and solver); over whole trials the flow is chaotic and the two
+agree in distribution.
+
+What the kernel writes itself, and why: the velocity solvers (Jacobi sweeps, conjugate gradients)
+and the Runge-Kutta stage loop are the algorithms of :mod:`cohesive_hopper.velocity` and
+:mod:`cohesive_hopper.integrators` as loops over one trial's arrays, since the reference's versions
+are whole-batch array expressions; ``tests/test_numba_backend.py`` holds them to the reference.
 
 numba is an optional dependency (``pip install cohesive-hopper[fast]``); it is imported here only.
 """
@@ -25,11 +32,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import types
 
 import numpy as np
 
-from ..engine import DONE, Simulator, State
+from .. import diagnostics, laws
 from ..params import Params
+from ..state import DONE, State
+from ..velocity import CG_MAX_ITER
+from .base import SimulatorBase
 
 try:  # optional dependency: the backend registry turns this into an install hint
     import numba
@@ -38,8 +49,71 @@ except ImportError as exc:  # pragma: no cover - exercised only without numba
 
 _SOLVERS = {"exact": 0, "lagged": 1, "jacobi": 2, "none": 3}
 _OK, _OVERFLOW = 0, 1
+#: below this many droplets the pair list is built by the O(N^2) scan (cheaper than cells)
+_CELL_MIN = 64
 
-njit = numba.njit(cache=True, nogil=True)
+# division by zero gives inf, as in NumPy (the laws mask such lanes with np.where)
+njit = numba.njit(cache=True, nogil=True, error_model="numpy")
+pnjit = numba.njit(cache=True, nogil=True, error_model="numpy", parallel=True)
+
+
+# scalar forms of the elementwise operations of the laws (NaN propagates as in NumPy)
+@njit
+def _where(c, x, y):  # pragma: no cover - compiled
+    return x if c else y
+
+
+@njit
+def _maximum(x, y):  # pragma: no cover - compiled
+    return x if (x > y or x != x) else y
+
+
+@njit
+def _minimum(x, y):  # pragma: no cover - compiled
+    return x if (x < y or x != x) else y
+
+
+@njit
+def _absolute(x):  # pragma: no cover - compiled
+    return abs(x)
+
+
+def _compile_laws() -> dict[str, object]:
+    """Every function of :mod:`cohesive_hopper.laws`, compiled from its one definition.
+
+    The laws call one another (``pair_force`` calls ``contact_force``...), so each is compiled
+    as a copy of itself whose globals are those of ``laws`` with every law replaced by its
+    compiled twin: the source text is the module's, unchanged.
+    """
+    ns = dict(vars(laws))
+    ns.update(where=_where, maximum=_maximum, minimum=_minimum, absolute=_absolute)
+    out: dict[str, object] = {}
+    for name, f in vars(laws).items():
+        if isinstance(f, types.FunctionType) and f.__module__ == laws.__name__:
+            g = types.FunctionType(f.__code__, ns, name, f.__defaults__, f.__closure__)
+            g.__qualname__ = f.__qualname__
+            ns[name] = out[name] = njit(g)
+    return out
+
+
+_LAWS = _compile_laws()
+_pair_force = _LAWS["pair_force"]
+_viscous_weight = _LAWS["viscous_weight"]
+_wall_durian = _LAWS["wall_repulsion_durian"]
+_wall_linear = _LAWS["wall_repulsion_linear"]
+_wall_depletion = _LAWS["wall_depletion_force"]
+_wall_viscous_weight = _LAWS["wall_viscous_weight"]
+_segment_offset = _LAWS["segment_offset"]
+
+# indices of the packed parameters: floats (prm) and integer codes (cfg)
+P_F0, P_B, P_C, P_A, P_PRESSURE, P_VISC, P_CLAMP, P_ATOL = range(8)
+P_ERR_EXP, P_SAFETY, P_MIN_FACTOR, P_MAX_FACTOR, P_CG_TOL, P_L, P_CUTOFF, P_SKIN = range(8, 16)
+N_PRM = 16
+C_WALL_LAW, C_WALL_ATTR, C_SOLVER, C_SWEEPS, C_ADAPTIVE, C_CG_MAX = range(6)
+N_CFG = 6
+# per-trial outputs of one call
+O_TIME, O_H_NEXT, O_LAST_SPEED, O_JUMP = range(4)
+O_STATUS, O_NPAIRS, O_STEPS, O_ITERS = range(4)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -48,7 +122,7 @@ class TrialPairs:
 
     Attributes:
         i, j: droplet indices within the trial, i < j, sorted by (i, j) [k, cap].
-        count: pairs of each trial [k].
+        count: pairs of each trial [k] (-1: build on the next step).
         ref_pos: positions at each trial's last build [k, n, 2].
     """
 
@@ -64,22 +138,21 @@ class TrialPairs:
 
 
 @njit
-def _dot(x, y, tmp):  # pragma: no cover - compiled
+def _dot(x, y):  # pragma: no cover - compiled
     """sum(x * y) over a trial's [n, 2] arrays, left to right in (droplet, coordinate) order, as
     the reference's ``np.cumsum`` (sequential, so zero entries of removed droplets, or their
     absence, do not change it)."""
-    n = x.shape[0]
     res = 0.0
-    for q in range(n):
+    for q in range(x.shape[0]):
         res += x[q, 0] * y[q, 0]
         res += x[q, 1] * y[q, 1]
     return res
 
 
 @njit
-def _build_pairs(x, alive, cutoff, pi, pj):  # pragma: no cover - compiled
-    """All living pairs i < j closer than cutoff, in (i, j) order; returns the count, or -1
-    if the capacity of pi / pj is too small."""
+def _scan_pairs(x, alive, cutoff, pi, pj):  # pragma: no cover - compiled
+    """All living pairs i < j closer than cutoff, in (i, j) order, by the O(N^2) scan; returns
+    the count, or -1 if the capacity of pi / pj is too small."""
     n = x.shape[0]
     cap = pi.shape[0]
     c2 = cutoff * cutoff
@@ -104,6 +177,94 @@ def _build_pairs(x, alive, cutoff, pi, pj):  # pragma: no cover - compiled
 
 
 @njit
+def _cell_pairs(x, alive, cutoff, pi, pj):  # pragma: no cover - compiled
+    """The pairs of :func:`_scan_pairs` (same set, same (i, j) order) from a cell list: O(N)."""
+    n = x.shape[0]
+    cap = pi.shape[0]
+    c2 = cutoff * cutoff
+    xmin = math.inf
+    ymin = math.inf
+    xmax = -math.inf
+    ymax = -math.inf
+    nal = 0
+    for q in range(n):
+        if alive[q]:
+            nal += 1
+            xmin = min(xmin, x[q, 0])
+            xmax = max(xmax, x[q, 0])
+            ymin = min(ymin, x[q, 1])
+            ymax = max(ymax, x[q, 1])
+    if nal == 0:
+        return 0
+    cs = cutoff
+    ncx = int((xmax - xmin) / cs) + 1
+    ncy = int((ymax - ymin) / cs) + 1
+    while ncx * ncy > 4 * nal + 64:  # droplets spread out: coarser cells bound the memory
+        cs *= 2.0
+        ncx = int((xmax - xmin) / cs) + 1
+        ncy = int((ymax - ymin) / cs) + 1
+    cell = np.empty(n, np.int64)
+    start = np.zeros(ncx * ncy + 1, np.int64)
+    for q in range(n):
+        if alive[q]:
+            cx = min(int((x[q, 0] - xmin) / cs), ncx - 1)
+            cy = min(int((x[q, 1] - ymin) / cs), ncy - 1)
+            cell[q] = cx + ncx * cy
+            start[cell[q] + 1] += 1
+    for c in range(ncx * ncy):
+        start[c + 1] += start[c]
+    fill = start.copy()
+    items = np.empty(nal, np.int64)
+    for q in range(n):  # in index order, so each cell lists its droplets sorted
+        if alive[q]:
+            items[fill[cell[q]]] = q
+            fill[cell[q]] += 1
+    buf = np.empty(nal, np.int64)
+    cnt = 0
+    for i in range(n):
+        if not alive[i]:
+            continue
+        xi = x[i, 0]
+        yi = x[i, 1]
+        cx0 = cell[i] % ncx
+        cy0 = cell[i] // ncx
+        m = 0
+        for cy in range(max(cy0 - 1, 0), min(cy0 + 2, ncy)):
+            for cx in range(max(cx0 - 1, 0), min(cx0 + 2, ncx)):
+                c = cx + ncx * cy
+                for idx in range(start[c], start[c + 1]):
+                    j = items[idx]
+                    if j > i:
+                        dx = xi - x[j, 0]
+                        dy = yi - x[j, 1]
+                        if dx * dx + dy * dy < c2:
+                            buf[m] = j
+                            m += 1
+        # insertion sort: a droplet has a handful of neighbours
+        for a in range(1, m):
+            v = buf[a]
+            b = a - 1
+            while b >= 0 and buf[b] > v:
+                buf[b + 1] = buf[b]
+                b -= 1
+            buf[b + 1] = v
+        for a in range(m):
+            if cnt >= cap:
+                return -1
+            pi[cnt] = i
+            pj[cnt] = buf[a]
+            cnt += 1
+    return cnt
+
+
+@njit
+def _build_pairs(x, alive, cutoff, pi, pj):  # pragma: no cover - compiled
+    if x.shape[0] < _CELL_MIN:
+        return _scan_pairs(x, alive, cutoff, pi, pj)
+    return _cell_pairs(x, alive, cutoff, pi, pj)
+
+
+@njit
 def _needs_rebuild(x, alive, ref, skin):  # pragma: no cover - compiled
     lim = 0.25 * skin * skin
     m = 0.0
@@ -119,42 +280,20 @@ def _needs_rebuild(x, alive, ref, skin):  # pragma: no cover - compiled
 
 @njit
 def _forces(
-    x,
-    rad,
-    alive,
-    floor,
-    weight,
-    pi,
-    pj,
-    npairs,
-    wa,
-    wb,
-    f0,
-    b,
-    c,
-    a,
-    pressure,
-    visc,
-    wall_durian,
-    wall_clamp,
-    wall_attr,
-    F,
-    diag,
-    drag,
-    w,
-    acc,
-):  # pragma: no cover
+    x, rad, alive, floor, weight, pi, pj, npairs, wa, wb, prm, cfg, F, diag, drag, w, acc
+):  # pragma: no cover - compiled
     """Conservative forces F [n, 2], the diagonal of the viscous matrix [n] and the coupling
-    weight b of each pair [P], at positions x (reference: ``Simulator.forces``)."""
+    weight b of each pair [P], at positions x (reference: ``SimulatorBase.forces``)."""
     n = x.shape[0]
-    for q in range(n):
-        acc[q, 0] = 0.0
-        acc[q, 1] = 0.0
-        acc[q, 2] = 0.0
-        acc[q, 3] = 0.0
-        acc[q, 4] = 0.0
-        acc[q, 5] = 0.0
-    c12 = math.pi / 12.0
+    f0 = prm[P_F0]
+    b = prm[P_B]
+    a = prm[P_A]
+    pressure = prm[P_PRESSURE]
+    visc = prm[P_VISC]
+    clamp = prm[P_CLAMP]
+    linear_wall = cfg[C_WALL_LAW] == 1
+    wall_attr = cfg[C_WALL_ATTR] != 0
+    acc[:, :] = 0.0
     for p in range(npairs):
         i = pi[p]
         j = pj[p]
@@ -163,22 +302,8 @@ def _forces(
         r = math.sqrt(dx * dx + dy * dy)
         ri = rad[i]
         rj = rad[j]
-        rsum = ri + rj
-        f = f0 * (1.0 - r / rsum) if r < rsum else 0.0
-        if pressure > 0:
-            pp = ri + a
-            qq = rj + a
-            s = pp + qq
-            m = (pp - qq) * (pp - qq)
-            u = s - r
-            rr = max(r, 1e-300)
-            dv = c12 * (
-                -2.0 * u * (r * r + 2 * r * s - 3 * m) / rr + u * u * (r * r + 3 * m) / (rr * rr)
-            )
-            if not (r < s and r > abs(pp - qq)):
-                dv = 0.0
-            f = f + pressure * dv
-        wv = 1.0 if r < visc * rsum else 0.0
+        f = _pair_force(r, ri, rj, f0, a, pressure)
+        wv = _viscous_weight(r, ri + rj, visc)
         scale = f / max(r, 1e-12)
         fx = scale * dx
         fy = scale * dy
@@ -195,29 +320,21 @@ def _forces(
         fyq = acc[q, 1] - acc[q, 3]
         nb = acc[q, 4] + acc[q, 5]
         rq = rad[q]
-        af = 1.0 if alive[q] else 0.0
         if alive[q]:
             wx = 0.0
             wy = 0.0
             wn = 0.0
             for obj in range(3):
-                # closest point of the object: segments (0, 1), (2, 3) or (4,)
+                # the object's closest point: segments (0, 1), (2, 3) or (4,)
                 s0 = 2 * obj
                 s1 = 2 * obj + 1 if obj < 2 else 2 * obj
                 bsx = 0.0
                 bsy = 0.0
                 bd2 = 0.0
                 for sg in range(s0, s1 + 1):
-                    abx = wb[sg, 0] - wa[sg, 0]
-                    aby = wb[sg, 1] - wa[sg, 1]
-                    ab2 = abx * abx + aby * aby
-                    apx = x[q, 0] - wa[sg, 0]
-                    apy = x[q, 1] - wa[sg, 1]
-                    t = (apx * abx + apy * aby) / ab2
-                    t = min(max(t, 0.0), 1.0)
-                    sx = apx - t * abx
-                    sy = apy - t * aby
-                    d2 = sx * sx + sy * sy
+                    sx, sy, d2 = _segment_offset(
+                        x[q, 0], x[q, 1], wa[sg, 0], wa[sg, 1], wb[sg, 0], wb[sg, 1]
+                    )
                     if sg == s0 or d2 < bd2:
                         bd2 = d2
                         bsx = sx
@@ -227,16 +344,13 @@ def _forces(
                     fw = 0.0
                     wvw = 0.0
                 else:
-                    if wall_durian:
-                        sc = max(dist, wall_clamp)
-                        fw = f0 * (1.0 / sc - 1.0 / rq) if dist < rq else 0.0
+                    if linear_wall:
+                        fw = _wall_linear(dist, rq, f0, clamp)
                     else:
-                        fw = f0 * (1.0 - dist / rq) if dist < rq else 0.0
-                    if pressure > 0 and wall_attr:
-                        pw = rq + a
-                        h = min(max(rq + 2 * a - dist, 0.0), 2 * pw)
-                        fw = fw + (-pressure * math.pi * h * (2 * pw - h) if h > 0 else 0.0)
-                    wvw = 1.0 if dist < visc * rq else 0.0
+                        fw = _wall_durian(dist, rq, f0, clamp)
+                    if wall_attr:
+                        fw = fw + _wall_depletion(dist, rq, a, pressure)
+                    wvw = _wall_viscous_weight(dist, rq, visc)
                 sc2 = fw / max(dist, 1e-12)
                 # the three objects are summed left to right, as np.sum over the object axis
                 if obj == 0:
@@ -246,28 +360,22 @@ def _forces(
                     wx = wx + sc2 * bsx
                     wy = wy + sc2 * bsy
                 wn = wn + wvw
-            fxq = fxq + wx
-            fyq = fyq + wy
+            F[q, 0] = fxq + wx
+            F[q, 1] = (fyq + wy) - weight[q]
             nb = nb + wn
-            fyq = fyq - weight[q]
-            F[q, 0] = fxq
-            F[q, 1] = fyq
+            drag[q] = prm[P_C] * (rq * rq)
+            diag[q] = drag[q] + b * nb
         else:
             F[q, 0] = 0.0
             F[q, 1] = 0.0
-        drag[q] = c * (rq * rq)
-        diag[q] = drag[q] + b * nb * af
+            drag[q] = prm[P_C] * (rq * rq)
+            diag[q] = drag[q]  # (no pairs: a removed droplet is in no list)
 
 
 @njit
 def _neighbour_sum(v, pi, pj, npairs, w, out, acc):  # pragma: no cover - compiled
     """out = sum_j b_ij v_j (reference: ``Coupling.neighbour_sum``)."""
-    n = v.shape[0]
-    for q in range(n):
-        acc[q, 0] = 0.0
-        acc[q, 1] = 0.0
-        acc[q, 2] = 0.0
-        acc[q, 3] = 0.0
+    acc[:, :4] = 0.0
     for p in range(npairs):
         i = pi[p]
         j = pj[p]
@@ -276,24 +384,26 @@ def _neighbour_sum(v, pi, pj, npairs, w, out, acc):  # pragma: no cover - compil
         acc[i, 1] += wi * v[j, 1]
         acc[j, 2] += wi * v[i, 0]
         acc[j, 3] += wi * v[i, 1]
-    for q in range(n):
+    for q in range(v.shape[0]):
         out[q, 0] = acc[q, 0] + acc[q, 2]
         out[q, 1] = acc[q, 1] + acc[q, 3]
 
 
 @njit
-def _solve(
-    F, diag, drag, pi, pj, npairs, w, v, solver, sweeps, cg_tol, ns, acc, r, z, pv, ap, tmp
-):  # pragma: no cover - compiled
-    """Overdamped velocities in place of the warm start v (reference: :mod:`velocity`)."""
+def _solve(F, diag, drag, pi, pj, npairs, w, v, prm, cfg, work, acc):  # pragma: no cover
+    """Overdamped velocities in place of the warm start v (reference: :mod:`velocity`).
+
+    ``work`` [5, n, 2] holds the neighbour sum and the CG vectors r, z, p, Ap."""
     n = F.shape[0]
+    solver = cfg[C_SOLVER]
+    ns = work[0]
     if solver == 3:  # none
         for q in range(n):
             v[q, 0] = F[q, 0] / drag[q]
             v[q, 1] = F[q, 1] / drag[q]
         return 0
     if solver == 1 or solver == 2:  # lagged = jacobi with one sweep
-        nsw = 1 if solver == 1 else sweeps
+        nsw = 1 if solver == 1 else cfg[C_SWEEPS]
         for _ in range(nsw):
             _neighbour_sum(v, pi, pj, npairs, w, ns, acc)
             for q in range(n):
@@ -302,6 +412,10 @@ def _solve(
                 v[q, 1] = (F[q, 1] + ns[q, 1]) * inv
         return nsw
     # exact: Jacobi-preconditioned conjugate gradients to |r| <= cg_tol |F|
+    r = work[1]
+    z = work[2]
+    pv = work[3]
+    ap = work[4]
     _neighbour_sum(v, pi, pj, npairs, w, ns, acc)
     for q in range(n):
         inv = 1.0 / diag[q]
@@ -309,16 +423,16 @@ def _solve(
             r[q, cc] = F[q, cc] - (diag[q] * v[q, cc] - ns[q, cc])
             z[q, cc] = r[q, cc] * inv
             pv[q, cc] = z[q, cc]
-    rz = _dot(r, z, tmp)
-    target = (cg_tol**2) * _dot(F, F, tmp)
-    active = _dot(r, r, tmp) > target
+    rz = _dot(r, z)
+    target = (prm[P_CG_TOL] ** 2) * _dot(F, F)
+    active = _dot(r, r) > target
     it = 0
-    while active and it < 10_000:
+    while active and it < cfg[C_CG_MAX]:
         _neighbour_sum(pv, pi, pj, npairs, w, ns, acc)
         for q in range(n):
             ap[q, 0] = diag[q] * pv[q, 0] - ns[q, 0]
             ap[q, 1] = diag[q] * pv[q, 1] - ns[q, 1]
-        pap = _dot(pv, ap, tmp)
+        pap = _dot(pv, ap)
         alpha = rz / (pap if pap > 0 else 1.0)
         for q in range(n):
             inv = 1.0 / diag[q]
@@ -326,13 +440,13 @@ def _solve(
                 v[q, cc] = v[q, cc] + alpha * pv[q, cc]
                 r[q, cc] = r[q, cc] - alpha * ap[q, cc]
                 z[q, cc] = r[q, cc] * inv
-        rz_new = _dot(r, z, tmp)
+        rz_new = _dot(r, z)
         beta = rz_new / (rz if rz > 0 else 1.0)
         for q in range(n):
             pv[q, 0] = z[q, 0] + beta * pv[q, 0]
             pv[q, 1] = z[q, 1] + beta * pv[q, 1]
         rz = rz_new
-        active = _dot(r, r, tmp) > target
+        active = _dot(r, r) > target
         it += 1
     return it
 
@@ -345,8 +459,6 @@ def _advance_trial(
     alive,
     exited,
     exit_time,
-    tk,
-    steps,
     floor,
     run,
     h0,
@@ -357,72 +469,56 @@ def _advance_trial(
     npairs0,
     wa,
     wb,
-    f0,
-    b,
-    c,
-    a,
-    pressure,
-    visc,
-    wall_durian,
-    wall_clamp,
-    wall_attr,
     ta,
     tb,
     te,
-    adaptive,
-    err_exp,
-    atol,
+    prm,
+    cfg,
     n_steps,
-    solver,
-    sweeps,
-    cg_tol,
-    L,
-    cutoff,
-    skin,
+    t_start,
+    steps0,
     path,
+    out_f,
+    out_i,
 ):  # pragma: no cover - compiled
-    """``n_steps`` steps of one trial, in place (``path`` [n] accumulates each droplet's path
-    length). Returns (status, pair count, time, steps taken, next step size, solve iterations,
-    largest displacement speed of the last step, largest displacement of any step)."""
+    """``n_steps`` steps of one trial, in place; ``path`` [n] accumulates each droplet's path.
+
+    Writes into ``out_f`` (time, next step size, largest displacement speed of the last step,
+    largest coordinate change of any step) and ``out_i`` (status, pair count, steps, solve
+    iterations)."""
     n = x.shape[0]
     S = tb.shape[0]
     F = np.empty((n, 2))
     diag = np.empty(n)
     drag = np.empty(n)
-    cap = pi.shape[0]
-    w = np.empty(cap)
+    w = np.empty(pi.shape[0])
     acc = np.empty((n, 6))
-    ns = np.empty((n, 2))
-    r = np.empty((n, 2))
-    z = np.empty((n, 2))
-    pv = np.empty((n, 2))
-    ap = np.empty((n, 2))
-    tmp = np.empty(2 * n)
+    work = np.empty((5, n, 2))
     ks = np.empty((S, n, 2))
     xs = np.empty((n, 2))
     xn = np.empty((n, 2))
-    v = np.empty((n, 2))
+    v = vel.copy()
+    adaptive = cfg[C_ADAPTIVE] != 0
+    L = prm[P_L]
+    cutoff = prm[P_CUTOFF]
+    skin = prm[P_SKIN]
     npairs = npairs0
+    tk = t_start
+    steps = steps0
     h = h0 if run else 0.0
     iters = 0
     last_speed = 0.0
     jump = 0.0
-    for q in range(n):
-        v[q, 0] = vel[q, 0]
-        v[q, 1] = vel[q, 1]
     for _ in range(n_steps):
         if npairs < 0 or _needs_rebuild(x, alive, ref, skin):
             npairs = _build_pairs(x, alive, cutoff, pi, pj)
             if npairs < 0:
-                return _OVERFLOW, npairs, tk, steps, h, iters, last_speed, jump
-            for q in range(n):
-                ref[q, 0] = x[q, 0]
-                ref[q, 1] = x[q, 1]
+                out_i[O_STATUS] = _OVERFLOW
+                return
+            ref[:, :] = x
         # stages: xs = x + sum_l (h a_sl) k_l, then k_s = v(xs) warm-started from the last v
         for st in range(S):
-            for q in range(n):
-                xs[q, 0] = x[q, 0]
-                xs[q, 1] = x[q, 1]
+            xs[:, :] = x
             for l in range(st):
                 coef = ta[st, l]
                 if coef != 0.0:
@@ -441,44 +537,16 @@ def _advance_trial(
                 npairs,
                 wa,
                 wb,
-                f0,
-                b,
-                c,
-                a,
-                pressure,
-                visc,
-                wall_durian,
-                wall_clamp,
-                wall_attr,
+                prm,
+                cfg,
                 F,
                 diag,
                 drag,
                 w,
                 acc,
             )
-            iters += _solve(
-                F,
-                diag,
-                drag,
-                pi,
-                pj,
-                npairs,
-                w,
-                v,
-                solver,
-                sweeps,
-                cg_tol,
-                ns,
-                acc,
-                r,
-                z,
-                pv,
-                ap,
-                tmp,
-            )
-            for q in range(n):
-                ks[st, q, 0] = v[q, 0]
-                ks[st, q, 1] = v[q, 1]
+            iters += _solve(F, diag, drag, pi, pj, npairs, w, v, prm, cfg, work, acc)
+            ks[st] = v
         for q in range(n):
             for cc in range(2):
                 incr = ks[0, q, cc] * tb[0]
@@ -502,23 +570,22 @@ def _advance_trial(
                         bad = True
                     elif ev > err:
                         err = ev
-            err = err / atol
+            err = err / prm[P_ATOL]
             ok = (not bad) and err <= 1.0 and h > 0
             if bad:
-                fac = 0.2
+                fac = prm[P_MIN_FACTOR]
             elif err > 0:
-                fac = min(max(0.9 * err ** (-err_exp), 0.2), 5.0)
+                fac = min(
+                    max(prm[P_SAFETY] * err ** (-prm[P_ERR_EXP]), prm[P_MIN_FACTOR]),
+                    prm[P_MAX_FACTOR],
+                )
             else:
-                fac = 5.0
+                fac = prm[P_MAX_FACTOR]
             h_next = h * fac if h > 0 else 0.0
             if not ok:
                 h_used = 0.0
-                for q in range(n):
-                    xn[q, 0] = x[q, 0]
-                    xn[q, 1] = x[q, 1]
-                    # a rejected attempt keeps the previous warm start
-                    v[q, 0] = vel[q, 0]
-                    v[q, 1] = vel[q, 1]
+                xn[:, :] = x
+                v[:, :] = vel  # a rejected attempt keeps the previous warm start
         gone = False
         big = 0.0
         for q in range(n):
@@ -545,9 +612,7 @@ def _advance_trial(
             if y1 < -L:
                 alive[q] = False
                 gone = True
-        for q in range(n):
-            vel[q, 0] = v[q, 0]
-            vel[q, 1] = v[q, 1]
+        vel[:, :] = v
         last_speed = big / h_used if h_used > 0 else 0.0
         tk = tk + h_used
         if run:
@@ -564,11 +629,80 @@ def _advance_trial(
     if npairs < 0:
         npairs = _build_pairs(x, alive, cutoff, pi, pj)
         if npairs < 0:
-            return _OVERFLOW, npairs, tk, steps, h, iters, last_speed, jump
-        for q in range(n):
-            ref[q, 0] = x[q, 0]
-            ref[q, 1] = x[q, 1]
-    return _OK, npairs, tk, steps, h, iters, last_speed, jump
+            out_i[O_STATUS] = _OVERFLOW
+            return
+        ref[:, :] = x
+    out_f[O_TIME] = tk
+    out_f[O_H_NEXT] = h
+    out_f[O_LAST_SPEED] = last_speed
+    out_f[O_JUMP] = jump
+    out_i[O_STATUS] = _OK
+    out_i[O_NPAIRS] = npairs
+    out_i[O_STEPS] = steps
+    out_i[O_ITERS] = iters
+
+
+@pnjit
+def _advance_batch(
+    pos,
+    vel,
+    rad,
+    alive,
+    exited,
+    exit_time,
+    floor,
+    run,
+    hvec,
+    weight,
+    ref,
+    pi,
+    pj,
+    count,
+    wa,
+    wb,
+    ta,
+    tb,
+    te,
+    prm,
+    cfg,
+    n_steps,
+    t,
+    steps,
+    path,
+    out_f,
+    out_i,
+):  # pragma: no cover - compiled
+    """:func:`_advance_trial` for every trial of the batch, the trials in parallel."""
+    for k in numba.prange(pos.shape[0]):
+        _advance_trial(
+            pos[k],
+            vel[k],
+            rad[k],
+            alive[k],
+            exited[k],
+            exit_time[k],
+            floor[k],
+            run[k],
+            hvec[k],
+            weight[k],
+            ref[k],
+            pi[k],
+            pj[k],
+            count[k],
+            wa,
+            wb,
+            ta,
+            tb,
+            te,
+            prm,
+            cfg,
+            n_steps,
+            t[k],
+            steps[k],
+            path[k],
+            out_f[k],
+            out_i[k],
+        )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -576,12 +710,12 @@ def _advance_trial(
 # ---------------------------------------------------------------------------------------------
 
 
-class NumbaSimulator(Simulator):
-    """Compiled drop-in for :class:`~cohesive_hopper.engine.Simulator` (backend ``"numba"``).
+class NumbaSimulator(SimulatorBase):
+    """The compiled backend (``"numba"``): the model of the reference, one compiled call per
+    :meth:`advance` for the whole batch, trials in parallel.
 
-    Same constructor, methods and outputs; :meth:`advance` runs the whole step loop compiled,
-    one trial after the other (each trial has its own Verlet list, so a trial's result does not
-    depend on its batch, bit for bit). The first call compiles the kernels (cached on disk).
+    The first call compiles the kernels (cached on disk). ``numba.set_num_threads`` sets the
+    number of threads the trials are spread over; results do not depend on it.
     """
 
     backend = "numba"
@@ -589,19 +723,36 @@ class NumbaSimulator(Simulator):
     def __init__(self, params: Params) -> None:
         super().__init__(params)
         tab = self.tableau
-        s = len(tab.b)
-        self._ta = np.zeros((s, s))
-        for i, row in enumerate(tab.a):
-            self._ta[i, : len(row)] = row
-        self._tb = np.asarray(tab.b, float)
-        self._te = np.asarray(tab.e if tab.e is not None else np.zeros(s), float)
-        self._err_exp = 1.0 / (tab.error_order + 1)
-        self._solver = _SOLVERS[params.numerics.solver]
-        self._cutoff = self.range + self.skin
+        self._ta = tab.a_matrix
+        self._tb = tab.b_array
+        self._te = tab.e_array
+        inter = params.interactions
+        num = params.numerics
+        prm = np.zeros(N_PRM)
+        prm[P_F0], prm[P_B], prm[P_C], prm[P_A] = inter.f0, inter.b, inter.c, inter.a
+        prm[P_PRESSURE], prm[P_VISC], prm[P_CLAMP] = (
+            self.pressure,
+            inter.visc_range,
+            inter.wall_clamp,
+        )
+        prm[P_ATOL] = num.rtol * params.droplets.radius
+        prm[P_ERR_EXP], prm[P_SAFETY] = tab.error_exponent, tab.safety
+        prm[P_MIN_FACTOR], prm[P_MAX_FACTOR] = tab.min_factor, tab.max_factor
+        prm[P_CG_TOL], prm[P_L] = num.cg_tol, params.hopper.channel_length
+        prm[P_CUTOFF], prm[P_SKIN] = self.range + self.skin, self.skin
+        cfg = np.zeros(N_CFG, np.int64)
+        cfg[C_WALL_LAW] = laws.WALL_LAW_CODES[inter.wall_law]
+        cfg[C_WALL_ATTR] = int(self.wall_attraction)
+        cfg[C_SOLVER] = _SOLVERS[num.solver]
+        cfg[C_SWEEPS] = num.sweeps
+        cfg[C_ADAPTIVE] = int(tab.adaptive)
+        cfg[C_CG_MAX] = CG_MAX_ITER
+        self._prm, self._cfg = prm, cfg
 
-    def _new_pairs(self, state: State) -> TrialPairs:
+    def _new_pairs(self, state: State, cap: int | None = None) -> TrialPairs:
         n = state.n
-        cap = max(1, min(n * (n - 1) // 2, 16 * n))
+        if cap is None:
+            cap = max(1, min(n * (n - 1) // 2, 16 * n))
         return TrialPairs(
             i=np.zeros((state.k, cap), np.int32),
             j=np.zeros((state.k, cap), np.int32),
@@ -610,17 +761,11 @@ class NumbaSimulator(Simulator):
         )
 
     def advance(self, state: State, n_steps: int, dt: float | None = None) -> State:
-        """Integrate every trial by ``n_steps`` steps (see :meth:`Simulator.advance`)."""
-        h = self.dt if dt is None else float(dt)
-        if not h > 0:
-            raise ValueError(f"dt must be > 0, got {dt!r}")
+        """Integrate every trial by ``n_steps`` steps (see :meth:`NumpySimulator.advance`)."""
+        h, h_trial = self.step_size(state, dt)
         if isinstance(n_steps, bool) or int(n_steps) != n_steps or n_steps < 0:
             raise ValueError(f"n_steps must be an integer >= 0, got {n_steps!r}")
-        p = self.params
-        inter = p.interactions
-        num = p.numerics
         run = state.phase != DONE
-        h_trial = self._phase_dt(state, h, dt)
         hvec = h_trial.copy()
         if self.tableau.adaptive and state.step_size is not None and dt is None:
             hvec = np.asarray(state.step_size, float).copy()
@@ -631,93 +776,57 @@ class NumbaSimulator(Simulator):
             and pairs.ref_pos.shape == state.pos.shape
         ):
             pairs = self._new_pairs(state)
+        weight = state.g[:, None] * state.radius**3
         while True:
             pos = np.ascontiguousarray(state.pos, float).copy()
             vel = np.ascontiguousarray(state.vel, float).copy()
             alive = state.alive.copy()
             exited = state.exited.copy()
             exit_time = state.exit_time.copy()
-            t = state.time.astype(float).copy()
-            steps = state.steps.astype(np.int64).copy()
             pi, pj = pairs.i.copy(), pairs.j.copy()
-            count = pairs.count.copy()
             ref = pairs.ref_pos.copy()
-            weight = state.g[:, None] * state.radius**3
-            h_next = np.where(run, hvec, 0.0)
             path = np.zeros(state.alive.shape)
-            last_speed = np.zeros(state.k)
-            max_step = np.zeros(state.k)
-            overflow = False
-            for k in range(state.k):
-                st, cnt, tk, sk, hn, it, ls, ms = _advance_trial(
-                    pos[k],
-                    vel[k],
-                    state.radius[k],
-                    alive[k],
-                    exited[k],
-                    exit_time[k],
-                    float(t[k]),
-                    int(steps[k]),
-                    bool(state.floor[k]),
-                    bool(run[k]),
-                    float(hvec[k]),
-                    weight[k],
-                    ref[k],
-                    pi[k],
-                    pj[k],
-                    int(count[k]),
-                    self.walls.a,
-                    self.walls.b,
-                    inter.f0,
-                    inter.b,
-                    inter.c,
-                    inter.a,
-                    self.pressure,
-                    inter.visc_range,
-                    inter.wall_law == "durian",
-                    inter.wall_clamp,
-                    bool(inter.wall_attraction),
-                    self._ta,
-                    self._tb,
-                    self._te,
-                    self.tableau.adaptive,
-                    self._err_exp,
-                    num.rtol * p.droplets.radius,
-                    int(n_steps),
-                    self._solver,
-                    num.sweeps,
-                    num.cg_tol,
-                    p.hopper.channel_length,
-                    self._cutoff,
-                    self.skin,
-                    path[k],
-                )
-                if st == _OVERFLOW:
-                    overflow = True
-                    break
-                count[k] = cnt
-                t[k] = tk
-                steps[k] = sk
-                last_speed[k] = ls
-                max_step[k] = ms
-                if run[k]:
-                    h_next[k] = hn
-                self.solve_iterations += it
-            if not overflow:
+            out_f = np.zeros((state.k, 4))
+            out_i = np.zeros((state.k, 4), np.int64)
+            _advance_batch(
+                pos,
+                vel,
+                np.ascontiguousarray(state.radius, float),
+                alive,
+                exited,
+                exit_time,
+                np.ascontiguousarray(state.floor, bool),
+                np.ascontiguousarray(run, bool),
+                hvec,
+                weight,
+                ref,
+                pi,
+                pj,
+                pairs.count,
+                self.walls.a,
+                self.walls.b,
+                self._ta,
+                self._tb,
+                self._te,
+                self._prm,
+                self._cfg,
+                int(n_steps),
+                state.time.astype(float),
+                state.steps.astype(np.int64),
+                path,
+                out_f,
+                out_i,
+            )
+            if not (out_i[:, O_STATUS] == _OVERFLOW).any():
                 break
             # a trial's list outgrew its capacity: redo the call with twice the room
-            cap = 2 * pairs.i.shape[1]
-            pairs = TrialPairs(
-                i=np.zeros((state.k, cap), np.int32),
-                j=np.zeros((state.k, cap), np.int32),
-                count=np.full(state.k, -1, np.int64),
-                ref_pos=state.pos.copy(),
-            )
-        self._check_finite(pos, vel, float(h_trial.max(initial=h)))
+            pairs = self._new_pairs(state, 2 * pairs.i.shape[1])
+        self.solve_iterations += int(out_i[:, O_ITERS].sum())
+        diagnostics.check_finite(self, pos, vel, float(h_trial.max(initial=h)))
         step_size = None
         if self.tableau.adaptive:
             prev = state.step_size if state.step_size is not None else np.full(state.k, h)
-            step_size = np.where(run, h_next, prev)
+            step_size = np.where(run, out_f[:, O_H_NEXT], prev)
         new = dataclasses.replace(
             state,
             pos=pos,
@@ -725,9 +834,18 @@ class NumbaSimulator(Simulator):
             alive=alive,
             exited=exited,
             exit_time=exit_time,
-            time=t,
-            steps=steps,
-            pairs=TrialPairs(i=pi, j=pj, count=count, ref_pos=ref),
+            time=out_f[:, O_TIME].copy(),
+            steps=out_i[:, O_STEPS].copy(),
+            pairs=TrialPairs(i=pi, j=pj, count=out_i[:, O_NPAIRS].copy(), ref_pos=ref),
             step_size=step_size,
         )
-        return self._check_chatter(state, new, path, last_speed, max_step, int(n_steps), h_trial)
+        return diagnostics.check_chatter(
+            self,
+            state,
+            new,
+            path,
+            out_f[:, O_LAST_SPEED].copy(),
+            out_f[:, O_JUMP].copy(),
+            int(n_steps),
+            h_trial,
+        )

@@ -7,8 +7,8 @@ parameters (:class:`cohesive_hopper.Params`), the radii and the initial placemen
 (:func:`cohesive_hopper.geometry.draw_radii`, :func:`~cohesive_hopper.geometry.place_droplets` from
 each trial's seed) and the outputs (:class:`cohesive_hopper.State`,
 :class:`cohesive_hopper.TrialResult`) are those of the NumPy reference
-(:class:`cohesive_hopper.engine.Simulator`); the protocol decisions are taken by the reference's own
-code. What differs is the mechanics of contact.
+(:class:`cohesive_hopper.NumpySimulator`); the protocol decisions are the shared functions of
+:mod:`cohesive_hopper.protocol`. What differs is the mechanics of contact.
 
 Overdamped motion in an inertial engine
 ---------------------------------------
@@ -27,13 +27,13 @@ warm-started from the previous step's impulses. Velocities are never written by 
 written before ``space.step`` would be overwritten by the update above, and one written after it
 would discard the solver's correction (droplets then collapse into each other).
 
-Forces (same laws as the reference, :mod:`cohesive_hopper.forces`):
+Forces (the reference's laws, :mod:`cohesive_hopper.laws`, called from the callbacks):
 
 * weight g_s R_i^3 toward -y; plate drag gamma_i = c R_i^2 (a free droplet falls at g_s R_i);
 * Asakura-Oosawa depletion between droplets, F = Pi dV_lens/dr for r < R_i + R_j + 2a
-  (:func:`~cohesive_hopper.forces.depletion_force`), and toward the walls,
+  (:func:`~cohesive_hopper.laws.depletion_force`), and toward the walls,
   F = -Pi pi h (2 (R + a) - h), h = R + 2a - s
-  (:func:`~cohesive_hopper.forces.wall_depletion_force`);
+  (:func:`~cohesive_hopper.laws.wall_depletion_force`);
 * contact viscosity, the reference's ``lagged`` Jacobi pass done once per step: droplets closer
   than ``visc_range (R_i + R_j)`` (walls: s < ``visc_range`` R_i) are viscous neighbours, and
 
@@ -101,17 +101,10 @@ from typing import Any
 
 import numpy as np
 
-from .. import forces, geometry, neighbors
-from ..engine import (
-    DONE,
-    NumericalInstabilityError,
-    Simulator,
-    State,
-    TrialResult,
-    initial_state,
-    run_batch,
-)
+from .. import forces, geometry, laws, neighbors, protocol
+from ..diagnostics import NumericalInstabilityError
 from ..params import Params
+from ..state import DONE, State, TrialResult, initial_state
 
 ATTRACTION_MODES = ("callback", "batched", "off")
 INSTALL_HINT = "pip install cohesive-hopper[pymunk]"
@@ -136,47 +129,6 @@ def import_pymunk() -> Any:
             f"the pymunk backend needs pymunk >= 7 (found {pymunk.version}): {INSTALL_HINT}"
         )
     return pymunk
-
-
-# ---------------------------------------------------------------------------------------------
-# Scalar force laws for the callbacks (the reference's kernels, one pair at a time)
-# ---------------------------------------------------------------------------------------------
-
-
-def pair_depletion_scalar(r: float, ri: float, rj: float, a: float, pressure: float) -> float:
-    """Asakura-Oosawa pair force along the separation (negative = attractive) [force].
-
-    F = Pi dV/dr with V the lens overlap of spheres of radii p = R_i + a, q = R_j + a at centre
-    distance r: with u = p + q - r, s = p + q, m = (p - q)^2,
-    dV/dr = pi/12 [-2 u (r^2 + 2 r s - 3 m) / r + u^2 (r^2 + 3 m) / r^2] for |p - q| < r < p + q.
-    The scalar twin of :func:`cohesive_hopper.forces.depletion_force` for one pair.
-    """
-    p = ri + a
-    q = rj + a
-    s = p + q
-    if r >= s or r <= abs(p - q):
-        return 0.0
-    m = (p - q) * (p - q)
-    u = s - r
-    dv = (
-        math.pi
-        / 12.0
-        * (-2.0 * u * (r * r + 2.0 * r * s - 3.0 * m) / r + u * u * (r * r + 3.0 * m) / (r * r))
-    )
-    return pressure * dv
-
-
-def wall_depletion_scalar(s: float, radius: float, a: float, pressure: float) -> float:
-    """Depletion force toward a flat wall at centre-to-wall distance s (negative = attractive).
-
-    F = -Pi pi h (2 (R + a) - h), h = R + 2a - s clipped to [0, 2 (R + a)]: the scalar twin of
-    :func:`cohesive_hopper.forces.wall_depletion_force`.
-    """
-    p = radius + a
-    h = min(max(radius + 2.0 * a - s, 0.0), 2.0 * p)
-    if h <= 0.0:
-        return 0.0
-    return -pressure * math.pi * h * (2.0 * p - h)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -261,8 +213,7 @@ class _Trial:
                 wh.sensor = True
                 wh.collision_type = _WALL_HALO
                 wh.filter = soft
-                ex, ey = b_t[0] - a_t[0], b_t[1] - a_t[1]
-                wh.geom = (a_t[0], a_t[1], ex, ey, ex * ex + ey * ey)
+                wh.geom = (a_t[0], a_t[1], b_t[0], b_t[1])  # laws.segment_offset's a, b
                 # one closest point per wall object: the channel segment (below the exit)
                 # speaks for droplets below y = 0, the slanted one for those above
                 if obj == geometry.FLOOR:
@@ -472,7 +423,7 @@ def batched_forces(
 
 
 class PymunkSimulator:
-    """Hard-contact engine with the API of :class:`cohesive_hopper.engine.Simulator`.
+    """Hard-contact engine with the backend contract (:class:`cohesive_hopper.Backend`).
 
     Each trial of a batch is its own ``pymunk.Space``; the simulator holds those spaces, and the
     :class:`~cohesive_hopper.State` it returns is filled from their bodies. A state must be passed
@@ -494,6 +445,9 @@ class PymunkSimulator:
     """
 
     backend = "pymunk"
+
+    #: each trial keeps its own Chipmunk bodies: the droplet axis never shrinks
+    drops_removed = False
 
     def __init__(
         self,
@@ -522,14 +476,13 @@ class PymunkSimulator:
         self.collision_slop = float(collision_slop)
         self.walls = geometry.hopper_walls(params)
         self.dt = params.dt
-        self._ref = Simulator(params)  # the protocol's decisions, shared with the reference
         inter = params.interactions
         self.pressure = inter.osmotic_pressure
         self.coupled = params.numerics.solver != "none" and inter.b > 0 and attraction != "off"
-        r_max = params.droplets.radius * (1 + 3 * params.droplets.polydispersity)
-        self.range = forces.interaction_range(r_max, inter)
+        self.range = forces.interaction_range(params.r_max, inter)
         self.skin = params.numerics.skin * params.droplets.radius
-        self.v_runaway = self._ref.v_runaway
+        # the reference's runaway speed: a full-overlap spring force over the drag
+        self.v_runaway = 10.0 * inter.f0 / (inter.c * params.droplets.radius)
         if attraction == "callback":
             # halo radius / R: reaches the depletion range (R + a) and the viscous range
             vf = inter.visc_range if self.coupled else 0.0
@@ -564,7 +517,7 @@ class PymunkSimulator:
             ra, rb = ba.R, bb.R
             fax = fay = fbx = fby = 0.0
             if pressure > 0.0 and r < ra + rb + dep_range:
-                s = pair_depletion_scalar(r, ra, rb, a, pressure) / (r * dt)
+                s = float(laws.depletion_force(r, ra, rb, a, pressure)) / (r * dt)
                 fax, fay = s * dx, s * dy
                 fbx, fby = -fax, -fay
             if coupled and r < vr * (ra + rb):
@@ -597,13 +550,11 @@ class PymunkSimulator:
             lo, hi = sw.ylim
             if not lo <= p.y < hi:
                 return
-            ax, ay, ex, ey, e2 = sw.geom
-            t = min(max(((p.x - ax) * ex + (p.y - ay) * ey) / e2, 0.0), 1.0)
-            dx, dy = p.x - (ax + t * ex), p.y - (ay + t * ey)
-            s = math.sqrt(dx * dx + dy * dy)
+            dx, dy, d2 = laws.segment_offset(p.x, p.y, *sw.geom)
+            s = math.sqrt(d2)
             rad = body.R
             if attract and s < rad + 2.0 * a:
-                fs = wall_depletion_scalar(s, rad, a, pressure) / (max(s, 1e-12) * dt)
+                fs = float(laws.wall_depletion_force(s, rad, a, pressure)) / (max(s, 1e-12) * dt)
                 body.apply_force_at_local_point((fs * dx, fs * dy))
             if coupled and s < vr * rad:
                 body.mass += b  # a wall is a viscous neighbour at rest
@@ -691,6 +642,9 @@ class PymunkSimulator:
                 "scale forces by the step)"
             )
         k = state.k
+        live = {int(x) for x in state.seed}
+        for seed in [x for x in self._trials if x not in live]:
+            del self._trials[seed]  # the trial left the batch: release its space
         out = {
             f: getattr(state, f).copy()
             for f in ("pos", "vel", "alive", "exited", "exit_time", "time", "steps")
@@ -742,24 +696,22 @@ class PymunkSimulator:
                 f"reduce numerics.dt"
             )
 
-    # -- protocol: the reference's decisions ------------------------------------------------------
+    # -- the protocol: the shared functions of cohesive_hopper.protocol -------------------------
     def max_speed_in_hopper(self, state: State) -> np.ndarray:
-        """Largest droplet speed above the exit, per trial [k]."""
-        return self._ref.max_speed_in_hopper(state)
+        """:func:`cohesive_hopper.protocol.max_speed_in_hopper`."""
+        return protocol.max_speed_in_hopper(state)
 
     def open_exit(self, state: State, which: np.ndarray) -> State:
-        """Remove the floor of the trials ``which`` (bool [k]); the spaces follow on advance."""
-        return self._ref.open_exit(state, which)
+        """:func:`cohesive_hopper.protocol.open_exit` (the spaces follow on advance)."""
+        return protocol.open_exit(state, which)
 
     def update_protocol(self, state: State) -> State:
-        """Open settled trials, end empty, clogged and timed-out ones (reference criteria)."""
-        return self._ref.update_protocol(state)
+        """:func:`cohesive_hopper.protocol.update` with this simulator's params."""
+        return protocol.update(self.params, state)
 
     def result(self, state: State, t: int, wall_time: float = 0.0) -> TrialResult:
-        """The :class:`TrialResult` of trial ``t``; its space is released."""
-        res = self._ref.result(state, t, wall_time)
-        self._trials.pop(res.seed, None)
-        return res
+        """:func:`cohesive_hopper.protocol.result`."""
+        return protocol.result(state, t, wall_time)
 
 
 def run_trials_pymunk(
@@ -787,9 +739,9 @@ def run_trials_pymunk(
         )
     if isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1:
         raise ValueError(f"batch_size must be an integer >= 1, got {batch_size!r}")
-    backend = "pymunk" if attraction == "callback" else f"pymunk-{attraction}"
     seeds = list(seeds)
     out: list[TrialResult] = []
     for s in range(0, len(seeds), batch_size):
-        out.extend(run_batch(params, seeds[s : s + batch_size], backend, progress))
+        sim = PymunkSimulator(params, attraction=attraction)
+        out.extend(protocol.run_batch_on(sim, seeds[s : s + batch_size], progress))
     return out

@@ -1,0 +1,143 @@
+"""The reference backend: the model in plain NumPy, batched over independent trials.
+
+:class:`NumpySimulator` evaluates the laws of :mod:`cohesive_hopper.laws` on whole pair lists at
+once (:meth:`~cohesive_hopper.backends.base.SimulatorBase.forces`), solves the overdamped
+velocities (:mod:`cohesive_hopper.velocity`) and steps with the Runge-Kutta tableau of
+:mod:`cohesive_hopper.integrators`. Every trial of a batch evolves as if it were alone: pair
+lists never mix trials, a trial's forces are summed in a fixed order, the velocity solve stops on
+each trial's own residual, so k trials in one batch equal the same trials run one by one, bit for
+bit.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+
+import numpy as np
+
+from .. import diagnostics, integrators, neighbors
+from ..state import DONE, State
+from .base import SimulatorBase
+
+
+class NumpySimulator(SimulatorBase):
+    """The reference (NumPy) engine for one :class:`~cohesive_hopper.params.Params`.
+
+    Choices (solver, integrator, wall law) are bound when the simulator is built; the step only
+    runs them. Use :meth:`init` for a new batch, :meth:`advance` to integrate, and
+    :func:`cohesive_hopper.runner.run_trials` for the whole protocol.
+    """
+
+    backend = "numpy"
+    #: the droplet axis may shrink between calls (see :func:`~cohesive_hopper.state.drop_removed`)
+    drops_removed = True
+
+    def advance(self, state: State, n_steps: int, dt: float | None = None) -> State:
+        """Integrate every trial of ``state`` by ``n_steps`` steps of ``dt`` (default params.dt).
+
+        Trials whose phase is DONE are carried along unchanged. Exits and removals are recorded
+        after every step. Raises :class:`NumericalInstabilityError` if positions or velocities
+        become non-finite or run away.
+
+        With an adaptive integrator (``bs32``) each of the ``n_steps`` is one *attempted* step
+        per trial (counted in ``steps``); a rejected attempt leaves the trial where it was and
+        shrinks its step. The first step is ``dt`` (default params.dt), later ones follow each
+        trial's error control (``state.step_size``).
+        """
+        h, h_trial = self.step_size(state, dt)
+        L = self.params.hopper.channel_length
+        run = state.phase != DONE
+        hvec = np.where(run, h_trial, 0.0)
+        if self.tableau.adaptive and state.step_size is not None and dt is None:
+            hvec = np.where(run, state.step_size, 0.0)
+        pos, vel = state.pos, state.vel
+        alive, exited = state.alive.copy(), state.exited.copy()
+        exit_time, t = state.exit_time.copy(), state.time.copy()
+        steps = state.steps.copy()
+        path = np.zeros(alive.shape)
+        last_speed = np.zeros(state.k)
+        max_step = np.zeros(state.k)
+        pairs = self.pair_list(state)
+        cur = dataclasses.replace(state, alive=alive)
+
+        def field_fn(x: np.ndarray, vg: np.ndarray) -> np.ndarray:
+            # reads `cur` and `pairs` as they are when called (both change on removals/rebuilds)
+            return self.velocity(x, vg, cur, pairs)
+
+        for _ in range(n_steps):
+            if pairs.needs_rebuild(pos, alive):
+                pairs = neighbors.build(pos, alive, self.range, self.skin)
+            new_pos, vel, h_used, hvec = self._step(pos, vel, hvec, field_fn, alive)
+            new_pos = np.where(alive[..., None], new_pos, pos)
+            jumps = np.abs(new_pos - pos).reshape(state.k, -1).max(axis=1, initial=0.0)
+            if not (jumps <= self.max_jump).all():  # also catches NaN
+                bad = int(np.argmax(~(jumps <= self.max_jump)))
+                diagnostics.raise_unstable(
+                    self,
+                    f"a droplet of trial {bad} moved {jumps[bad]:.3g} R in one step",
+                    float(h_trial[bad]),
+                    state,
+                    bad,
+                )
+            step_len = np.sqrt(np.sum((new_pos - pos) ** 2, axis=-1))
+            path += step_len
+            max_step = np.maximum(max_step, jumps)
+            last_speed = step_len.max(axis=1, initial=0.0) / np.where(h_used > 0, h_used, np.inf)
+            # discharge: first crossing of y = 0 with the exit open, time interpolated
+            y0, y1 = pos[..., 1], new_pos[..., 1]
+            cross = (~exited) & alive & (y1 < 0.0) & (~state.floor[:, None]) & run[:, None]
+            if cross.any():
+                frac = np.where(cross, y0 / np.where(cross, y0 - y1, 1.0), 0.0)
+                exit_time = np.where(
+                    cross, t[:, None] + np.clip(frac, 0, 1) * h_used[:, None], exit_time
+                )
+                exited = exited | cross
+            gone = alive & (y1 < -L)
+            pos = new_pos
+            t = t + h_used
+            steps = steps + run
+            if gone.any():
+                alive = alive & ~gone
+                vel = np.where(alive[..., None], vel, 0.0)
+                cur = dataclasses.replace(state, alive=alive)
+                pairs = neighbors.build(pos, alive, self.range, self.skin)
+        diagnostics.check_finite(self, pos, vel, float(h_trial.max(initial=h)))
+        step_size = np.where(run, hvec, state.step_size if state.step_size is not None else h)
+        new = dataclasses.replace(
+            state,
+            pos=pos,
+            vel=vel,
+            alive=alive,
+            exited=exited,
+            exit_time=exit_time,
+            time=t,
+            steps=steps,
+            pairs=pairs,
+            step_size=step_size if self.tableau.adaptive else None,
+        )
+        return diagnostics.check_chatter(
+            self, state, new, path, last_speed, max_step, n_steps, h_trial
+        )
+
+    def _step(
+        self,
+        pos: np.ndarray,
+        vel: np.ndarray,
+        hvec: np.ndarray,
+        field_fn: Callable[[np.ndarray, np.ndarray], np.ndarray],
+        alive: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """One step of every trial: (new positions, last velocities, step taken [k], next [k]).
+
+        Fixed-step methods take ``hvec``; an adaptive one takes it only where its error estimate
+        accepts the step (else 0: the trial stays) and proposes the next step.
+        """
+        if not self.tableau.adaptive:
+            new_pos, v = integrators.rk_step(pos, vel, hvec, field_fn, self.tableau)
+            return new_pos, v, hvec, hvec
+        atol = self.params.numerics.rtol * self.params.droplets.radius
+        new_pos, v, ok, h_next = integrators.embedded_step(
+            pos, vel, hvec, field_fn, self.tableau, alive, atol
+        )
+        return new_pos, v, np.where(ok, hvec, 0.0), np.where(hvec > 0, h_next, 0.0)

@@ -1,0 +1,164 @@
+"""Numerical health of a run: the instability error and the checks that raise it.
+
+A step beyond the stability limit does not always blow up. Far beyond it positions and
+velocities become non-finite or run away (:func:`check_finite`) or a droplet jumps by half a
+radius in one step; just beyond it a packing that should come to rest chatters forever in a
+bounded oscillation and flows too fast (:func:`check_chatter`). Every check raises
+:class:`NumericalInstabilityError` naming dt, the integrator and solver, and the linear stability
+limit estimated for the packing (:mod:`cohesive_hopper.linear_stability`), so an unstable run
+stops with an error that says so and never returns garbage.
+
+The functions take the simulator (any backend) for its parameters, tableau and thresholds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+
+from . import linear_stability
+from .protocol import max_speed_in_hopper
+from .state import DONE, State
+
+
+class NumericalInstabilityError(RuntimeError):
+    """The integration blew up (non-finite or runaway velocities) or chatters; dt is too large.
+
+    Attributes:
+        dt: the step that failed [time].
+        limit: the estimated linear stability limit of the packing [time] (NaN if unknown).
+    """
+
+    def __init__(self, message: str, dt: float = float("nan"), limit: float = float("nan")) -> None:
+        super().__init__(message)
+        self.dt = dt
+        self.limit = limit
+
+
+# chatter: a packing that should come to rest keeps moving (see check_chatter)
+CHATTER_MIN_STEPS = 20
+CHATTER_WINDOWS = 4  # consecutive advance calls (of >= 20 steps) showing it before raising
+CHATTER_PATH_RATIO = 20.0
+CHATTER_STAGE_RATIO = 1e3
+
+
+def check_chatter(
+    sim: Any,
+    old: State,
+    new: State,
+    path: np.ndarray,
+    last_speed: np.ndarray,
+    max_step: np.ndarray,
+    n_steps: int,
+    h_trial: np.ndarray,
+) -> State:
+    """Raise :class:`NumericalInstabilityError` if a trial chatters instead of relaxing.
+
+    Returns ``new`` with its chatter counters updated.
+
+    Just above the stability limit a packing does not blow up: its stiffest mode saturates
+    into a bounded oscillation and the packing never comes to rest.
+    Over the ``n_steps`` (>= 20) of one call a trial chatters when its fastest droplet in
+    the hopper is not slowing down (speed at the end >= half the speed at the start, and
+    above the clog threshold), while either
+
+    * the droplets' paths are more than 20 times their net displacements (they oscillate
+      step to step: Euler-like flips of an unstable real mode), or
+    * the reported velocity (the last stage's) exceeds the actual displacement per step
+      of the last step by 1000 times (the stages oscillate while the positions do not:
+      the multi-stage form seen with RK4 and the lagged solve).
+
+    A droplet squeezed into a stiff spot (a wall corner) can oscillate for a while and
+    then move on, so the error is raised only when a trial has shown the signature in
+    ``CHATTER_WINDOWS`` consecutive calls.
+
+    Speeds at rounding level (1e-13 f0 / (c R)) never count. In a stable run both ratios stay
+    near 1 (smooth overdamped flow), and at most ~100
+    for the stiffest mode decaying just below the limit. Adaptive methods are exempt:
+    their error control shrinks the step instead.
+
+    Far above the limit a step can fling droplets apart (through the walls, into free
+    fall) without any non-finite value: a droplet moving more than ``max_jump`` in one step
+    (largest coordinate change ``max_step`` [k]) is an instability too, whatever the method
+    (the reference checks it after every step; a backend may report it here).
+    """
+    jump = ~(max_step <= sim.max_jump)
+    if jump.any():
+        t = int(np.flatnonzero(jump)[0])
+        raise_unstable(
+            sim,
+            f"a droplet of trial {t} moved {max_step[t]:.3g} R in one step",
+            float(h_trial[t]),
+            old,
+            t,
+        )
+    if n_steps < CHATTER_MIN_STEPS or sim.tableau.adaptive:
+        return new
+    pr = sim.params.protocol
+    m = new.in_hopper & old.alive
+    net = np.sqrt(np.sum((new.pos - old.pos) ** 2, axis=-1))
+    P = np.sum(np.where(m, path, 0.0), axis=1)
+    Nt = np.sum(np.where(m, net, 0.0), axis=1)
+    v_end = max_speed_in_hopper(new)
+    v_start = max_speed_in_hopper(old)
+    running = (old.phase != DONE) & (m.sum(axis=1) > 0)
+    # speeds below the clog threshold, or at rounding level (1e-13 of the contact speed
+    # f0 / (c R)), are rest whatever they do
+    floor = np.maximum(pr.clog_speed * new.g, 1e-13 * sim.v_runaway / 10.0)
+    moving = running & (v_end > floor) & (v_end >= 0.5 * v_start)
+    bad = moving & ((P > CHATTER_PATH_RATIO * Nt) | (v_end > CHATTER_STAGE_RATIO * last_speed))
+    prev = old.chatter if old.chatter is not None else np.zeros(old.k, np.int64)
+    count = np.where(bad, prev + 1, 0)
+    new = dataclasses.replace(new, chatter=count)
+    if not (count >= CHATTER_WINDOWS).any():
+        return new
+    t = int(np.flatnonzero(count >= CHATTER_WINDOWS)[0])
+    h = float(h_trial[t])
+    limit = estimate_limit(sim, new, t)
+    t0 = sim.params.t0
+    raise NumericalInstabilityError(
+        f"numerical instability: trial {t} (seed {int(new.seed[t])}) chatters instead of "
+        f"relaxing (fastest droplet {v_end[t]:.3g} = {v_end[t] / new.g[t]:.3g} g_s, paths "
+        f"{P[t]:.3g} vs net displacement {Nt[t]:.3g} over the last {n_steps} steps, "
+        f"{CHATTER_WINDOWS} windows in a row) at dt = {h:.4g} "
+        f"({h / t0:.3g} t0, integrator {sim.tableau.name}, solver "
+        f"{sim.params.numerics.solver}); estimated linear stability limit of this packing "
+        f"dt = {limit:.4g} ({limit / t0:.3g} t0); reduce numerics.dt",
+        dt=h,
+        limit=limit,
+    )
+
+
+def estimate_limit(sim: Any, state: State, t: int) -> float:
+    """Linear stability limit of trial t's packing [time]; NaN if it cannot be found."""
+    try:
+        return linear_stability.estimate_limit(sim, state, t)
+    except Exception:  # noqa: BLE001 - the estimate must not hide the error itself
+        return float("nan")
+
+
+def check_finite(sim: Any, pos: np.ndarray, vel: np.ndarray, h: float) -> None:
+    vmax = float(np.max(np.abs(vel), initial=0.0))
+    if not (np.isfinite(pos).all() and np.isfinite(vmax)) or vmax > sim.v_runaway:
+        raise_unstable(sim, f"velocities reached {vmax:.3g} (limit {sim.v_runaway:.3g})", h)
+
+
+def raise_unstable(sim: Any, what: str, h: float, state: State | None = None, t: int = 0) -> None:
+    """Raise :class:`NumericalInstabilityError` naming dt and, when the state before the
+    failure is given, the estimated stability limit of trial t's packing."""
+    limit = estimate_limit(sim, state, t) if state is not None else float("nan")
+    t0 = sim.params.t0
+    est = (
+        f"; estimated linear stability limit of this packing dt = {limit:.4g} ({limit / t0:.3g} t0)"
+        if state is not None
+        else ""
+    )
+    raise NumericalInstabilityError(
+        f"numerical instability: {what} at dt = {h:.4g} ({h / t0:.3g} t0, "
+        f"integrator {sim.tableau.name}, solver {sim.params.numerics.solver}){est}; "
+        f"reduce numerics.dt",
+        dt=h,
+        limit=limit,
+    )

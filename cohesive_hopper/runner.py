@@ -1,0 +1,71 @@
+"""The trial runner: the whole protocol for a list of seeds, on any backend.
+
+:func:`run_trials` runs trials ``batch_size`` at a time through :func:`run_batch`, which uses
+only the backend contract (:class:`cohesive_hopper.backends.base.Backend`: ``init`` and
+``advance``) and the protocol's decisions (:mod:`cohesive_hopper.protocol`). Each trial's seed
+fixes its whole history (:func:`trial_seed`), so the results do not depend on the batch size,
+the order or the executor that runs them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from .backends import make_simulator
+from .params import Params
+from .protocol import check_runnable, run_batch_on, settled_piles
+from .state import TrialResult
+
+__all__ = ["run_batch", "run_batch_on", "run_trials", "settled_piles", "trial_seed"]
+
+
+def run_batch(
+    params: Params,
+    seeds: Sequence[int],
+    backend: str = "numpy",
+    progress: Callable[[TrialResult], None] | None = None,
+    drop: bool = True,
+) -> list[TrialResult]:
+    """Run the whole protocol for the trials ``seeds`` in one batch on the backend named
+    ``backend`` (:func:`run_batch_on` with a new simulator)."""
+    return run_batch_on(make_simulator(params, backend), seeds, progress, drop)
+
+
+def run_trials(
+    params: Params,
+    seeds: Sequence[int],
+    batch_size: int = 8,
+    backend: str = "numpy",
+    progress: Callable[[TrialResult], None] | None = None,
+    drop: bool = True,
+) -> list[TrialResult]:
+    """Run trials with the given seeds, ``batch_size`` at a time; same results for any batch size.
+
+    Args:
+        params: the scene.
+        seeds: one seed per trial (see :func:`trial_seed`).
+        batch_size: trials integrated together in one array.
+        backend: engine backend name.
+        progress: called with each :class:`TrialResult` as it finishes.
+        drop: take removed droplets out of the arrays (:func:`drop_removed`); same results.
+    """
+    if isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1:
+        raise ValueError(f"batch_size must be an integer >= 1, got {batch_size!r}")
+    check_runnable(params)
+    seeds = list(seeds)
+    out: list[TrialResult] = []
+    for s in range(0, len(seeds), batch_size):
+        out.extend(run_batch(params, seeds[s : s + batch_size], backend, progress, drop))
+    return out
+
+
+def trial_seed(root: int, *key: int) -> int:
+    """Seed of one trial derived from a root seed and the trial's integer key (e.g. its index).
+
+    Uses :class:`numpy.random.SeedSequence` (entropy ``root``, spawn key ``key``), so each trial
+    is reproducible on its own whatever runs it and in whatever order.
+    """
+    ss = np.random.SeedSequence(int(root), spawn_key=tuple(int(x) for x in key))
+    return int(ss.generate_state(1, np.uint64)[0] >> np.uint64(1))

@@ -1,0 +1,80 @@
+"""Every backend name through the front doors: the registry, run_trials and the command line."""
+
+from __future__ import annotations
+
+import importlib.util
+
+import numpy as np
+import pytest
+
+from cohesive_hopper import (
+    BACKEND_NAMES,
+    Backend,
+    make_simulator,
+    presets,
+    resolve_backend,
+    run_trials,
+    trial_seed,
+)
+from cohesive_hopper.cli import main
+
+HAVE = {"numba": "numba", "pymunk": "pymunk", "pymunk-batched": "pymunk"}
+
+
+def _scene():
+    # a small, strongly driven cohesionless scene: every trial empties within ~1000 steps
+    return presets.paper(
+        n=6, w_over_d=3.0, phi_c=0.0, g_s=0.3, g_max=1.0, fill_fraction=0.5, channel_length=2.0
+    ).updated({"numerics.dt": 1.0, "integrator": "euler", "solver": "jacobi", "settle_speed": 0.2})
+
+
+def _needs(name):
+    dep = HAVE.get(resolve_backend(name))
+    if dep and importlib.util.find_spec(dep) is None:
+        pytest.skip(f"{dep} not installed")
+
+
+@pytest.mark.parametrize("name", BACKEND_NAMES)
+def test_every_backend_runs_whole_trials(name):
+    _needs(name)
+    sim = make_simulator(_scene(), name)
+    assert isinstance(sim, Backend)
+    assert sim.backend == resolve_backend(name)
+    res = run_trials(_scene(), [trial_seed(1, i) for i in range(2)], batch_size=2, backend=name)
+    assert [r.status for r in res] == ["empty", "empty"]
+    for r in res:
+        assert r.avalanche == 6 and r.left == 0 and len(r.exit_times) == 6
+        assert np.all(np.diff(r.exit_times) >= 0)
+
+
+@pytest.mark.parametrize("name", BACKEND_NAMES)
+def test_every_backend_through_the_command_line(name, capsys):
+    _needs(name)
+    rc = main(
+        ["trial", "--backend", name, "--n", "4", "--phi-c", "0", "--g", "0.04", "--trials", "1",
+         "--dt", "2.0", "--integrator", "euler", "--solver", "jacobi", "--w-over-d", "4"]
+    )  # fmt: skip
+    out = capsys.readouterr().out
+    assert rc in (0, None)
+    rows = [line for line in out.splitlines() if line and not line.startswith(("#", "trial"))]
+    assert len(rows) == 1, out
+
+
+def test_unknown_backend_is_refused_with_the_names():
+    with pytest.raises(ValueError, match="numpy, numba"):
+        make_simulator(_scene(), "cuda")
+    with pytest.raises(ValueError, match="auto"):
+        resolve_backend("Numba")
+
+
+def test_auto_is_numba_exactly_when_numba_imports():
+    expect = "numba" if importlib.util.find_spec("numba") else "numpy"
+    assert resolve_backend("auto") == expect
+
+
+def test_pymunk_without_attraction_runs():
+    pytest.importorskip("pymunk")
+    from cohesive_hopper.backends.pymunk_backend import run_trials_pymunk
+
+    (r,) = run_trials_pymunk(_scene(), [trial_seed(2, 0)], attraction="off")
+    assert r.status == "empty" and r.avalanche == 6
