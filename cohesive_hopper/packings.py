@@ -146,9 +146,7 @@ class PackingPool:
         except (OSError, ValueError, TypeError):
             return None
         n = self.sim.params.droplets.n
-        ok = st.pos.shape == (n_block, n, 2) and all(
-            a.shape[0] == n_block for a in arrays.values()
-        )
+        ok = st.pos.shape == (n_block, n, 2) and all(a.shape[0] == n_block for a in arrays.values())
         return st if ok and np.isfinite(st.pos).all() else None
 
     def _save(self, b: int, st: State) -> None:
