@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from cohesive_hopper import make_simulator, presets
-from cohesive_hopper.render import Scene, build_scene, clusters, rasterize, world_to_pixel
+from cohesive_hopper.render import Scene, build_scene, rasterize, world_to_pixel
 from cohesive_hopper.render.raster import text_mask
 from cohesive_hopper.render.scene import BACKGROUND, HIGHLIGHT_COLOR, TEXT_COLOR
 
@@ -112,38 +112,6 @@ def test_scene_validation() -> None:
         )
     with pytest.raises(ValueError, match="width"):
         rasterize(simple_scene(), 2, 100)
-
-
-def brute_clusters(pos: np.ndarray, rad: np.ndarray, reach: float) -> list[set[int]]:
-    """Clusters by repeated merging over all pairs (O(n^3), independent of the graph code)."""
-    groups = [{i} for i in range(len(pos))]
-    merged = True
-    while merged:
-        merged = False
-        for a in range(len(groups)):
-            for b in range(a + 1, len(groups)):
-                if any(
-                    np.linalg.norm(pos[i] - pos[j]) < rad[i] + rad[j] + reach
-                    for i in groups[a]
-                    for j in groups[b]
-                ):
-                    groups[a] |= groups.pop(b)
-                    merged = True
-                    break
-            if merged:
-                break
-    return groups
-
-
-def test_clusters_match_brute_force() -> None:
-    rng = np.random.default_rng(0)
-    pos = rng.uniform(0, 12, (40, 2))
-    rad = rng.uniform(0.8, 1.2, 40)
-    lab = clusters(pos, rad, 0.1)
-    got = sorted(sorted(np.flatnonzero(lab == c).tolist()) for c in np.unique(lab))
-    want = sorted(sorted(g) for g in brute_clusters(pos, rad, 0.1))
-    assert got == want
-    assert len(want) < 40  # the test does exercise merging
 
 
 def test_build_scene_from_state(tiny: tuple) -> None:

@@ -1,9 +1,12 @@
-"""Analysis of clogging data: fits of the paper's laws, error bars and cohesive lengths.
+"""Analysis of clogging data: fits of the paper's laws, error bars, cohesive lengths, arches.
 
 Pure functions on arrays; results are typed (:class:`FitResult`: value, stderr, covariance,
-model). They never reach into a simulator: feed them the counts and sizes a sweep stored.
+model; :class:`Arch`). They never reach into a simulator: feed them the counts and sizes a sweep
+stored, or the centres and radii of a packing (:mod:`~cohesive_hopper.analysis.arches`: bonds,
+cohesive clusters and the clogging arch, shared by the renderer and the interactive program).
 """
 
+from .arches import Arch, bond_gap, bonds, clusters, find_arch
 from .fits import (
     FitError,
     FitResult,
@@ -34,11 +37,15 @@ from .stats import (
 )
 
 __all__ = [
+    "Arch",
     "FitError",
     "FitResult",
     "MeanSem",
     "binomial_stderr",
+    "bond_gap",
+    "bonds",
     "clog_probability",
+    "clusters",
     "experiment_delta",
     "experiment_delta_from_ge",
     "fit_cohesion_constant",
@@ -46,6 +53,7 @@ __all__ = [
     "fit_master_pc",
     "fit_master_s",
     "fit_sigmoid",
+    "find_arch",
     "line_origin",
     "master_pc",
     "master_s",

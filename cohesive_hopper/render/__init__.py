@@ -10,7 +10,8 @@ every caller (the Gymnasium environment and the interactive program):
 * :func:`~cohesive_hopper.render.pygame_draw.draw`: onto a pygame surface (pygame is imported
   lazily; ``pip install cohesive-hopper[render]``).
 
-The physics library itself never imports this package.
+The physics library itself never imports this package. ``clusters`` is
+:func:`cohesive_hopper.analysis.arches.clusters`, re-exported.
 """
 
 from .raster import rasterize

@@ -2,28 +2,34 @@
 
 pygame is imported lazily, on the first call, so the library runs without it; if it is missing
 the call raises :class:`ImportError` with the install hint ``pip install cohesive-hopper[render]``.
+:func:`import_pygame` is the one place the package imports pygame (the Gymnasium window and the
+interactive program call it too).
 The world-to-pixel map is the rasteriser's (:func:`~cohesive_hopper.render.scene.world_to_pixel`),
 so both backends frame the scene identically.
 """
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 import numpy as np
 
 from .scene import TEXT_COLOR, Scene, world_to_pixel
 
+INSTALL_HINT = (
+    "pygame (pygame-ce) is required for window rendering and the interactive hopper; "
+    "install it with `pip install cohesive-hopper[render]`"
+)
+
 
 def import_pygame() -> Any:
-    """Import pygame or raise ImportError with the install hint."""
+    """Import pygame or raise ImportError carrying :data:`INSTALL_HINT`."""
+    os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")  # keep stdout to the caller
     try:
         import pygame
-    except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise ImportError(
-            "pygame is required for window rendering; install it with "
-            "`pip install cohesive-hopper[render]` (pygame-ce)"
-        ) from exc
+    except ImportError as exc:
+        raise ImportError(INSTALL_HINT) from exc
     return pygame
 
 

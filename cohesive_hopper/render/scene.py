@@ -4,6 +4,9 @@ A :class:`Scene` holds only what a drawing backend needs, in world coordinates (
 y up, the exit corners at (+-w/2, 0)): wall segments, droplet circles with their colours, lines
 of overlay text, and the world box to show. Backends map the box onto their pixels with
 :func:`world_to_pixel`, so every backend draws the same picture.
+
+Colouring by cohesive cluster uses :func:`cohesive_hopper.analysis.arches.clusters`, the bond
+graph the interactive program's arch detection is built on (re-exported here as ``clusters``).
 """
 
 from __future__ import annotations
@@ -14,9 +17,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
+
+from ..analysis.arches import clusters
 
 COLOR_BY = ("speed", "cluster", "plain")
 
@@ -118,40 +120,6 @@ def world_to_pixel(bounds: Sequence[float], width: int, height: int) -> tuple[fl
     ox = 0.5 * width - 0.5 * (xmin + xmax) * s
     oy = 0.5 * height + 0.5 * (ymin + ymax) * s
     return s, ox, oy
-
-
-def clusters(pos: np.ndarray, radius: np.ndarray, reach: float) -> np.ndarray:
-    """Cohesive clusters: connected components of droplets closer than R_i + R_j + reach.
-
-    With ``reach = 2a`` (twice the micelle radius) two droplets are linked when their depletion
-    layers overlap, i.e. when they attract.
-
-    Args:
-        pos: centres [c, 2].
-        radius: radii [c].
-        reach: extra gap [R].
-
-    Returns:
-        labels [c] (int), clusters numbered by their lowest droplet index (0, 1, ...).
-    """
-    c = len(pos)
-    if c == 0:
-        return np.zeros(0, np.int64)
-    tree = cKDTree(pos)
-    pairs = tree.query_pairs(2.0 * float(radius.max()) + reach, output_type="ndarray")
-    if len(pairs):
-        i, j = pairs[:, 0], pairs[:, 1]
-        d = np.linalg.norm(pos[i] - pos[j], axis=1)
-        keep = d < radius[i] + radius[j] + reach
-        i, j = i[keep], j[keep]
-    else:
-        i = j = np.zeros(0, np.int64)
-    graph = coo_matrix((np.ones(len(i)), (i, j)), shape=(c, c))
-    _, raw = connected_components(graph, directed=False)
-    # renumber by first appearance so labels do not depend on scipy's internal order
-    _, first = np.unique(raw, return_index=True)
-    order = np.argsort(np.argsort(first))
-    return order[raw]
 
 
 def speed_colors(speed: np.ndarray, v_ref: float) -> np.ndarray:
