@@ -34,8 +34,9 @@ import time
 t0 = time.perf_counter()
 import os
 os.environ["SDL_VIDEODRIVER"] = "dummy"
-from cohesive_hopper.app import HopperApp, default_params
-from cohesive_hopper.backends import resolve_backend
+from cohesive_hopper import resolve_backend
+from cohesive_hopper.app import HopperApp
+from cohesive_hopper.session import default_params
 t_import = time.perf_counter()
 backend = resolve_backend({backend!r})
 app = HopperApp(params=default_params(backend, n={n}), backend=backend, seed=0)
@@ -69,8 +70,9 @@ def startup(backend: str, n: int) -> dict:
 
 def frame_rates(backend: str, n: int, seconds: float) -> list[dict]:
     """Frames per second and simulated time per second in the three modes (see module doc)."""
-    from cohesive_hopper.app import HopperApp, default_params
-    from cohesive_hopper.backends import resolve_backend
+    from cohesive_hopper import resolve_backend
+    from cohesive_hopper.app import HopperApp
+    from cohesive_hopper.session import SETTLING, default_params
 
     backend = resolve_backend(backend)
     app = HopperApp(params=default_params(backend, n=n), backend=backend, seed=0)
@@ -79,7 +81,7 @@ def frame_rates(backend: str, n: int, seconds: float) -> list[dict]:
     s.set_speed(1e6)
     s.budget = 0.5
     t = time.perf_counter()
-    while s.phase == "settling" and time.perf_counter() - t < 120:
+    while s.phase == SETTLING and time.perf_counter() - t < 120:
         s.update(0.1)
     rows = []
     for mode, speed, paused in (
@@ -102,7 +104,7 @@ def frame_rates(backend: str, n: int, seconds: float) -> list[dict]:
                 "mode": mode,
                 "backend": backend,
                 "n": s.n,
-                "phase_at_end": s.phase,
+                "phase_at_end": s.phase_name,
                 "frames": frames,
                 "fps": round(frames / wall, 1),
                 "sim_time_per_s": round((s.sim_time - sim0) / wall, 1),
