@@ -92,6 +92,12 @@ def pair_force(r: Real, ri: Real, rj: Real, f0: float, a: float, pressure: float
     return f
 
 
+def pair_range(ri: Real, rj: Real, a: float) -> Real:
+    """Centre distance at and beyond which :func:`pair_force` is exactly zero [length]:
+    (R_i + a) + (R_j + a), the reach of the exclusion spheres (>= R_i + R_j, the contact)."""
+    return (ri + a) + (rj + a)
+
+
 def viscous_weight(r: Real, rsum: Real, visc_range: float) -> Real:
     """1.0 where two droplets are viscously coupled (r < visc_range (R_i + R_j)), else 0.0."""
     return where(r < visc_range * rsum, 1.0, 0.0)
@@ -109,6 +115,12 @@ def wall_repulsion_linear(s: Real, radius: Real, f0: float, clamp: float) -> Rea
     """Linear wall spring along the wall normal [force]: F = f0 (1 - s/R) for s < R
     (``clamp`` unused, for a common signature). Stiffness f0 / R at contact."""
     return where(s < radius, f0 * (1.0 - s / radius), 0.0)
+
+
+def wall_depletion_range(radius: Real, a: float) -> Real:
+    """Wall distance at and beyond which :func:`wall_depletion_force` is exactly zero: R + 2a
+    (the wall repulsion vanishes beyond R)."""
+    return radius + 2 * a
 
 
 def wall_depletion_force(s: Real, radius: Real, a: float, pressure: float) -> Real:

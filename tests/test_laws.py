@@ -89,3 +89,19 @@ def test_compiled_elementwise_operations_propagate_nan_like_numpy():
         for ours, theirs in [(nb._maximum, np.maximum), (nb._minimum, np.minimum)]:
             a, b = ours(x, y), float(theirs(x, y))
             assert (a == b) or (a != a and b != b)
+
+
+def test_each_law_is_exactly_zero_beyond_its_stated_range():
+    """The compiled kernel skips a law beyond its range: the law must be exactly zero there."""
+    ri, rj, a, P = R1, R2, 0.046, 300.0
+    edge = laws.pair_range(ri, rj, a)
+    for r in (edge, np.nextafter(edge, np.inf), edge + 0.3):
+        assert np.all(laws.pair_force(r, ri, rj, 10.0, a, P) == 0.0)
+    inside = np.nextafter(edge, 0.0)
+    assert np.all(laws.pair_force(inside, ri, rj, 10.0, a, P) < 0.0)  # depletion reaches it
+    wedge = laws.wall_depletion_range(R1, a)
+    for s in (wedge, np.nextafter(wedge, np.inf)):
+        assert np.all(laws.wall_depletion_force(s, R1, a, P) == 0.0)
+    assert np.all(laws.wall_depletion_force(np.nextafter(wedge, 0.0), R1, a, P) < 0.0)
+    for law in (laws.wall_repulsion_durian, laws.wall_repulsion_linear):
+        assert np.all(law(R1, R1, 10.0, 0.01) == 0.0)

@@ -98,6 +98,8 @@ def _compile_laws() -> dict[str, object]:
 
 _LAWS = _compile_laws()
 _pair_force = _LAWS["pair_force"]
+_pair_range = _LAWS["pair_range"]
+_wall_depletion_range = _LAWS["wall_depletion_range"]
 _viscous_weight = _LAWS["viscous_weight"]
 _wall_durian = _LAWS["wall_repulsion_durian"]
 _wall_linear = _LAWS["wall_repulsion_linear"]
@@ -302,7 +304,8 @@ def _forces(
         r = math.sqrt(dx * dx + dy * dy)
         ri = rad[i]
         rj = rad[j]
-        f = _pair_force(r, ri, rj, f0, a, pressure)
+        # beyond its range the law is exactly zero: skip evaluating it (most listed pairs)
+        f = _pair_force(r, ri, rj, f0, a, pressure) if r < _pair_range(ri, rj, a) else 0.0
         wv = _viscous_weight(r, ri + rj, visc)
         scale = f / max(r, 1e-12)
         fx = scale * dx
@@ -324,7 +327,7 @@ def _forces(
             wx = 0.0
             wy = 0.0
             wn = 0.0
-            for obj in range(3):
+            for obj in range(3 if floor else 2):  # an open floor adds exact zeros: skip it
                 # the object's closest point: segments (0, 1), (2, 3) or (4,)
                 s0 = 2 * obj
                 s1 = 2 * obj + 1 if obj < 2 else 2 * obj
@@ -340,17 +343,16 @@ def _forces(
                         bsx = sx
                         bsy = sy
                 dist = math.sqrt(bd2)
-                if obj == 2 and not floor:
-                    fw = 0.0
-                    wvw = 0.0
-                else:
+                # each law is exactly zero beyond its range: evaluate it only within
+                fw = 0.0
+                if dist < rq:
                     if linear_wall:
                         fw = _wall_linear(dist, rq, f0, clamp)
                     else:
                         fw = _wall_durian(dist, rq, f0, clamp)
-                    if wall_attr:
-                        fw = fw + _wall_depletion(dist, rq, a, pressure)
-                    wvw = _wall_viscous_weight(dist, rq, visc)
+                if wall_attr and dist < _wall_depletion_range(rq, a):
+                    fw = fw + _wall_depletion(dist, rq, a, pressure)
+                wvw = _wall_viscous_weight(dist, rq, visc)
                 sc2 = fw / max(dist, 1e-12)
                 # the three objects are summed left to right, as np.sum over the object axis
                 if obj == 0:
