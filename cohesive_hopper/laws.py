@@ -59,8 +59,10 @@ def lens_volume_derivative(r: Real, p: Real, q: Real) -> Real:
     """dV/dr of the lens overlap V(r) of two spheres of radii p, q at centre distance r.
 
     With u = p + q - r, s = p + q, m = (p - q)^2:
-    dV/dr = pi/12 [-2 u (r^2 + 2 r s - 3 m) / r + u^2 (r^2 + 3 m) / r^2] for |p - q| < r < p + q,
-    else 0. For equal radii this is -pi (s^2 - r^2) / 4.
+    dV/dr = pi/12 [-2 u (r^2 + 2 r s - 3 m) / r + u^2 (r^2 + 3 m) / r^2]
+          = pi/12 u [u (r^2 + 3 m) - 2 r (r^2 + 2 r s - 3 m)] / r^2     for |p - q| < r < p + q,
+    else 0 (evaluated in the second form: one division). For equal radii this is
+    -pi (s^2 - r^2) / 4.
     """
     s = p + q
     m = (p - q) * (p - q)
@@ -69,7 +71,7 @@ def lens_volume_derivative(r: Real, p: Real, q: Real) -> Real:
     dv = (
         math.pi
         / 12.0
-        * (-2.0 * u * (r * r + 2 * r * s - 3 * m) / rr + u * u * (r * r + 3 * m) / (rr * rr))
+        * (u * (u * (r * r + 3 * m) - 2.0 * rr * (r * r + 2 * r * s - 3 * m)) / (rr * rr))
     )
     return where((r < s) & (r > absolute(p - q)), dv, 0.0)
 

@@ -282,10 +282,13 @@ def _needs_rebuild(x, alive, ref, skin):  # pragma: no cover - compiled
 
 @njit
 def _forces(
-    x, rad, alive, floor, weight, pi, pj, npairs, wa, wb, prm, cfg, F, diag, drag, w, acc
+    x, rad, alive, floor, weight, pi, pj, npairs, wa, wb, wn, prm, cfg, F, diag, drag, w, acc
 ):  # pragma: no cover - compiled
     """Conservative forces F [n, 2], the diagonal of the viscous matrix [n] and the coupling
-    weight b of each pair [P], at positions x (reference: ``SimulatorBase.forces``)."""
+    weight b of each pair [P], at positions x (reference: ``SimulatorBase.forces``).
+
+    ``wn`` [5, 3] holds each segment's line (unit normal, offset): a wall object whose lines
+    are both farther than every wall law's reach contributes exact zeros and is skipped."""
     n = x.shape[0]
     f0 = prm[P_F0]
     b = prm[P_B]
@@ -326,11 +329,19 @@ def _forces(
         if alive[q]:
             wx = 0.0
             wy = 0.0
-            wn = 0.0
+            wnb = 0.0
+            # no wall law reaches beyond this (the margin covers the rounding of line distances)
+            reach = max(max(rq, visc * rq), _wall_depletion_range(rq, a)) * (1.0 + 1e-9)
             for obj in range(3 if floor else 2):  # an open floor adds exact zeros: skip it
                 # the object's closest point: segments (0, 1), (2, 3) or (4,)
                 s0 = 2 * obj
                 s1 = 2 * obj + 1 if obj < 2 else 2 * obj
+                near = False
+                for sg in range(s0, s1 + 1):  # a segment is no nearer than its line
+                    if abs(wn[sg, 0] * x[q, 0] + wn[sg, 1] * x[q, 1] - wn[sg, 2]) < reach:
+                        near = True
+                if not near:
+                    continue
                 bsx = 0.0
                 bsy = 0.0
                 bd2 = 0.0
@@ -361,10 +372,10 @@ def _forces(
                 else:
                     wx = wx + sc2 * bsx
                     wy = wy + sc2 * bsy
-                wn = wn + wvw
+                wnb = wnb + wvw
             F[q, 0] = fxq + wx
             F[q, 1] = (fyq + wy) - weight[q]
-            nb = nb + wn
+            nb = nb + wnb
             drag[q] = prm[P_C] * (rq * rq)
             diag[q] = drag[q] + b * nb
         else:
@@ -406,12 +417,14 @@ def _solve(F, diag, drag, pi, pj, npairs, w, v, prm, cfg, work, acc):  # pragma:
         return 0
     if solver == 1 or solver == 2:  # lagged = jacobi with one sweep
         nsw = 1 if solver == 1 else cfg[C_SWEEPS]
+        inv = np.empty(n)
+        for q in range(n):
+            inv[q] = 1.0 / diag[q]
         for _ in range(nsw):
             _neighbour_sum(v, pi, pj, npairs, w, ns, acc)
             for q in range(n):
-                inv = 1.0 / diag[q]
-                v[q, 0] = (F[q, 0] + ns[q, 0]) * inv
-                v[q, 1] = (F[q, 1] + ns[q, 1]) * inv
+                v[q, 0] = (F[q, 0] + ns[q, 0]) * inv[q]
+                v[q, 1] = (F[q, 1] + ns[q, 1]) * inv[q]
         return nsw
     # exact: Jacobi-preconditioned conjugate gradients to |r| <= cg_tol |F|
     r = work[1]
@@ -471,6 +484,7 @@ def _advance_trial(
     npairs0,
     wa,
     wb,
+    wn,
     ta,
     tb,
     te,
@@ -539,6 +553,7 @@ def _advance_trial(
                 npairs,
                 wa,
                 wb,
+                wn,
                 prm,
                 cfg,
                 F,
@@ -662,6 +677,7 @@ def _advance_batch(
     count,
     wa,
     wb,
+    wn,
     ta,
     tb,
     te,
@@ -693,6 +709,7 @@ def _advance_batch(
             count[k],
             wa,
             wb,
+            wn,
             ta,
             tb,
             te,
@@ -750,6 +767,12 @@ class NumbaSimulator(SimulatorBase):
         cfg[C_ADAPTIVE] = int(tab.adaptive)
         cfg[C_CG_MAX] = CG_MAX_ITER
         self._prm, self._cfg = prm, cfg
+        # each wall segment's line: unit normal (nx, ny) and offset c, |n . x - c| its distance
+        d = self.walls.b - self.walls.a
+        nrm = np.stack([-d[:, 1], d[:, 0]], axis=1) / np.hypot(d[:, 0], d[:, 1])[:, None]
+        self._wn = np.ascontiguousarray(
+            np.concatenate([nrm, np.sum(nrm * self.walls.a, axis=1)[:, None]], axis=1)
+        )
 
     def _new_pairs(self, state: State, cap: int | None = None) -> TrialPairs:
         n = state.n
@@ -807,6 +830,7 @@ class NumbaSimulator(SimulatorBase):
                 pairs.count,
                 self.walls.a,
                 self.walls.b,
+                self._wn,
                 self._ta,
                 self._tb,
                 self._te,
