@@ -22,6 +22,12 @@ from typing import Any
 SEED_MAX = 2**63
 
 
+class InvalidTypeError(TypeError):
+    """A user-supplied value of the wrong type (a :class:`TypeError`, so ``except TypeError``
+    still catches it). The command line answers it with one line, as it does a ValueError,
+    while any other TypeError stays a bug with its traceback."""
+
+
 def _interval(
     lo: float | None, hi: float | None, lo_open: bool = False, hi_open: bool = False
 ) -> str:
@@ -32,7 +38,12 @@ def _interval(
 
 
 def _shown(value: Any) -> str:
-    return f"{value!r} ({type(value).__name__})" if isinstance(value, (str, bool)) else repr(value)
+    """The value as it appears in a message: one line, at most ~80 characters, with its type
+    unless it is a plain int or float."""
+    text = " ".join(repr(value).split())
+    if len(text) > 80:
+        text = text[:77] + "..."
+    return text if type(value) in (int, float) else f"{text} ({type(value).__name__})"
 
 
 def check_real(
@@ -51,14 +62,17 @@ def check_real(
     """
     rng = _interval(lo, hi, lo_open, hi_open)
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{name} must be a real number in {rng}, got {_shown(value)}")
-    v = float(value)
+        raise InvalidTypeError(f"{name} must be a real number in {rng}, got {_shown(value)}")
+    try:
+        v = float(value)
+    except OverflowError:  # an int beyond the float range
+        raise ValueError(f"{name} must lie in {rng}, got {_shown(value)}") from None
     if not math.isfinite(v):
-        raise ValueError(f"{name} must be a finite number in {rng}, got {value!r}")
+        raise ValueError(f"{name} must be a finite number in {rng}, got {_shown(value)}")
     if (lo is not None and (v < lo or (lo_open and v == lo))) or (
         hi is not None and (v > hi or (hi_open and v == hi))
     ):
-        raise ValueError(f"{name} must lie in {rng}, got {value!r}")
+        raise ValueError(f"{name} must lie in {rng}, got {_shown(value)}")
     return v
 
 
@@ -70,10 +84,10 @@ def check_int(name: str, value: Any, lo: int | None = None, hi: int | None = Non
     """
     rng = _interval(lo, hi)
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise TypeError(f"{name} must be an integer in {rng}, got {_shown(value)}")
+        raise InvalidTypeError(f"{name} must be an integer in {rng}, got {_shown(value)}")
     v = int(value)
     if (lo is not None and v < lo) or (hi is not None and v > hi):
-        raise ValueError(f"{name} must be an integer in {rng}, got {value!r}")
+        raise ValueError(f"{name} must be an integer in {rng}, got {_shown(value)}")
     return v
 
 
@@ -81,15 +95,16 @@ def check_bool(name: str, value: Any) -> bool:
     """``value`` as a Python bool (``True``/``False`` or a numpy bool), else a TypeError."""
     if isinstance(value, bool):
         return value
-    if type(value).__name__ == "bool_":  # numpy.bool_ without importing numpy here
+    # numpy.bool_ (named numpy.bool in numpy 2) without importing numpy here
+    if type(value).__module__ == "numpy" and type(value).__name__ in ("bool_", "bool"):
         return bool(value)
-    raise TypeError(f"{name} must be True or False, got {_shown(value)}")
+    raise InvalidTypeError(f"{name} must be True or False, got {_shown(value)}")
 
 
 def check_choice(name: str, value: Any, choices: Sequence[str]) -> str:
     """``value`` if it is one of ``choices``, else a ValueError listing them."""
     if not isinstance(value, str) or value not in choices:
-        raise ValueError(f"{name} must be one of {', '.join(choices)}; got {value!r}")
+        raise ValueError(f"{name} must be one of {', '.join(choices)}; got {_shown(value)}")
     return value
 
 

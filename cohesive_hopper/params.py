@@ -21,40 +21,25 @@ from typing import Any
 
 import numpy as np
 
+from .checks import InvalidTypeError, check_bool, check_choice, check_int, check_real
+
 INTEGRATORS = ("euler", "heun", "rk4", "bs32")
 SOLVERS = ("exact", "lagged", "jacobi", "none")
 WALL_LAWS = ("durian", "linear")
+#: allowed mean radius R: it is the length unit (1), other lengths are given in units of it
+RADIUS_RANGE = (0.1, 10.0)
+#: smallest time step (numerics.dt, settle_dt) in units of t0
+DT_MIN = 1e-6
 
 
-def _check(
-    name: str,
-    value: Any,
-    lo: float | None = None,
-    hi: float | None = None,
-    *,
-    lo_open: bool = False,
-    hi_open: bool = False,
-) -> None:
-    """Raise ValueError naming ``name`` unless ``lo (<|<=) value (<|<=) hi`` and finite."""
-    rng = (
-        f"{'(' if lo_open else '['}{'-inf' if lo is None else lo}, "
-        f"{'inf' if hi is None else hi}{')' if hi_open else ']'}"
-    )
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number in {rng}, got {value!r}") from None
-    if not math.isfinite(v):
-        raise ValueError(f"{name} must be a finite number in {rng}, got {value!r}")
-    if lo is not None and (v < lo or (lo_open and v == lo)):
-        raise ValueError(f"{name} must lie in {rng}, got {value!r}")
-    if hi is not None and (v > hi or (hi_open and v == hi)):
-        raise ValueError(f"{name} must lie in {rng}, got {value!r}")
+def _set(obj: Any, name: str, value: Any) -> None:
+    """Store the normalised value on a frozen dataclass (``3`` -> ``3.0``, numpy -> Python),
+    so that equal values give equal fields, equal JSON and one canonical key."""
+    object.__setattr__(obj, name, value)
 
 
-def _check_choice(name: str, value: str, choices: tuple[str, ...]) -> None:
-    if value not in choices:
-        raise ValueError(f"{name} must be one of {', '.join(choices)}; got {value!r}")
+def _real(obj: Any, name: str, lo: float | None = None, hi: float | None = None, **kw: Any) -> None:
+    _set(obj, name, check_real(name, getattr(obj, name), lo, hi, **kw))
 
 
 def g_from_tilt(tilt_deg: Any, g_max: float) -> Any:
@@ -85,10 +70,11 @@ class Droplets:
     polydispersity: float = 0.01
 
     def __post_init__(self) -> None:
-        if isinstance(self.n, bool) or not isinstance(self.n, (int,)) or not 1 <= self.n <= 100_000:
-            raise ValueError(f"n (droplet count) must be an integer in [1, 100000], got {self.n!r}")
-        _check("radius", self.radius, 0.0, None, lo_open=True)
-        _check("polydispersity", self.polydispersity, 0.0, 0.3, hi_open=False)
+        _set(self, "n", check_int("n", self.n, 1, 100_000))
+        # R is the length unit: the other lengths (a, wall_clamp, skin, channel...) are set in
+        # units of R = 1, so a radius far from 1 is a different model, not a rescaling
+        _real(self, "radius", RADIUS_RANGE[0], RADIUS_RANGE[1])
+        _real(self, "polydispersity", 0.0, 0.3)
 
 
 @dataclass(frozen=True)
@@ -130,15 +116,16 @@ class Interactions:
     visc_range: float = 1.1
 
     def __post_init__(self) -> None:
-        _check("f0", self.f0, 0.0, None, lo_open=True)
-        _check("b", self.b, 0.0, None)
-        _check("c", self.c, 0.0, None, lo_open=True)
-        _check("phi_c", self.phi_c, 0.0, 0.1)
-        _check("a (micelle radius)", self.a, 0.0, 0.5, lo_open=True)
-        _check("kT", self.kT, 0.0, None)
-        _check_choice("wall_law", self.wall_law, WALL_LAWS)
-        _check("wall_clamp", self.wall_clamp, 0.0, 0.5, lo_open=True)
-        _check("visc_range", self.visc_range, 1.0, 2.0)
+        _real(self, "f0", 0.0, None, lo_open=True)
+        _real(self, "b", 0.0, None)
+        _real(self, "c", 0.0, None, lo_open=True)
+        _real(self, "phi_c", 0.0, 0.1)
+        _real(self, "a", 0.0, 0.5, lo_open=True)
+        _real(self, "kT", 0.0, None)
+        check_choice("wall_law", self.wall_law, WALL_LAWS)
+        _real(self, "wall_clamp", 0.0, 0.5, lo_open=True)
+        _set(self, "wall_attraction", check_bool("wall_attraction", self.wall_attraction))
+        _real(self, "visc_range", 1.0, 2.0)
 
     @property
     def osmotic_pressure(self) -> float:
@@ -169,11 +156,11 @@ class Hopper:
     channel_length: float = 10.0
 
     def __post_init__(self) -> None:
-        _check("w_over_d", self.w_over_d, 0.5, 100.0, lo_open=True)
-        _check("wall_angle_deg", self.wall_angle_deg, 10.0, 90.0, hi_open=True)
-        if self.height is not None:
-            _check("height", self.height, 1.0, None)
-        _check("channel_length", self.channel_length, 2.0, 1000.0)
+        _real(self, "w_over_d", 0.5, 100.0, lo_open=True)
+        _real(self, "wall_angle_deg", 10.0, 90.0, hi_open=True)
+        if self.height is not None:  # the lower bound that holds the droplets: Params
+            _real(self, "height", 1.0, None)
+        _real(self, "channel_length", 2.0, 1000.0)
 
 
 @dataclass(frozen=True)
@@ -192,15 +179,16 @@ class Gravity:
     g_max: float = 0.04
 
     def __post_init__(self) -> None:
-        _check("g_s", self.g_s, 0.0, 10.0, lo_open=True)
-        _check("g_max", self.g_max, 0.0, 10.0, lo_open=True)
+        _real(self, "g_s", 0.0, 10.0, lo_open=True)
+        _real(self, "g_max", 0.0, 10.0, lo_open=True)
         if self.g_s > self.g_max:
             raise ValueError(f"g_s must lie in (0, g_max = {self.g_max}], got {self.g_s!r}")
 
     @classmethod
     def from_tilt(cls, tilt_deg: float, g_max: float = 0.04) -> Gravity:
         """Gravity for a chamber tilted by ``tilt_deg`` degrees: g_s = g_max sin(theta)."""
-        _check("tilt_deg", tilt_deg, 0.0, 90.0, lo_open=True)
+        tilt_deg = check_real("tilt_deg", tilt_deg, 0.0, 90.0, lo_open=True)
+        g_max = check_real("g_max", g_max, 0.0, 10.0, lo_open=True)
         return cls(g_s=float(g_from_tilt(tilt_deg, g_max)), g_max=g_max)
 
     @property
@@ -233,18 +221,11 @@ class Protocol:
     fill_fraction: float = 0.35
 
     def __post_init__(self) -> None:
-        _check("settle_speed", self.settle_speed, 0.0, 1.0, lo_open=True)
-        _check("clog_speed", self.clog_speed, 0.0, 1.0, lo_open=True)
-        _check("max_time", self.max_time, 0.0, None, lo_open=True)
-        if (
-            isinstance(self.check_every, bool)
-            or not isinstance(self.check_every, int)
-            or not (1 <= self.check_every <= 100_000)
-        ):
-            raise ValueError(
-                f"check_every must be an integer in [1, 100000], got {self.check_every!r}"
-            )
-        _check("fill_fraction", self.fill_fraction, 0.01, 0.6)
+        _real(self, "settle_speed", 0.0, 1.0, lo_open=True)
+        _real(self, "clog_speed", 0.0, 1.0, lo_open=True)
+        _real(self, "max_time", 0.0, None, lo_open=True)
+        _set(self, "check_every", check_int("check_every", self.check_every, 1, 100_000))
+        _real(self, "fill_fraction", 0.01, 0.6)
 
 
 @dataclass(frozen=True)
@@ -280,20 +261,17 @@ class Numerics:
     settle_dt: float | None = None
 
     def __post_init__(self) -> None:
-        _check_choice("integrator", self.integrator, INTEGRATORS)
-        _check("dt", self.dt, 0.0, 100.0, lo_open=True)
-        _check_choice("solver", self.solver, SOLVERS)
-        if (
-            isinstance(self.sweeps, bool)
-            or not isinstance(self.sweeps, int)
-            or not (1 <= self.sweeps <= 10_000)
-        ):
-            raise ValueError(f"sweeps must be an integer in [1, 10000], got {self.sweeps!r}")
-        _check("cg_tol", self.cg_tol, 0.0, 1e-2, lo_open=True)
-        _check("rtol", self.rtol, 0.0, 1.0, lo_open=True)
-        _check("skin", self.skin, 0.0, 5.0, lo_open=True)
+        check_choice("integrator", self.integrator, INTEGRATORS)
+        # a step below DT_MIN t0 cannot be a choice of accuracy (the paper's is 0.1 t0): it
+        # only makes time stand still in floating point (1e-320 t0 is a denormal)
+        _real(self, "dt", DT_MIN, 100.0)
+        check_choice("solver", self.solver, SOLVERS)
+        _set(self, "sweeps", check_int("sweeps", self.sweeps, 1, 10_000))
+        _real(self, "cg_tol", 0.0, 1e-2, lo_open=True)
+        _real(self, "rtol", 0.0, 1.0, lo_open=True)
+        _real(self, "skin", 0.0, 5.0, lo_open=True)
         if self.settle_dt is not None:
-            _check("settle_dt", self.settle_dt, 0.0, 100.0, lo_open=True)
+            _real(self, "settle_dt", DT_MIN, 100.0)
 
 
 _SECTIONS = ("droplets", "interactions", "hopper", "gravity", "protocol", "numerics")
@@ -320,13 +298,22 @@ class Params:
             _SECTIONS, (Droplets, Interactions, Hopper, Gravity, Protocol, Numerics), strict=True
         ):
             if not isinstance(getattr(self, name), cls):
-                raise ValueError(f"{name} must be a {cls.__name__}, got {getattr(self, name)!r}")
+                got = type(getattr(self, name)).__name__
+                raise InvalidTypeError(f"{name} must be a {cls.__name__}, got a {got}")
         r_max = self.r_max
         if self.opening <= 2 * r_max:
             raise ValueError(
                 f"w_over_d must exceed the droplet size: opening w = {self.opening:.3g} must be "
                 f"wider than the largest droplet diameter {2 * r_max:.3g}; allowed w_over_d > "
                 f"{r_max / self.droplets.radius:.3g}"
+            )
+        h = self.hopper.height
+        if h is not None and h < self.min_wall_height:
+            # lower walls would let droplets placed above them leave the hopper sideways
+            raise ValueError(
+                f"height must be >= {self.min_wall_height:.4g} (the fill height of "
+                f"{self.droplets.n} droplets at fill_fraction {self.protocol.fill_fraction:g} "
+                f"plus one droplet diameter) or None (sized automatically), got {h!r}"
             )
 
     # -- derived values -------------------------------------------------------------------
@@ -362,6 +349,12 @@ class Params:
         w = self.opening
         k = 1.0 / math.tan(math.radians(self.hopper.wall_angle_deg))
         return (-w + math.sqrt(w * w + 4 * k * area)) / (2 * k) + d.radius
+
+    @property
+    def min_wall_height(self) -> float:
+        """Lowest slanted walls that hold the initial packing [length]: the fill height plus
+        one largest droplet diameter (placement keeps centres below ``fill_height``)."""
+        return self.fill_height + 2.0 * self.r_max
 
     @property
     def wall_height(self) -> float:
@@ -423,4 +416,18 @@ class Params:
                 strict=True,
             )
         )
-        return cls(**{k: secs[k](**v) for k, v in d.items()})
+        if not isinstance(d, dict):
+            raise InvalidTypeError(f"params must be a dict of sections, got {type(d).__name__}")
+        bad = [k for k in d if k not in secs]
+        if bad:
+            raise ValueError(f"unknown section(s) {bad}; sections are {', '.join(_SECTIONS)}")
+        out = {}
+        for k, v in d.items():
+            if not isinstance(v, dict):
+                raise InvalidTypeError(f"{k} must be a dict of fields, got {type(v).__name__}")
+            names = {f.name for f in fields(secs[k])}
+            unknown = sorted(set(v) - names)
+            if unknown:
+                raise ValueError(f"unknown field(s) {unknown} in {k}; valid: {sorted(names)}")
+            out[k] = secs[k](**v)
+        return cls(**out)

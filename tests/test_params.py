@@ -72,3 +72,49 @@ def test_round_trip_and_derived():
     g = Gravity.from_tilt(30.0, g_max=0.04)
     assert g.g_s == pytest.approx(0.02)
     assert g.tilt_deg == pytest.approx(30.0)
+
+
+# -- strict types and canonical values (issue #15, item 4) -------------------------------------
+@pytest.mark.parametrize(
+    "change,name,exc",
+    [
+        ({"wall_attraction": "maybe"}, "wall_attraction", TypeError),
+        ({"wall_attraction": "no"}, "wall_attraction", TypeError),
+        ({"wall_attraction": 1}, "wall_attraction", TypeError),
+        ({"numerics.dt": True}, "dt", TypeError),
+        ({"phi_c": "1e-4"}, "phi_c", TypeError),
+        ({"n": 8.0}, "n", TypeError),
+        ({"sweeps": 2.5}, "sweeps", TypeError),
+        ({"check_every": True}, "check_every", TypeError),
+        ({"radius": 1e-8}, "radius", ValueError),
+        ({"numerics.dt": 1e-320}, "dt", ValueError),
+        ({"settle_dt": 1e-320}, "settle_dt", ValueError),
+        ({"height": 1.0}, "height", ValueError),
+        ({"g_s": 10**400}, "g_s", ValueError),
+    ],
+)
+def test_strict_types_and_ranges(change, name, exc):
+    with pytest.raises(exc) as e:
+        presets.paper().updated(change)
+    assert str(e.value).startswith(name) and "\n" not in str(e.value)
+
+
+def test_numbers_spelled_differently_are_one_value():
+    np = pytest.importorskip("numpy")
+    from cohesive_hopper.store import point_key
+
+    p = presets.paper(n=8)
+    spellings = [3, 3.0, np.float32(3.0), np.float64(3.0), np.int64(3)]
+    keys = {point_key(p.updated(w_over_d=v)) for v in spellings}
+    assert len(keys) == 1
+    q = p.updated(w_over_d=np.float32(3.0), n=np.int64(8), wall_attraction=np.bool_(True))
+    assert type(q.hopper.w_over_d) is float and type(q.droplets.n) is int
+    assert type(q.interactions.wall_attraction) is bool
+    assert q == p.updated(w_over_d=3)
+
+
+def test_walls_must_hold_the_packing():
+    p = presets.paper(n=16)
+    assert p.updated(height=p.min_wall_height).hopper.height == p.min_wall_height
+    with pytest.raises(ValueError, match="height must be >="):
+        p.updated(height=0.99 * p.min_wall_height)
