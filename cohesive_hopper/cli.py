@@ -8,10 +8,9 @@ import sys
 import time
 from collections.abc import Sequence
 
-from . import presets
+from . import TrialResult, presets, run_trials, trial_seed
 from .backends import BACKEND_NAMES, resolve_backend
 from .cohesion import delta_over_d
-from .engine import TrialResult, run_trials, trial_seed
 
 
 def _progress(total: int, stream=sys.stderr):

@@ -57,7 +57,7 @@ from typing import Any
 
 import numpy as np
 
-from .engine import TrialResult
+from . import TrialResult
 from .params import Params
 
 SCHEMA = "cohesive-hopper-results/2"
@@ -86,6 +86,7 @@ class StoreWriteError(OSError):
 
 class CorruptStoreError(ValueError):
     """A stored row fails its checksum or cannot be read: the file is damaged."""
+
 
 #: Columns that are a pure function of (parameters, backend, seed, code): identical for every
 #: executor, order or batching. ``wall_time`` and ``created`` are measurements and are not.

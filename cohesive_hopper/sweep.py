@@ -23,20 +23,25 @@ Executors:
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import multiprocessing
 import os
+import socket
 import time
+import uuid
+from collections import deque
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
-from dataclasses import dataclass
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+from . import TrialResult, run_trials, trial_seed
 from .backends import make_simulator, resolve_backend
-from .engine import TrialResult, run_trials, trial_seed
+from .checks import check_bool, check_int, check_real, check_seed
 from .params import Params
-from .store import ResultStore, canonical_params_json, point_key
+from .store import CLAIM_LEASE, ResultStore, canonical_params_json, point_key
 
 
 def _key_words(key: str) -> tuple[int, ...]:
@@ -51,8 +56,7 @@ def sweep_seed(root_seed: int, key: str, trial: int) -> int:
     the spawn key (four 32-bit words of the point key, trial index). It depends on nothing else,
     so it is the same whatever runs the trial, in whatever order or batch.
     """
-    if isinstance(trial, bool) or not isinstance(trial, int) or trial < 0:
-        raise ValueError(f"trial must be an integer >= 0, got {trial!r}")
+    check_int("trial", trial, 0, None)
     return trial_seed(root_seed, *_key_words(key), trial)
 
 
@@ -93,6 +97,9 @@ class SweepSummary:
         ran: trials run and stored by this call.
         clogged: clogged trials among those run.
         wall_time: seconds.
+        timeouts: trials among those run that reached ``max_time`` (neither emptied nor
+            clogged); they are stored, and reports count them beside P_c.
+        by_others: trials stored by concurrent sweeps on the same store during this call.
     """
 
     store: str
@@ -102,6 +109,8 @@ class SweepSummary:
     ran: int
     clogged: int
     wall_time: float
+    timeouts: int = 0
+    by_others: int = 0
 
 
 Grid = Mapping[str, Sequence[Any]] | Sequence[Mapping[str, Any]]
@@ -201,19 +210,88 @@ def run_task(task: Task) -> list[tuple[int, dict[str, Any]]]:
     return [(i, r.to_dict()) for i, r in zip(task.trials, res, strict=True)]
 
 
-def dask_executor(address: str) -> Executor:
+def dask_executor(address: str, timeout: float = 10.0) -> Executor:
     """A :class:`concurrent.futures.Executor` on the Dask scheduler at ``address``.
+
+    Args:
+        address: the scheduler, e.g. ``"tcp://host:8786"``.
+        timeout: seconds to wait for the connection [s].
 
     Raises:
         ImportError: dask.distributed is not installed (hint: the ``sweep`` extra).
+        ValueError: no scheduler answers at ``address`` within ``timeout`` (one line).
     """
+    if not isinstance(address, str) or not address.strip():
+        raise ValueError(f"scheduler must be an address like tcp://host:8786, got {address!r}")
     try:
         from distributed import Client
     except ImportError as e:  # pragma: no cover - optional dependency
         raise ImportError(
             "the Dask executor needs dask.distributed: pip install cohesive-hopper[sweep]"
         ) from e
-    return Client(address).get_executor()
+    try:
+        client = Client(address, timeout=timeout)
+    except (OSError, TimeoutError, ValueError) as e:
+        why = " ".join(str(e).split())[:160] or type(e).__name__
+        raise ValueError(
+            f"scheduler: no Dask scheduler answers at {address!r} within {timeout:g} s ({why}); "
+            f"start one (dask scheduler) or leave --scheduler out to use local processes"
+        ) from None
+    return client.get_executor()
+
+
+def _worker_init(parent_pid: int) -> None:
+    """Initializer of the default pool's workers: die with the parent.
+
+    A worker orphaned by a SIGKILL of the sweep would otherwise run its task to the end and
+    hold a core. On Linux the kernel kills it when the parent goes (``prctl(PR_SET_PDEATHSIG,
+    SIGKILL)``); everywhere, a watchdog thread exits when the parent pid changes.
+    """
+    import signal
+    import sys
+    import threading
+
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            pr_set_pdeathsig = 1
+            libc.prctl(pr_set_pdeathsig, int(signal.SIGKILL), 0, 0, 0)
+        except (OSError, AttributeError):  # pragma: no cover - no libc prctl
+            pass
+    if os.getppid() != parent_pid:  # the parent died before the prctl took effect
+        os._exit(1)
+
+    def watch() -> None:
+        while True:
+            time.sleep(1.0)
+            if os.getppid() != parent_pid:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="parent-watchdog", daemon=True).start()
+
+
+def local_pool(workers: int) -> ProcessPoolExecutor:
+    """The default executor: ``workers`` spawned processes that die with this one."""
+    # spawn: workers start clean (no inherited threads or open database)
+    return ProcessPoolExecutor(
+        workers,
+        mp_context=multiprocessing.get_context("spawn"),
+        initializer=_worker_init,
+        initargs=(os.getpid(),),
+    )
+
+
+def _slots(ex: Executor) -> int:
+    """How many tasks to keep submitted: twice the executor's workers (claims are taken at
+    submission, so a concurrent sweep finds the rest unclaimed)."""
+    n = getattr(ex, "_max_workers", None)
+    client = getattr(ex, "_client", None)
+    if client is not None:
+        with contextlib.suppress(Exception):
+            n = sum(client.nthreads().values())
+    return max(2, 2 * int(n or os.cpu_count() or 1))
 
 
 class _Progress:
@@ -241,6 +319,11 @@ class _Progress:
             self.bar.close()
 
 
+def _owner() -> str:
+    """A claim owner id unique to this call: host, pid and a random part."""
+    return f"{socket.gethostname()}:{os.getpid()}:{uuid.uuid4().hex[:12]}"
+
+
 def run_sweep(
     base: Params,
     grid: Grid,
@@ -253,8 +336,16 @@ def run_sweep(
     backend: str = "numpy",
     max_workers: int | None = None,
     progress: bool | Callable[[int, int, int], None] = True,
+    allow_version_mix: bool = False,
+    lease: float = CLAIM_LEASE,
+    poll: float = 1.0,
 ) -> SweepSummary:
     """Run ``trials`` trials at every point of ``grid`` and store them as they finish.
+
+    Several sweeps may run on one store at once (processes, machines sharing the file system
+    with working locks): each claims the trials it submits, so they split the work, and each
+    returns once every trial of the grid is stored, by itself or by the others. A claim whose
+    owner died expires after ``lease`` seconds and is taken over.
 
     Args:
         base: parameters every point starts from (e.g. :func:`presets.paper`).
@@ -265,15 +356,19 @@ def run_sweep(
         store: SQLite result file (:class:`~.store.ResultStore`); its folder must be writable.
         root_seed: the root of every trial's seed (:func:`sweep_seed`); one store, one root.
         executor: any ``concurrent.futures.Executor``; default a process pool on all cores
-            (``max_workers``), or the Dask scheduler at ``scheduler``. A given executor is not
-            shut down.
+            (``max_workers``) whose workers die with this process, or the Dask scheduler at
+            ``scheduler``. A given executor is not shut down.
         scheduler: address of a Dask scheduler (``tcp://host:8786``), instead of ``executor``.
         batch_size: trials per task, integrated together.
         backend: engine backend: ``"numpy"``, ``"numba"``, or ``"auto"`` (numba where
             installed). Stored rows are keyed by the resolved name.
-        max_workers: processes of the default pool (default: all cores).
+        max_workers: processes of the default pool (default: all cores), >= 1.
         progress: show a tqdm bar (trials done, clogs, ETA); or a callable
             ``progress(done, total, clogs)`` called after each task.
+        allow_version_mix: add trials to a store that holds trials of another code version or
+            model revision (:meth:`ResultStore.check_versions`); refused by default.
+        lease: seconds a claim lives without renewal [s] (renewed every ``lease / 4``).
+        poll: seconds between looks at trials claimed by other sweeps [s].
 
     Returns:
         A :class:`SweepSummary`.
@@ -282,16 +377,20 @@ def run_sweep(
         SweepError: after the sweep, if some tasks raised (their trials are not stored; every
             other task's are).
         ValueError: before any work, for an empty grid, an unknown parameter name or invalid
-            value, ``trials`` < 1, a bad ``batch_size``, an unwritable or missing output folder,
-            or a store file that is not a result store.
+            value, ``trials`` < 1, a bad ``batch_size``, ``max_workers`` or ``root_seed``, an
+            unwritable or missing output folder, a store file that is not a result store, a
+            damaged store, a store of another code version, or an unreachable ``scheduler``.
+        StoreWriteError: a write to the store failed (disk full...); stored trials are intact.
     """
     t_start = time.perf_counter()
-    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
-        raise ValueError(f"trials must be an integer >= 1, got {trials!r}")
-    if isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1:
-        raise ValueError(f"batch_size must be an integer >= 1, got {batch_size!r}")
-    if isinstance(root_seed, bool) or not isinstance(root_seed, int) or root_seed < 0:
-        raise ValueError(f"root_seed must be an integer >= 0, got {root_seed!r}")
+    trials = check_int("trials", trials, 1, None)
+    batch_size = check_int("batch_size", batch_size, 1, None)
+    root_seed = check_seed("root_seed", root_seed)
+    if max_workers is not None:
+        max_workers = check_int("max_workers", max_workers, 1, 4096)
+    check_bool("allow_version_mix", allow_version_mix)
+    lease = check_real("lease", lease, 0.0, None, lo_open=True)
+    poll = check_real("poll", poll, 0.0, None, lo_open=True)
     if executor is not None and scheduler is not None:
         raise ValueError("give either executor or scheduler, not both")
     points = expand_grid(base, grid)
@@ -299,19 +398,24 @@ def run_sweep(
 
     make_simulator(points[0].params, backend)  # unknown backend -> ValueError, before any work
     out = Path(store)
+    owner = _owner()
     with ResultStore(out) as db:
         db.bind_root_seed(root_seed)
-        tasks = make_tasks(
-            points,
-            trials,
-            root_seed,
-            backend,
-            batch_size,
-            skip=lambda pt: db.stored_trials(pt.key, backend),
-        )
+        db.check_versions(allow_version_mix)
+        db.verify()  # a damaged row is refused now, not counted as stored
+
+        failed_trials: dict[str, set[int]] = {}  # ours that raised: not retried in this call
+
+        def skip(pt: Point) -> set[int]:
+            return db.stored_trials(pt.key, backend) | failed_trials.get(pt.key, set())
+
+        def missing() -> list[Task]:
+            return make_tasks(points, trials, root_seed, backend, batch_size, skip=skip)
+
+        tasks = missing()
         total = len(points) * trials
         todo = sum(len(t.trials) for t in tasks)
-        ran = clogged = 0
+        ran = clogged = timeouts = n_tasks = 0
         failed: list[tuple[Task, BaseException]] = []
         bar = _Progress(todo, progress is True)
         own = None
@@ -322,35 +426,59 @@ def run_sweep(
                     ex = own = dask_executor(scheduler)
                 elif ex is None:
                     workers = max_workers or os.cpu_count() or 1
-                    workers = max(1, min(workers, len(tasks)))
-                    # spawn: workers start clean (no inherited threads or open database)
-                    ex = own = ProcessPoolExecutor(
-                        workers, mp_context=multiprocessing.get_context("spawn")
-                    )
-                futures: dict[Future, Task] = {ex.submit(run_task, t): t for t in tasks}
-                for fut in as_completed(futures):
-                    task = futures[fut]
-                    try:
-                        out_task = fut.result()
-                    except Exception as e:  # keep storing the others; report at the end
-                        failed.append((task, e))
-                        continue
-                    done = [(i, TrialResult.from_dict(d)) for i, d in out_task]
-                    db.add(task.key, task.backend, task.values, task.params_json, done)
-                    n_clog = sum(r.clogged for _, r in done)
-                    ran += len(done)
-                    clogged += n_clog
-                    bar.update(len(done), n_clog)
-                    if callable(progress):
-                        progress(ran, todo, clogged)
+                    ex = own = local_pool(max(1, min(workers, len(tasks))))
+                slots = _slots(ex)
+                queue = deque(tasks)
+                inflight: dict[Future, Task] = {}
+                with db.heartbeat(owner, lease):
+                    while True:
+                        while queue and len(inflight) < slots:
+                            t = queue.popleft()
+                            mine = db.claim(t.key, t.backend, t.trials, owner, lease)
+                            if mine:
+                                if len(mine) < len(t.trials):
+                                    seeds = dict(zip(t.trials, t.seeds, strict=True))
+                                    t = replace(
+                                        t, trials=tuple(mine), seeds=tuple(seeds[i] for i in mine)
+                                    )
+                                inflight[ex.submit(run_task, t)] = t
+                                n_tasks += 1
+                        if not inflight:
+                            # the rest is stored, or claimed by other sweeps: wait for them
+                            # (or for their claims to expire, then take those trials)
+                            left = missing()
+                            if not left:
+                                break
+                            time.sleep(poll)
+                            queue.extend(left)
+                            continue
+                        done, _ = wait(inflight, timeout=poll, return_when=FIRST_COMPLETED)
+                        for fut in done:
+                            task = inflight.pop(fut)
+                            try:
+                                out_task = fut.result()
+                            except Exception as e:  # keep storing the others; report at the end
+                                failed.append((task, e))
+                                failed_trials.setdefault(task.key, set()).update(task.trials)
+                                continue
+                            res = [(i, TrialResult.from_dict(d)) for i, d in out_task]
+                            db.add(task.key, task.backend, task.values, task.params_json, res)
+                            n_clog = sum(r.clogged for _, r in res)
+                            ran += len(res)
+                            clogged += n_clog
+                            timeouts += sum(r.status == "timeout" for _, r in res)
+                            bar.update(len(res), n_clog)
+                            if callable(progress):
+                                progress(ran, todo, clogged)
         finally:
             bar.close()
             if own is not None:
                 _shutdown(own)
+        by_others = total - (total - todo) - ran - sum(len(t.trials) for t, _ in failed)
     if failed:
         task, err = failed[0]
         raise SweepError(
-            f"{len(failed)} of {len(tasks)} tasks failed ({ran} trials stored in "
+            f"{len(failed)} of {n_tasks} tasks failed ({ran} trials stored in "
             f"{str(out)!r}; re-running retries the rest). First: point {task.values}, trials "
             f"{list(task.trials)}: {type(err).__name__}: {err}"
         ) from err
@@ -362,6 +490,8 @@ def run_sweep(
         ran=ran,
         clogged=clogged,
         wall_time=time.perf_counter() - t_start,
+        timeouts=timeouts,
+        by_others=max(0, by_others),
     )
 
 

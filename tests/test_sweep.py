@@ -50,7 +50,7 @@ class _NoWork(Executor):
         ({"no_such_param": [1]}, 2, "unknown parameter 'no_such_param'"),
         ({}, 2, "grid must be a non-empty"),
         ({"g_s": []}, 2, r"grid\['g_s'\] is empty"),
-        ({"g_s": [0.03]}, 0, "trials must be an integer >= 1"),
+        ({"g_s": [0.03]}, 0, r"trials must be an integer in \[1, inf\], got 0"),
         ({"g_s": [-1.0]}, 2, "g_s must lie in"),
         ([], 2, "at least one point"),
     ],
