@@ -1,16 +1,55 @@
-"""Command line: ``cohesive-hopper trial ...`` (the only module that reads argv and prints)."""
+"""Command line: ``cohesive-hopper trial ...`` (the only module that reads argv and prints).
+
+Every user error (a bad option or value, an output that cannot be written, a store that must not
+be touched, a step beyond the stability limit) is answered with one line on stderr naming the
+parameter, the value and what is allowed, and exit status 2, before any work starts where it can
+be known then. Tracebacks are for bugs; ``--debug`` shows them for every error.
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 import time
 from collections.abc import Sequence
+from typing import Any
 
-from . import TrialResult, presets, run_trials, trial_seed
+from . import NumericalInstabilityError, TrialResult, presets, run_trials, trial_seed
 from .backends import BACKEND_NAMES, resolve_backend
+from .checks import InvalidTypeError, check_int, check_seed
 from .cohesion import delta_over_d
+from .store import atomic_write, check_output_file
+
+#: errors that are the user's input or environment, answered with one line and status 2
+USER_ERRORS: tuple[type[BaseException], ...] = (
+    ValueError,
+    InvalidTypeError,
+    NumericalInstabilityError,
+    OSError,
+    ImportError,
+)
+#: a negative number as an option value (``--phi-c -1e-4``), exponents and inf included;
+#: argparse's own pattern (``-1``, ``-.5``) takes ``-1e-4`` for an option and says "expected
+#: one argument" instead of letting the value reach its range check
+_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-inf(inity)?$", re.I)
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse with one-line errors (``cohesive-hopper trial: error: ...``, status 2) and
+    negative numbers in scientific notation taken as values."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = _NEGATIVE_NUMBER
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {_one_line(message)}\n")
+
+
+def _one_line(text: object) -> str:
+    return " ".join(str(text).split())
 
 
 def _progress(total: int, stream=sys.stderr):
@@ -43,6 +82,11 @@ def _progress(total: int, stream=sys.stderr):
 
 
 def cmd_trial(args: argparse.Namespace) -> int:
+    trials = check_int("--trials", args.trials, 1, 1_000_000)
+    batch = check_int("--batch", args.batch, 1, 100_000)
+    root = check_seed("--seed", args.seed)
+    if args.json:  # before any trial runs, so that finished work is never lost to a bad path
+        check_output_file(args.json, "--json")
     over = {"w_over_d": args.w_over_d, "phi_c": args.phi_c, "g_s": args.g}
     if args.n is not None:
         over["n"] = args.n
@@ -53,9 +97,7 @@ def cmd_trial(args: argparse.Namespace) -> int:
     if args.integrator is not None:
         over["integrator"] = args.integrator
     params = presets.get(args.preset, **over)
-    if args.trials < 1:
-        raise ValueError(f"--trials must be >= 1, got {args.trials}")
-    seeds = [trial_seed(args.seed, i) for i in range(args.trials)]
+    seeds = [trial_seed(root, i) for i in range(trials)]
     d = delta_over_d(params.interactions, params.gravity.g_s)
     print(
         f"# preset {args.preset}: N={params.droplets.n} w/d={params.hopper.w_over_d} "
@@ -63,11 +105,11 @@ def cmd_trial(args: argparse.Namespace) -> int:
         f"w/delta={params.hopper.w_over_d / d:.3f}"
     )
     print(f"{'trial':>5} {'clogged':>7} {'s':>4} {'left':>4} {'sim_time':>10} {'wall_s':>8}")
-    cb = _progress(args.trials)
+    cb = _progress(trials)
     results = []
     try:
         for i, res in enumerate(
-            run_trials(params, seeds, batch_size=args.batch, backend=args.backend, progress=cb)
+            run_trials(params, seeds, batch_size=batch, backend=args.backend, progress=cb)
         ):
             results.append(res)
             print(
@@ -76,9 +118,15 @@ def cmd_trial(args: argparse.Namespace) -> int:
             )
     finally:
         cb.close()
+    n_to = sum(r.status == "timeout" for r in results)
+    if n_to:  # a timeout is neither a clog nor an empty hopper: never let it pass unseen
+        print(
+            f"# {n_to} of {len(results)} trials timed out (max_time "
+            f"{params.protocol.max_time:g}): neither clogged nor emptied"
+        )
     if args.json:
-        with open(args.json, "w") as fh:
-            json.dump({"params": params.to_dict(), "trials": [r.to_dict() for r in results]}, fh)
+        doc = {"params": params.to_dict(), "trials": [r.to_dict() for r in results]}
+        atomic_write(args.json, lambda fh: json.dump(doc, fh))
     return 0
 
 
@@ -87,6 +135,10 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
     targets = ("fig2", "fig3", "supp") if args.target == "all" else (args.target,)
     command = "cohesive-hopper " + " ".join(args.raw_argv)
+    _check_executor_args(args)
+    if args.trials is not None:
+        check_int("--trials", args.trials, 1, 1_000_000)
+    overrides = _parse_set(args.set)
     for t in targets:
         out = reproduce(
             t,
@@ -101,21 +153,24 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             max_workers=args.workers,
             progress=not args.no_progress,
             command=command,
-            overrides=_parse_set(args.set),
+            overrides=overrides,
+            allow_version_mix=args.allow_version_mix,
         )
         s = out.summary
         print(
             f"{t}: {s.points} points, ran {s.ran} trials ({s.skipped} stored), "
-            f"{s.wall_time:.0f} s; report {out.report}"
+            f"{out.timeouts} timeouts, {s.wall_time:.0f} s; report {out.report}"
         )
     return 0
 
 
 def _parse_value(text: str) -> object:
-    """A grid value: int, float, true/false, or the text itself."""
-    low = text.lower()
+    """A grid value: int, float, true/false, none, or the text itself."""
+    low = text.strip().lower()
     if low in ("true", "false"):
         return low == "true"
+    if low == "none":
+        return None
     for conv in (int, float):
         try:
             return conv(text)
@@ -135,9 +190,19 @@ def _parse_set(items: list[str]) -> dict[str, object]:
     return out
 
 
+def _check_executor_args(args: argparse.Namespace) -> None:
+    """The options of ``_executor_args``, checked before any work, named as typed."""
+    if args.workers is not None:
+        check_int("--workers", args.workers, 1, 4096)
+    check_int("--batch", args.batch, 1, 100_000)
+    check_seed("--seed", args.seed)
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
     from .sweep import run_sweep
 
+    _check_executor_args(args)
+    check_int("--trials", args.trials, 1, 1_000_000)
     grid: dict[str, list[object]] = {}
     for item in args.grid:
         name, sep, vals = item.partition("=")
@@ -158,10 +223,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         backend=args.backend,
         max_workers=args.workers,
         progress=not args.no_progress,
+        allow_version_mix=args.allow_version_mix,
     )
+    others = f", {s.by_others} by concurrent sweeps" if s.by_others else ""
     print(
-        f"{s.points} points x {args.trials} trials: ran {s.ran} ({s.clogged} clogged), "
-        f"{s.skipped} already stored, {s.wall_time:.1f} s; store {s.store}"
+        f"{s.points} points x {args.trials} trials: ran {s.ran} ({s.clogged} clogged, "
+        f"{s.timeouts} timeouts), {s.skipped} already stored{others}, {s.wall_time:.1f} s; "
+        f"store {s.store}"
     )
     return 0
 
@@ -169,7 +237,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 def cmd_export(args: argparse.Namespace) -> int:
     from .store import ResultStore
 
-    with ResultStore(args.store) as db:
+    with ResultStore(args.store, readonly=True) as db:  # an export never writes its input
         n = db.export_csv(args.csv)
     print(f"wrote {n} trials to {args.csv}")
     return 0
@@ -194,6 +262,12 @@ def _executor_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--batch", type=int, default=8, help="trials per task (default 8)")
     p.add_argument("--seed", type=int, default=0, help="root seed (default 0)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--allow-version-mix",
+        action="store_true",
+        help="add trials to a store holding trials of another code version or model revision "
+        "(refused by default: a resume would mix their results)",
+    )
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -256,7 +330,8 @@ def cmd_play(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="cohesive-hopper", description=__doc__)
+    ap = ArgumentParser(prog="cohesive-hopper", description=__doc__)
+    ap.add_argument("--debug", action="store_true", help="show the traceback of any error")
     sub = ap.add_subparsers(dest="command", required=True)
     t = sub.add_parser("trial", help="run trials of the hopper protocol and print their outcome")
     t.add_argument("--preset", default="paper", help="parameter preset (default: paper)")
@@ -379,18 +454,45 @@ def build_parser() -> argparse.ArgumentParser:
         help="no window (SDL dummy video driver), e.g. with --frames",
     )
     pl.set_defaults(func=cmd_play)
+    for sp in sub.choices.values():  # --debug after the command as well as before it
+        sp.add_argument(
+            "--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS
+        )
     return ap
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit status (0, or 2 for a user error, one line on
+    stderr; 1 for a sweep whose tasks failed for another reason; 130 when interrupted)."""
     raw = list(sys.argv[1:] if argv is None else argv)
-    args = build_parser().parse_args(raw)
+    parser = build_parser()
+    try:
+        args = parser.parse_args(raw)
+    except SystemExit as e:  # --help (0) or a one-line usage error (2)
+        return e.code if isinstance(e.code, int) else 0 if e.code is None else 2
     args.raw_argv = raw
+    from .sweep import SweepError
+
     try:
         return args.func(args)
-    except ValueError as e:
-        print(f"cohesive-hopper: error: {e}", file=sys.stderr)
+    except SweepError as e:
+        if args.debug:
+            raise
+        print(f"cohesive-hopper: error: {_one_line(e)}", file=sys.stderr)
+        user = isinstance(e.__cause__, USER_ERRORS)
+        if not user:
+            print("cohesive-hopper: (run with --debug for the traceback)", file=sys.stderr)
+        return 2 if user else 1
+    except USER_ERRORS as e:
+        if args.debug:
+            raise
+        print(f"cohesive-hopper: error: {_one_line(e)}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        if args.debug:
+            raise
+        print("cohesive-hopper: interrupted (stored trials are kept)", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -56,7 +56,7 @@ from .analysis import (
 )
 from .backends import resolve_backend
 from .params import Params
-from .store import ResultStore
+from .store import ResultStore, atomic_write, check_output_file
 from .sweep import SweepSummary, expand_grid, run_sweep
 
 TARGETS = ("fig2", "fig3", "supp")
@@ -213,11 +213,14 @@ def collect(store: ResultStore, pl: Plan, backend: str) -> list[dict[str, Any]]:
 def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
     if not rows:
         return
-    with open(path, "w", newline="") as fh:
+
+    def write(fh: Any) -> None:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()
         for r in rows:
             w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
+
+    atomic_write(path, write, newline="")
 
 
 def _fmt(v: float, e: float | None = None) -> str:
@@ -305,6 +308,9 @@ def analyse_fig2(rows: list[dict[str, Any]], pl: Plan) -> tuple[list[dict], list
             {
                 "phi_c": phi * pl.scale,
                 "phi_c_paper": phi,
+                # trials that neither clogged nor emptied: left out of every P_c above
+                "trials": sum(r["trials"] for r in rows if r["phi_c_paper"] == phi),
+                "timeouts": sum(r["timeouts"] for r in rows if r["phi_c_paper"] == phi),
                 "g0": g0[0] if g0 else math.nan,
                 "g0_err": g0[1] if g0 else math.nan,
                 "b": b[0] if b else math.nan,
@@ -437,6 +443,8 @@ def analyse_fig3(rows: list[dict[str, Any]], pl: Plan) -> tuple[list[dict], list
                 {
                     "fit": nm,
                     "x": label,
+                    "trials": sum(r["trials"] for r in rows),
+                    "timeouts": sum(r["timeouts"] for r in rows),
                     "C": f["C"][0] if f else math.nan,
                     "C_err": f["C"][1] if f else math.nan,
                     "statistic": f.statistic if f else math.nan,
@@ -480,6 +488,8 @@ def analyse_supp(rows: list[dict[str, Any]], pl: Plan) -> tuple[list[dict], list
                 {
                     "fit": nm,
                     "phi_c_paper": phi,
+                    "trials": sum(r["trials"] for r in sub),
+                    "timeouts": sum(r["timeouts"] for r in sub),
                     "C": f["C"][0] if f else math.nan,
                     "C_err": f["C"][1] if f else math.nan,
                     "paper_C": ref[0] if ref else math.nan,
@@ -589,8 +599,10 @@ def plot_target(target: str, rows: list[dict[str, Any]], pdata: dict, path: Path
         b.set(xlabel=key.replace("_over_", "/"), ylabel="<s>", yscale="log")
         a.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    try:
+        atomic_write(path, lambda fh: fig.savefig(fh, format="png", dpi=120), mode="wb")
+    finally:
+        plt.close(fig)
 
 
 # -- the driver -------------------------------------------------------------------------------
@@ -604,6 +616,7 @@ class Reproduction:
     fits_csv: Path
     figure: Path | None
     summary: SweepSummary
+    timeouts: int = 0
 
 
 def reproduce(
@@ -620,6 +633,7 @@ def reproduce(
     progress: bool = True,
     command: str | None = None,
     overrides: Mapping[str, Any] | None = None,
+    allow_version_mix: bool = False,
 ) -> Reproduction:
     """Run (or resume) ``target``'s sweep into ``out``, fit, draw and write the report.
 
@@ -632,15 +646,26 @@ def reproduce(
             :func:`cohesive_hopper.sweep.run_sweep` / :func:`cohesive_hopper.presets.get`.
         command: the command line to quote in the report.
         overrides: parameters set on the preset for every point (see :func:`plan`).
+        allow_version_mix: resume a store holding trials of another code version (see
+            :meth:`~cohesive_hopper.store.ResultStore.check_versions`).
+
+    Raises:
+        ValueError: before any work, for a bad argument or an ``out`` that is a file, has no
+            parent folder, or cannot be written.
     """
     pl = plan(target, trials, quick, preset, overrides)
     backend = resolve_backend(backend)
     outp = Path(out)
+    if outp.exists() and not outp.is_dir():
+        raise ValueError(f"--out: {str(outp)!r} is a file; give a folder")
     if not outp.parent.is_dir():
         raise ValueError(f"--out: parent folder {str(outp.parent)!r} does not exist")
-    outp.mkdir(exist_ok=True)
-    if not os.access(outp, os.W_OK):
-        raise ValueError(f"--out: folder {str(outp)!r} is not writable")
+    try:
+        outp.mkdir(exist_ok=True)
+    except OSError as e:
+        raise ValueError(f"--out: cannot create folder {str(outp)!r} ({e.strerror})") from None
+    # every file of the report is written here at the end: prove now that it can be
+    check_output_file(outp / f"{target}_report.md", "--out")
     db_path = outp / "results.sqlite"
     t0 = time.perf_counter()
     summary = run_sweep(
@@ -654,8 +679,9 @@ def reproduce(
         backend=backend,
         max_workers=max_workers,
         progress=progress,
+        allow_version_mix=allow_version_mix,
     )
-    with ResultStore(db_path) as db:
+    with ResultStore(db_path, readonly=True) as db:
         rows = collect(db, pl, backend)
     analyse = {"fig2": analyse_fig2, "fig3": analyse_fig3, "supp": analyse_supp}[target]
     fits, lines, pdata = analyse(rows, pl)
@@ -679,6 +705,7 @@ def reproduce(
         fits_csv=fits_csv,
         figure=fig_path,
         summary=summary,
+        timeouts=sum(r["timeouts"] for r in rows),
     )
 
 
@@ -697,9 +724,20 @@ def _write_report(
     from . import __version__
 
     b = pl.base
+    n_to = sum(r["timeouts"] for r in rows)
+    n_all = sum(r["trials"] for r in rows)
     txt = [f"# Reproduction of {pl.target}", ""]
-    txt += [f"> {n}" for n in pl.notes]
-    if pl.notes:
+    notes = list(pl.notes)
+    if n_to:
+        # P_c counts only trials that ended; timeouts that are secretly slow clogs (or slow
+        # flows) bias it, so the reader must see them before any number
+        notes.append(
+            f"WARNING: {n_to} of {n_all} trials timed out (max_time "
+            f"{b.protocol.max_time:g}); P_c = clogs / (trials - timeouts) leaves them out, "
+            f"which biases it if they would have clogged: see the timeouts column below."
+        )
+    txt += [f"> {n}" for n in notes]
+    if notes:
         txt.append("")
     txt += [
         f"- command: `{command}`" if command else "- command: (called from Python)",
@@ -709,8 +747,8 @@ def _write_report(
         f"max_time {b.protocol.max_time:g}",
         f"- {summary.points} points x {pl.trials} trials; this call ran {summary.ran} trials "
         f"({summary.skipped} found stored) in {wall:.0f} s wall time",
-        f"- timeouts (neither emptied nor clogged, left out of P_c): "
-        f"{sum(r['timeouts'] for r in rows)}",
+        f"- timeouts (neither emptied nor clogged by max_time, left out of P_c, counted per "
+        f"point below): {n_to} of {n_all} trials",
         "- delta from the equilibrium reading of F_c, in units of d "
         "(cohesive_hopper.cohesion.delta_over_d)",
         "",
@@ -741,17 +779,18 @@ def _write_report(
         "",
         "## Points",
         "",
-        "| w/d | phi_c | g_s | delta/d | w/delta | trials | clogs | P_c | <s> |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| w/d | phi_c | g_s | delta/d | w/delta | trials | clogs | timeouts | P_c | <s> |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         txt.append(
             f"| {r['w_over_d']:g} | {r['phi_c']:.3g} | {r['g_s']:.4g} | {r['delta_over_d']:.3f} "
-            f"| {r['w_over_delta']:.3f} | {r['trials']} | {r['clogs']} | "
+            f"| {r['w_over_delta']:.3f} | {r['trials']} | {r['clogs']} | {r['timeouts']} | "
             f"{_fmt(r['P_c'], r['P_c_err'])} | {_fmt(r['s_mean'], r['s_sem'])} |"
         )
     txt += [
         "",
+        "P_c = clogs / (trials - timeouts). "
         "P_c errors in this table: Poisson, sqrt(clogs)/trials (the paper's); the figure draws "
         "the Wilson 68 % interval (P_c_lo, P_c_hi in the points CSV). <s>: mean +- standard "
         "error, with s = N for a hopper that emptied.",
@@ -759,4 +798,4 @@ def _write_report(
         f"Figure: `{fig.name}`" if fig else f"Figure not drawn: {fig_note}",
         "",
     ]
-    path.write_text("\n".join(txt))
+    atomic_write(path, lambda fh: fh.write("\n".join(txt)))

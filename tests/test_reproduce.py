@@ -162,7 +162,7 @@ def test_sweep_and_export_commands(tmp_path, capsys):
     assert cli.main(argv) == 0
     assert "ran 2" in capsys.readouterr().out
     assert cli.main(argv) == 0
-    assert "ran 0 (0 clogged), 2 already stored" in capsys.readouterr().out
+    assert "ran 0 (0 clogged, 0 timeouts), 2 already stored" in capsys.readouterr().out
     assert cli.main(["export", str(db), str(out_csv)]) == 0
     rows = list(csv.DictReader(open(out_csv)))
     assert [r["point.g_s"] for r in rows] in (["0.03", "0.04"], ["0.04", "0.03"])
