@@ -235,6 +235,7 @@ class ResultStore:
             if not exists:
                 what = "is empty" if self.path.exists() else "does not exist"
                 raise ValueError(f"store {str(self.path)!r} {what}: nothing to read")
+            _check_magic(self.path)
             self._conn = _open_readonly(self.path)
             self._schema = _check_schema(self._conn, self.path)
             if self._schema is None:
@@ -836,18 +837,23 @@ def _times_json(x: Iterable[float]) -> str:
     return json.dumps(vals, separators=(",", ":"))
 
 
-def _check_existing(path: Path) -> bool:
-    """Refuse, without writing, a file that is not a result store of this schema.
-
-    Returns False for an SQLite database without any table (nothing to lose), True for a result
-    store (schema 1 or 2); raises ValueError otherwise."""
+def _check_magic(path: Path) -> None:
+    """Refuse a file that does not start with the SQLite header (e.g. a CSV)."""
     with open(path, "rb") as fh:
         head = fh.read(len(_MAGIC))
     if head != _MAGIC:
         raise ValueError(
             f"{str(path)!r} is not a cohesive-hopper result store (not an SQLite database); "
-            f"refusing to touch it: choose another output file"
+            f"refusing to touch it: choose another file"
         )
+
+
+def _check_existing(path: Path) -> bool:
+    """Refuse, without writing, a file that is not a result store of this schema.
+
+    Returns False for an SQLite database without any table (nothing to lose), True for a result
+    store (schema 1 or 2); raises ValueError otherwise."""
+    _check_magic(path)
     conn = _open_readonly(path)
     try:
         return _check_schema(conn, path) is not None
