@@ -23,7 +23,10 @@ from cohesive_hopper.store import ResultStore
 from cohesive_hopper.sweep import run_sweep, sweep_seed
 
 TRIAL = ["trial", "--n", "6", "--dt", "1.0", "--solver", "jacobi", "--trials", "1"]
-SWEEP = ["sweep", "--grid", "g_s=0.03", "--trials", "1", "--no-progress", "--backend", "numpy"]
+# a tiny scene, so that a case that slipped through validation would cost seconds, not hours
+CHEAP = ["--set", "n=6", "--set", "numerics.dt=2.0", "--set", "solver=jacobi"]
+CHEAP += ["--set", "max_time=20", "--no-progress", "--backend", "numpy"]
+SWEEP = ["sweep", "--grid", "g_s=0.03", "--trials", "1", "--workers", "1"] + CHEAP
 REPRO = ["reproduce", "fig2", "--quick", "--no-progress", "--backend", "numpy"]
 
 
@@ -32,7 +35,7 @@ def _grid(*grid: str) -> list[str]:
     out = ["sweep"]
     for g in grid:
         out += ["--grid", g]
-    return out + ["--trials", "1", "--store", "{tmp}/s"]
+    return out + ["--trials", "1", "--store", "{tmp}/s", "--workers", "1"] + CHEAP
 
 
 def _env_gap(what: str) -> pytest.MarkDecorator:
