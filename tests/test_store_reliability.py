@@ -343,4 +343,3 @@ def test_pool_workers_die_with_a_killed_sweep(tmp_path):
         for w in workers:  # never leave one behind, even when the test fails
             if _alive(w):
                 os.kill(w, signal.SIGKILL)
-
