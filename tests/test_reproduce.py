@@ -180,3 +180,33 @@ def test_published_check_uses_the_printed_numbers():
     assert float(row[5]) == pytest.approx(
         1 - math.exp(-190 / math.expm1(0.69 * (x_hand**2 - 1))), abs=0.02
     )
+
+
+def test_timeouts_are_reported_beside_p_c_never_dropped(tmp_path):
+    """Trials that neither clogged nor emptied are counted in the points CSV, the fits CSV and
+    the report's table, and a warning heads the report (issue #15, item 2)."""
+    pl = plan("fig2", 10)
+    out = tmp_path / "out"
+    out.mkdir()
+    with ResultStore(out / "results.sqlite") as st:
+        for pt in expand_grid(pl.base, pl.points):
+            n = pt.params.droplets.n
+            rows = [(i, _trial(i, i % 2 == 0, 5 if i % 2 == 0 else n, n)) for i in range(3, 10)]
+            for i in range(3):  # three timeouts per point
+                r = _trial(i, False, 7, n)
+                rows.append((i, TrialResult(**{**r.to_dict(), "status": "timeout"})))
+            st.add(pt.key, "numpy", pt.values, pt.params, rows)
+    argv = ["reproduce", "fig2", "--out", str(out), "--trials", "10", "--backend", "numpy"]
+    assert cli.main(argv + ["--no-progress"]) == 0
+    pts = _fits(out / "fig2_points.csv")
+    assert len(pts) == 19 and all(int(p["timeouts"]) == 3 for p in pts)
+    # P_c over the 7 trials that ended: clogs at i = 4, 6, 8
+    assert all(float(p["P_c"]) == pytest.approx(3 / 7) for p in pts)
+    fits = _fits(out / "fig2_fits.csv")
+    assert sum(int(f["timeouts"]) for f in fits) == 57
+    assert sum(int(f["trials"]) for f in fits) == 190
+    rep = (out / "fig2_report.md").read_text()
+    assert "WARNING: 57 of 190 trials timed out" in rep
+    assert "| trials | clogs | timeouts | P_c |" in rep
+    table = [ln for ln in rep.splitlines() if ln.startswith("| 3 |")]
+    assert len(table) == 19 and all(ln.split("|")[8].strip() == "3" for ln in table)
