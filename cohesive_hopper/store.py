@@ -397,10 +397,12 @@ class ResultStore:
                     (point_key, backend),
                 )
             }
+            dead = {o for o, _ in held.values() if o != owner and not _owner_alive(o)}
             mine = [
                 i
                 for i in want
-                if i not in stored and (i not in held or held[i][0] == owner or held[i][1] < now)
+                if i not in stored
+                and (i not in held or held[i][0] in dead | {owner} or held[i][1] < now)
             ]
             c.executemany(
                 "INSERT OR REPLACE INTO claims VALUES (?, ?, ?, ?, ?)",
@@ -750,6 +752,28 @@ def atomic_write(path: str | os.PathLike[str], write: Any, mode: str = "w", **kw
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
+
+
+def _owner_alive(owner: str) -> bool:
+    """Whether a claim's owner (``host:pid:nonce``) may still be running.
+
+    An owner on this host whose process is gone (killed, crashed) is dead now, so a resume
+    right after a ``kill -9`` does not wait out the lease; an owner elsewhere counts as alive
+    until its lease expires.
+    """
+    import socket
+
+    host, _, rest = owner.partition(":")
+    pid = rest.partition(":")[0]
+    if host != socket.gethostname() or not pid.isdigit():
+        return True
+    try:
+        os.kill(int(pid), 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # exists, but not ours to signal
+        return True
+    return True
 
 
 def _write_error(path: Path, e: sqlite3.Error) -> StoreWriteError:

@@ -233,6 +233,15 @@ def test_instability_at_the_cli_is_one_line(capsys):
     assert len(lines) == 1 and "numerical instability" in lines[0] and "dt" in lines[0]
 
 
+def test_a_failed_sweep_task_at_the_cli_is_one_line(tmp_path, capsys):
+    # the point steps far beyond the stability limit: its task raises in the worker
+    argv = _grid("numerics.dt=40") + ["--set", "max_time=2000", "--set", "g_s=0.04"]
+    assert main([a.format(tmp=tmp_path) for a in argv]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and "1 of 1 tasks failed" in lines[0], lines
+    assert "NumericalInstabilityError" in lines[0] and "dt" in lines[0]
+
+
 # -- the Python API ----------------------------------------------------------------------------
 P = presets.paper(n=8)
 

@@ -210,6 +210,10 @@ READONLY_SCRIPT = textwrap.dedent(
         ResultStore(db)
     except ValueError as e:
         print("write refused:", e)
+    folder = db.rsplit("/", 1)[0]
+    # outputs on the read-only file system: refused in one line before any work
+    print("json", main(["trial", "--n", "6", "--json", folder + "/r.json"]))
+    print("out", main(["reproduce", "fig2", "--quick", "--out", folder + "/rep"]))
     sys.exit(main(["export", db, out]))
     """
 )
@@ -235,6 +239,10 @@ def test_store_on_a_read_only_file_system_is_read_and_exported(tmp_path):
     assert "write refused:" in r.stdout and "read-only" in r.stdout
     assert "corrupted" not in r.stdout + r.stderr
     assert len(out.read_text().splitlines()) == 4
+    assert "json 2" in r.stdout and "out 2" in r.stdout
+    errs = r.stderr.strip().splitlines()
+    assert len(errs) == 2 and "--json" in errs[0] and "--out" in errs[1], r.stderr
+    assert all("Read-only file system" in e for e in errs)
 
 
 # -- concurrent sweeps -----------------------------------------------------------------------
@@ -282,6 +290,28 @@ def test_a_dead_sweeps_claims_expire_and_are_taken_over(tmp_path):
     assert s.ran == 2 and time.monotonic() - t0 >= 0.5  # it waited for the lease to run out
     with ResultStore(db, readonly=True) as st:
         assert st.stored_trials(pt.key, "numpy") == {0, 1}
+
+
+def test_claims_of_a_dead_process_on_this_host_are_taken_at_once(tmp_path):
+    import socket
+
+    gone = subprocess.Popen(["true"])
+    gone.wait()  # its pid now names no process
+    db = tmp_path / "s.sqlite"
+    (pt,) = expand_grid(_base(), {"g_s": [0.04]})
+    with ResultStore(db) as s:
+        dead = f"{socket.gethostname()}:{gone.pid}:x"
+        assert s.claim(pt.key, "numpy", [0, 1], owner=dead, lease=3600.0) == [0, 1]
+        assert s.claim(pt.key, "numpy", [0, 1], owner="me") == [0, 1]
+
+
+def test_an_unreachable_scheduler_is_one_line_not_a_traceback():
+    pytest.importorskip("distributed")
+    from cohesive_hopper.sweep import dask_executor
+
+    with pytest.raises(ValueError, match=r"scheduler: no Dask scheduler answers at") as e:
+        dask_executor("tcp://127.0.0.1:1", timeout=1.0)
+    assert "\n" not in str(e.value)
 
 
 # -- pool workers die with their parent ------------------------------------------------------
