@@ -212,3 +212,16 @@ def test_a_failing_task_does_not_lose_the_others(tmp_path):
         run_sweep(_base(), {"numerics.dt": [2.0, 40.0]}, 1, db, executor=ex, progress=False)
     with ResultStore(db) as st:
         assert [t.point for t in st.trials()] == [{"numerics.dt": 2.0}]
+
+
+def test_equal_values_spelled_differently_are_one_point():
+    import numpy as np
+
+    from cohesive_hopper.cli import _parse_set
+
+    pts = expand_grid(_base(), {"w_over_d": [3, 3.0, np.float32(3.0), np.float64(3.0)]})
+    assert len(pts) == 1 and pts[0].key == point_key(_base().updated(w_over_d=3.0))
+    # the command line's --set w_over_d=3 and =3.0 give one key (and so one seed per trial)
+    a, b = (_base().updated(_parse_set([f"w_over_d={v}"])) for v in ("3", "3.0"))
+    assert point_key(a) == point_key(b)
+    assert sweep_seed(0, point_key(a), 0) == sweep_seed(0, point_key(b), 0)
