@@ -50,7 +50,7 @@ import sqlite3
 import tempfile
 import threading
 import time
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -727,7 +727,9 @@ def check_output_file(path: str | os.PathLike[str], what: str) -> Path:
     return p
 
 
-def atomic_write(path: str | os.PathLike[str], write: Any, mode: str = "w", **kw: Any) -> None:
+def atomic_write(
+    path: str | os.PathLike[str], write: Callable[[Any], object], mode: str = "w", **kw: Any
+) -> None:
     """Write a file through a temporary file in its folder, fsync, then rename over ``path``.
 
     ``write(fh)`` fills the open temporary file. A failure at any point (disk full, a bug in
