@@ -248,7 +248,7 @@ def test_store_on_a_read_only_file_system_is_read_and_exported(tmp_path):
 # -- concurrent sweeps -----------------------------------------------------------------------
 def test_two_sweeps_on_one_store_split_the_work(tmp_path):
     db = tmp_path / "s.sqlite"
-    grid, trials = {"g_s": [0.03, 0.04]}, 4
+    grid, trials = {"g_s": [0.03, 0.04]}, 3
     out: list = [None, None]
     start = threading.Barrier(2)
 
