@@ -373,3 +373,22 @@ def test_pool_workers_die_with_a_killed_sweep(tmp_path):
         for w in workers:  # never leave one behind, even when the test fails
             if _alive(w):
                 os.kill(w, signal.SIGKILL)
+
+
+def test_a_schema_1_store_is_read_as_is_and_upgraded_when_written(tmp_path):
+    db = tmp_path / "v1.sqlite"
+    _filled(db)
+    c = sqlite3.connect(db)  # turn it into the first schema: no checksums, no claims
+    c.execute("ALTER TABLE trials DROP COLUMN checksum")
+    c.execute("DROP TABLE claims")
+    c.execute("UPDATE meta SET value=? WHERE key='schema'", (store_mod.SCHEMA_V1,))
+    c.commit()
+    c.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+    c.close()
+    before = _digest(db)
+    with ResultStore(db, readonly=True) as s:
+        assert [t.trial for t in s.trials()] == [0, 1, 2]
+    assert _digest(db) == before  # reading did not upgrade it
+    with ResultStore(db) as s:
+        assert s.meta()["schema"] == store_mod.SCHEMA and s.verify() == 3
+        assert s.claim(s.rows(("point_key",))[0][0], "numpy", [5], owner="me") == [5]
