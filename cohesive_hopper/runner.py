@@ -14,6 +14,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from .backends import make_simulator
+from .checks import check_int, check_seed
 from .params import Params
 from .protocol import check_runnable, run_batch_on, settled_piles
 from .state import TrialResult
@@ -67,5 +68,6 @@ def trial_seed(root: int, *key: int) -> int:
     Uses :class:`numpy.random.SeedSequence` (entropy ``root``, spawn key ``key``), so each trial
     is reproducible on its own whatever runs it and in whatever order.
     """
-    ss = np.random.SeedSequence(int(root), spawn_key=tuple(int(x) for x in key))
+    key = tuple(check_int("key", x, 0, None) for x in key)
+    ss = np.random.SeedSequence(check_seed("root", root), spawn_key=key)
     return int(ss.generate_state(1, np.uint64)[0] >> np.uint64(1))

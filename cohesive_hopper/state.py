@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from . import geometry
+from .checks import check_seed
 from .params import Params
 
 #: phases of a trial: settling with the exit closed, discharging, finished
@@ -149,7 +150,7 @@ class TrialResult:
 def initial_state(params: Params, seeds: Sequence[int]) -> State:
     """A new batch at rest with the exit closed: radii and random non-overlapping placement from
     each trial's own ``numpy.random.default_rng(seed)`` (every backend starts from this)."""
-    seeds = [int(s) for s in seeds]
+    seeds = [check_seed("seeds", s) for s in seeds]
     if not seeds:
         raise ValueError("seeds must hold at least one seed")
     k, n = len(seeds), params.droplets.n
