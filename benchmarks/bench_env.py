@@ -1,17 +1,20 @@
-"""Environment throughput: single env and native vector env against raw engine stepping.
+"""Environment throughput beside Gymnasium's LunarLanderContinuous (Box2D), in one run.
 
-For the single env and each vector size k the script settles the packings (not timed), then
-runs ``--steps`` rounds; each round times one environment step with random tilts for every
-configuration, and one raw ``Simulator.advance`` call of the same substeps with the same tilts
-(set through ``state.replace(g=...)``) on a copy of the same settled state. Reported:
-environment steps per second (sub-hopper steps for the vector env), the raw engine's, the
-env's overhead over the raw engine for the same simulated time (as the ratio of separate calls,
-and as the env's own time per step over the engine time inside that same step, which a shared
-machine's changing load cannot bias), and the per-hopper cost relative to the single env.
+    python benchmarks/bench_env.py [--seconds 5] [--k 64] [--resets 1000] [--backend numba]
 
-Usage::
+Measured in this one process, interleaved in rounds so a shared machine's load hits every
+configuration alike:
 
-    nice -n 10 python benchmarks/bench_env.py --backend numpy --sizes 1 16 64 --steps 10
+* ``CohesiveHopper-v0`` single env (``gymnasium.make``) and the native vector env of ``--k``
+  sub-hoppers (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``), random
+  actions, autoreset included;
+* ``LunarLanderContinuous-v3`` single and as a ``"sync"`` vector env of ``--k`` (the yardstick of
+  a fast Box2D env), random actions;
+* resets: ``--resets`` resets with fresh seeds, amortised, with the env's settled-packing pool
+  first cold (made during those resets) and then warm (on disk).
+
+Reported: steps per second (sub-env steps for vector envs), and each as a ratio to the
+LunarLander figure of the same shape measured in the same rounds.
 """
 
 from __future__ import annotations
@@ -19,92 +22,93 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import tempfile
 import time
 
-import numpy as np
-from cohesive_hopper_envs import CohesiveHopperEnv, CohesiveHopperVectorEnv, default_params
+import gymnasium as gym
+
+import cohesive_hopper_envs  # noqa: F401  (registers the ids)
+
+ENV = "cohesive_hopper_envs:CohesiveHopper-v0"
+LUNAR = "LunarLanderContinuous-v3"
+
+
+def _runner(env, vector: bool, seed: int):
+    env.reset(seed=seed)
+    env.action_space.seed(seed)
+
+    def step(n: int) -> int:
+        for _ in range(n):
+            env.step(env.action_space.sample())
+        return n * (env.num_envs if vector else 1)
+
+    return step
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--backend", default="numpy")
-    ap.add_argument("--sizes", type=int, nargs="+", default=[1, 16, 64])
-    ap.add_argument("--steps", type=int, default=10)
-    ap.add_argument("--n", type=int, default=40, help="droplets per hopper")
+    ap.add_argument("--seconds", type=float, default=5.0, help="timed seconds per setting")
+    ap.add_argument("--k", type=int, default=64, help="sub-envs of the vector envs")
+    ap.add_argument("--resets", type=int, default=1000, help="fresh seeds for the reset cost")
+    ap.add_argument("--backend", default="numba")
     a = ap.parse_args()
-    params = default_params(n=a.n)
+    import numba
+
+    cache = tempfile.mkdtemp(prefix="hopper-packings-")
+    kw = {"backend": a.backend, "packing_cache": cache}
     print(
         f"machine: {platform.machine()}, {os.cpu_count()} cores, Python "
-        f"{platform.python_version()}; backend {a.backend}, N = {a.n}, {a.steps} rounds"
+        f"{platform.python_version()}, numba {numba.__version__} ({numba.get_num_threads()} "
+        f"threads), gymnasium {gym.__version__}; backend {a.backend}"
     )
-    setups = [("single env", CohesiveHopperEnv(params=params, backend=a.backend), None)]
-    for k in a.sizes:
-        setups.append(
-            (
-                f"vector k={k}",
-                CohesiveHopperVectorEnv(num_envs=k, params=params, backend=a.backend),
-                k,
-            )
-        )
-    rng = np.random.default_rng(0)
-    raw, acts = {}, {}
-    for name, env, k in setups:
-        env.reset(seed=0)  # settling is not timed
-        raw[name] = env.core.state
-        acts[name] = rng.uniform(-1, 1, (a.steps, 1 if k is None else k, 1)).astype(np.float32)
-    # the engine time inside each env step is measured in the same call, so the env's own cost
-    # (the rest of the step) is immune to load changes between separate calls
-    raw_advance = {name: env.core.sim.advance for name, env, _ in setups}
-    inside: dict[str, list[float]] = {name: [] for name, _, _ in setups}
-    for name, env, _ in setups:
+    setups = {
+        "hopper single": (gym.make(ENV, **kw), False),
+        f"hopper vector {a.k}": (
+            gym.make_vec(ENV, num_envs=a.k, vectorization_mode="vector_entry_point", **kw),
+            True,
+        ),
+        "LunarLander single": (gym.make(LUNAR), False),
+        f"LunarLander sync {a.k}": (
+            gym.make_vec(LUNAR, num_envs=a.k, vectorization_mode="sync"),
+            True,
+        ),
+    }
+    steppers = {name: _runner(env, vec, 0) for name, (env, vec) in setups.items()}
+    for f in steppers.values():  # warm up (compilation, first autoresets)
+        f(3)
+    done = dict.fromkeys(setups, 0)
+    spent = dict.fromkeys(setups, 0.0)
+    rounds = 0
+    while min(spent.values()) < a.seconds:
+        rounds += 1
+        for name, f in steppers.items():
+            n = 1 if "vector" in name or "sync" in name else 10
+            t = time.perf_counter()
+            done[name] += f(n)
+            spent[name] += time.perf_counter() - t
+    rate = {name: done[name] / spent[name] for name in setups}
+    print(f"\n| env | steps/s | vs LunarLander of the same shape |  ({rounds} rounds)")
+    print("|---|---|---|")
+    for name in setups:
+        peer = "LunarLander single" if "single" in name else f"LunarLander sync {a.k}"
+        print(f"| {name} | {rate[name]:,.0f} | {rate[name] / rate[peer]:.2f} |")
+    for env, _ in setups.values():
+        env.close()
 
-        def timed(state, n_steps, dt=None, _f=raw_advance[name], _acc=inside[name]):
-            t0 = time.perf_counter()
-            out = _f(state, n_steps, dt)
-            _acc.append(time.perf_counter() - t0)
-            return out
-
-        env.core.sim.advance = timed
-    t_env: dict[str, list[float]] = {name: [] for name, _, _ in setups}
-    t_raw: dict[str, list[float]] = {name: [] for name, _, _ in setups}
-    # rounds interleave every configuration, env and raw, so that the load of a shared machine
-    # affects all of them alike (env first in even rounds, raw engine first in odd ones, so that
-    # neither always meets a cold cache); the median per step discards the worst disturbances
-    for s in range(a.steps):
-        for name, env, k in setups:
-            act = acts[name][s, 0] if k is None else acts[name][s]
-            core = env.core
-            g = core.g_of(core.action_to_tilt(acts[name][s, :, 0]))
-            for which in ("env", "raw") if s % 2 == 0 else ("raw", "env"):
-                t0 = time.perf_counter()
-                if which == "env":
-                    env.step(act)
-                    t_env[name].append(time.perf_counter() - t0)
-                else:
-                    raw[name] = raw_advance[name](raw[name].replace(g=g), core.n_sub)
-                    t_raw[name].append(time.perf_counter() - t0)
-    rows = []
-    single = float(np.median(t_env["single env"]))
-    for name, _env, k in setups:
-        kk = 1 if k is None else k
-        te, tr = float(np.median(t_env[name])), float(np.median(t_raw[name]))
-        own = float(np.median(np.asarray(t_env[name]) / np.asarray(inside[name]) - 1.0))
-        rows.append((name, kk / te, kk / tr, te / tr - 1, own, te / kk / single))
-    print()
-    print(
-        "| env | env steps/s (sub-hoppers) | raw engine steps/s | env / raw - 1 | "
-        "env overhead inside the step | per-hopper cost vs single env |"
-    )
-    print("|---|---|---|---|---|---|")
-    for name, es, rs, ov, own, ph in rows:
-        print(
-            f"| {name} | {es:.2f} | {rs:.2f} | {100 * ov:+.1f} % | {100 * own:.1f} % | {ph:.3f} |"
-        )
-    core = setups[0][1].core
-    print(
-        f"\none env step = {core.n_sub} engine steps ({core.step_time:g} time units, dt = "
-        f"{params.dt:g}); medians over {a.steps} interleaved rounds"
-    )
+    # resets with fresh seeds: first with a cold packing pool, then warm
+    for label in ("cold pool", "warm pool (on disk)"):
+        env = gym.make(ENV, **kw)
+        t = time.perf_counter()
+        for s in range(a.resets):
+            env.reset(seed=10_000 + s)
+        dt = (time.perf_counter() - t) / a.resets
+        print(f"reset, {label}: {1e3 * dt:.2f} ms per reset over {a.resets} fresh seeds")
+        env.close()
+    lunar = gym.make(LUNAR)
+    t = time.perf_counter()
+    for s in range(a.resets):
+        lunar.reset(seed=10_000 + s)
+    print(f"reset, LunarLander: {1e3 * (time.perf_counter() - t) / a.resets:.2f} ms")
 
 
 if __name__ == "__main__":
