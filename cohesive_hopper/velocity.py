@@ -76,39 +76,51 @@ def solve_none(force: np.ndarray, cp: Coupling, v0: np.ndarray) -> tuple[np.ndar
     return force / cp.drag[:, None], 0
 
 
-def make_jacobi(sweeps: int) -> Solver:
-    """Solver doing ``sweeps`` Jacobi sweeps from the warm start v0."""
+class _Jacobi:
+    """``sweeps`` warm-started Jacobi sweeps (a module-level class, so solvers pickle)."""
 
-    def solve(force: np.ndarray, cp: Coupling, v0: np.ndarray) -> tuple[np.ndarray, int]:
+    def __init__(self, sweeps: int) -> None:
+        self.sweeps = sweeps
+
+    def __call__(self, force: np.ndarray, cp: Coupling, v0: np.ndarray) -> tuple[np.ndarray, int]:
         v = v0
         inv = 1.0 / cp.diag[:, None]
-        for _ in range(sweeps):
+        for _ in range(self.sweeps):
             v = (force + cp.neighbour_sum(v)) * inv
-        return v, sweeps
-
-    return solve
+        return v, self.sweeps
 
 
-def make_cg(tol: float, max_iter: int = 10_000) -> Solver:
-    """Per-trial conjugate gradients on A v = F, warm-started from v0.
+def make_jacobi(sweeps: int) -> Solver:
+    """Solver doing ``sweeps`` Jacobi sweeps from the warm start v0 (picklable)."""
+    return _Jacobi(sweeps)
 
-    Each trial has its own step lengths and stops on its own residual |r| <= tol |F| (2-norm over
-    both coordinates of its droplets), so a trial's answer does not depend on its batch.
-    """
 
-    def solve(force: np.ndarray, cp: Coupling, v0: np.ndarray) -> tuple[np.ndarray, int]:
+def _cg_dot(a: np.ndarray, b: np.ndarray, k: int, n: int) -> np.ndarray:
+    """Per-trial dot products of flat [k * n, 2] arrays -> [k]."""
+    # sequential (not pairwise) sums: a trial's dot product then does not depend on the
+    # length of the droplet axis, which shrinks as droplets leave (engine.drop_removed)
+    if n == 0:
+        return np.zeros(k)
+    return np.cumsum((a * b).reshape(k, 2 * n), axis=1)[:, -1]
+
+
+class _CG:
+    """Per-trial Jacobi-preconditioned conjugate gradients (module-level, so solvers pickle)."""
+
+    def __init__(self, tol: float, max_iter: int) -> None:
+        self.tol = tol
+        self.max_iter = max_iter
+
+    def __call__(self, force: np.ndarray, cp: Coupling, v0: np.ndarray) -> tuple[np.ndarray, int]:
         k, n = cp.k, cp.n
 
         def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-            # sequential (not pairwise) sums: a trial's dot product then does not depend on the
-            # length of the droplet axis, which shrinks as droplets leave (engine.drop_removed)
-            if n == 0:
-                return np.zeros(k)
-            return np.cumsum((a * b).reshape(k, 2 * n), axis=1)[:, -1]
+            return _cg_dot(a, b, k, n)
 
         def per_trial(x: np.ndarray) -> np.ndarray:
             return np.repeat(x, n)[:, None]
 
+        tol, max_iter = self.tol, self.max_iter
         v = v0.copy()
         r = force - cp.apply(v)
         # Jacobi preconditioner: the diagonal varies 7x between a free and a packed droplet
@@ -134,7 +146,14 @@ def make_cg(tol: float, max_iter: int = 10_000) -> Solver:
             it += 1
         return v, it
 
-    return solve
+
+def make_cg(tol: float, max_iter: int = 10_000) -> Solver:
+    """Per-trial conjugate gradients on A v = F, warm-started from v0 (picklable).
+
+    Each trial has its own step lengths and stops on its own residual |r| <= tol |F| (2-norm over
+    both coordinates of its droplets), so a trial's answer does not depend on its batch.
+    """
+    return _CG(tol, max_iter)
 
 
 def make_solver(name: str, sweeps: int = 3, cg_tol: float = 1e-10) -> Solver:
