@@ -11,14 +11,15 @@ depend on how many others share the batch.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
-from collections import OrderedDict
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from cohesive_hopper import Params, State, make_simulator, resolve_backend
+from cohesive_hopper.checks import check_choice, check_int, check_real
 from cohesive_hopper.cohesion import RHO, cohesion_force
 from cohesive_hopper.params import g_from_tilt
 from cohesive_hopper.render import build_scene, rasterize
@@ -35,29 +36,40 @@ def default_backend() -> str:
     return resolve_backend("auto")
 
 
-def _check_real(
-    name: str, v: Any, lo: float, hi: float, lo_open: bool = False, hi_open: bool = False
-) -> float:
-    rng = f"{'(' if lo_open else '['}{lo}, {hi}{')' if hi_open else ']'}"
-    try:
-        x = float(v)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number in {rng}, got {v!r}") from None
-    if not math.isfinite(x) or x < lo or x > hi or (lo_open and x == lo) or (hi_open and x == hi):
-        raise ValueError(f"{name} must be a finite number in {rng}, got {v!r}")
-    return x
+#: settled packings kept per process (least recently used dropped first)
+SETTLE_CACHE_SIZE = 256
 
 
-def _check_int(name: str, v: Any, lo: int, hi: int) -> int:
-    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
-        raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {v!r}")
-    return int(v)
+@functools.lru_cache(maxsize=8)
+def _simulator(params: Params, backend: str) -> Any:
+    """One simulator per (scene, backend) for settling (building one compiles nothing new)."""
+    return make_simulator(params, backend)
 
 
-# settled packings are deterministic functions of (scene, backend, seed, settle gravity), so they
-# are cached: a reset with a seed seen before costs nothing and returns the same packing
-_SETTLE_CACHE: OrderedDict[tuple, State] = OrderedDict()
-_SETTLE_CACHE_SIZE = 256
+@functools.lru_cache(maxsize=SETTLE_CACHE_SIZE)
+def settled_packing(
+    params: Params, backend: str, g_settle: float, settle_max_time: float, seed: int
+) -> State:
+    """The settled, opened packing of trial ``seed`` (one trial; cached, least recently used
+    dropped first).
+
+    A settled packing is a deterministic function of (scene, backend, settle gravity, time
+    limit, seed), so a reset with a seed seen before costs nothing and returns the same packing.
+    The trial is placed at random from its seed and settles with the exit closed under
+    ``g_settle`` until every droplet above the exit moves slower than
+    ``protocol.settle_speed * g_settle`` (checked every ``protocol.check_every`` steps, as in the
+    engine's protocol) or for at most ``settle_max_time`` [time]; then the exit is opened.
+    The returned State is shared: callers copy before changing it (``_concat`` does).
+    """
+    sim = _simulator(params, backend)
+    pr = params.protocol
+    st = sim.init([seed])
+    st = st.replace(g=np.full(st.k, g_settle))
+    while True:
+        st = sim.advance(st, pr.check_every)
+        v = sim.max_speed_in_hopper(st)
+        if v[0] < pr.settle_speed * st.g[0] or st.time[0] >= settle_max_time:
+            return sim.open_exit(st, np.ones(1, bool))
 
 
 def _splice(big: State, idx: np.ndarray, small: State) -> State:
@@ -135,52 +147,49 @@ class HopperCore:
         image_size: tuple[int, int] = (72, 96),
         color_by: str = "speed",
     ) -> None:
-        self.num = _check_int("num_envs", num, 1, 100_000)
+        self.num = check_int("num_envs", num, 1, 100_000)
         if not isinstance(params, Params):
             raise ValueError(f"params must be a cohesive_hopper.Params, got {type(params)!r}")
-        if task not in tasks.TASKS:
-            raise ValueError(f"task must be one of {', '.join(tasks.TASKS)}; got {task!r}")
-        if obs_type not in OBS_TYPES:
-            raise ValueError(f"obs_type must be one of {', '.join(OBS_TYPES)}; got {obs_type!r}")
-        if color_by not in ("speed", "cluster", "plain"):
-            raise ValueError(f"color_by must be one of speed, cluster, plain; got {color_by!r}")
+        check_choice("task", task, tasks.TASKS)
+        check_choice("obs_type", obs_type, OBS_TYPES)
+        check_choice("color_by", color_by, ("speed", "cluster", "plain"))
         self.params = params
         self.task = task
         self.obs_type = obs_type
         self.color_by = color_by
-        self.theta_min = _check_real("theta_min_deg", theta_min_deg, 0.0, 90.0, lo_open=True)
-        self.theta_max = _check_real("theta_max_deg", theta_max_deg, 0.0, 90.0, lo_open=True)
+        self.theta_min = check_real("theta_min_deg", theta_min_deg, 0.0, 90.0, lo_open=True)
+        self.theta_max = check_real("theta_max_deg", theta_max_deg, 0.0, 90.0, lo_open=True)
         if not self.theta_max > self.theta_min:
             raise ValueError(
                 f"theta_max_deg must exceed theta_min_deg = {self.theta_min}, got {theta_max_deg!r}"
             )
         dt = params.dt
-        st = _check_real("step_time", step_time, dt, 1e6)
+        st = check_real("step_time", step_time, dt, 1e6)
         self.n_sub = max(1, int(round(st / dt)))
         self.step_time = self.n_sub * dt
         self.max_tilt_rate = (
             None
             if max_tilt_rate is None
-            else _check_real("max_tilt_rate", max_tilt_rate, 0.0, 1e6, lo_open=True)
+            else check_real("max_tilt_rate", max_tilt_rate, 0.0, 1e6, lo_open=True)
         )
-        self.initial_tilt = _check_real("initial_tilt", initial_tilt, -1.0, 1.0)
+        self.initial_tilt = check_real("initial_tilt", initial_tilt, -1.0, 1.0)
         n = params.droplets.n
         if n < 2:
             raise ValueError(f"the scene needs n >= 2 droplets, got {n}")
         self.dose_target = (
             max(1, n // 2)
             if dose_target is None
-            else _check_int("dose_target", dose_target, 1, n - 1)
+            else check_int("dose_target", dose_target, 1, n - 1)
         )
         self.target = self.dose_target if task == "dose" else n
-        self.time_cost = _check_real("time_cost", time_cost, 0.0, 1e3)
-        self.tilt_cost = _check_real("tilt_cost", tilt_cost, 0.0, 1e3)
-        self.clog_speed = _check_real("clog_speed", clog_speed, 0.0, 1.0, lo_open=True)
-        self.settle_max_time = _check_real(
+        self.time_cost = check_real("time_cost", time_cost, 0.0, 1e3)
+        self.tilt_cost = check_real("tilt_cost", tilt_cost, 0.0, 1e3)
+        self.clog_speed = check_real("clog_speed", clog_speed, 0.0, 1.0, lo_open=True)
+        self.settle_max_time = check_real(
             "settle_max_time", settle_max_time, 0.0, 1e9, lo_open=True
         )
-        self.n_bands = _check_int("n_bands", n_bands, 1, 32)
-        self.band_height = _check_real("band_height", band_height, 0.1, 100.0)
+        self.n_bands = check_int("n_bands", n_bands, 1, 32)
+        self.band_height = check_real("band_height", band_height, 0.1, 100.0)
         if (
             not isinstance(image_size, (tuple, list))
             or len(image_size) != 2
@@ -239,44 +248,16 @@ class HopperCore:
 
     # -- reset ----------------------------------------------------------------------------
     def settle(self, seeds: Sequence[int]) -> State:
-        """Settled, opened packings of the trials ``seeds`` (one batch, cached per seed).
-
-        Each trial is placed at random from its seed, settles with the exit closed under
-        g_s = g_max sin(theta_max) until every droplet above the exit moves slower than
-        ``protocol.settle_speed * g_s`` (checked every ``protocol.check_every`` steps, as in the
-        engine's protocol) or for at most ``settle_max_time``; then the exit is opened.
-        """
-        keyb = (self.params, self.backend, self.g_settle, self.settle_max_time)
-        out: dict[int, State] = {}
-        todo = []
-        for t, s in enumerate(seeds):
-            hit = _SETTLE_CACHE.get((*keyb, int(s)))
-            if hit is not None:
-                _SETTLE_CACHE.move_to_end((*keyb, int(s)))
-                out[t] = hit
-            else:
-                todo.append(t)
-        if todo:
-            pr = self.params.protocol
-            st = self.sim.init([int(seeds[t]) for t in todo])
-            st = st.replace(g=np.full(st.k, self.g_settle))
-            slot = np.asarray(todo)
-            while st.k:
-                st = self.sim.advance(st, pr.check_every)
-                v = self.sim.max_speed_in_hopper(st)
-                ok = (v < pr.settle_speed * st.g) | (st.time >= self.settle_max_time)
-                if ok.any():
-                    for t in np.flatnonzero(ok):
-                        one = st.select([t])
-                        one = self.sim.open_exit(one, np.ones(1, bool))
-                        out[int(slot[t])] = one
-                        _SETTLE_CACHE[(*keyb, int(seeds[slot[t]]))] = one
-                        if len(_SETTLE_CACHE) > _SETTLE_CACHE_SIZE:
-                            _SETTLE_CACHE.popitem(last=False)
-                    keep = np.flatnonzero(~ok)
-                    st = st.select(keep)
-                    slot = slot[keep]
-        return _concat([out[t] for t in range(len(seeds))])
+        """Settled, opened packings of the trials ``seeds`` as one batch (see
+        :func:`settled_packing`; each is cached per seed)."""
+        return _concat(
+            [
+                settled_packing(
+                    self.params, self.backend, self.g_settle, self.settle_max_time, int(s)
+                )
+                for s in seeds
+            ]
+        )
 
     def reset(self, idx: Sequence[int], seeds: Sequence[int]) -> None:
         """Start new episodes in the sub-hoppers ``idx`` from the trial seeds ``seeds``."""
@@ -369,8 +350,8 @@ class HopperCore:
             infos.append(
                 self.info(
                     e,
-                    exit_times=times - st.settle_time[e],
-                    avalanches=np.asarray(avalanches, np.int64),
+                    exit_times=tuple(float(t) for t in times - st.settle_time[e]),
+                    avalanches=tuple(avalanches),
                     clog_formed=formed,
                     clog_cleared=cleared,
                     emptied=emptied,
@@ -435,18 +416,25 @@ class HopperCore:
     def info(
         self,
         e: int,
-        exit_times: np.ndarray | None = None,
-        avalanches: np.ndarray | None = None,
+        exit_times: tuple[float, ...] = (),
+        avalanches: tuple[int, ...] = (),
         clog_formed: bool = False,
         clog_cleared: bool = False,
         emptied: bool = False,
     ) -> dict[str, Any]:
-        """The info dict of sub-hopper ``e`` (events of the step and physical quantities)."""
+        """The info dict of sub-hopper ``e`` (events of the step and physical quantities).
+
+        Every value has the same type at every step, so vector wrappers batch it: scalars
+        (Python int, float, bool) become arrays [k]; the variable-length event lists
+        ``exit_times`` [time, from the opening] and ``avalanches`` [droplets] are tuples, which
+        Gymnasium's ``VectorEnv._add_info`` stores as objects (an ndarray whose length changed
+        between steps would not batch).
+        """
         d = self.physics_info(e)
         d.update(
             discharged=int(self.last_out[e]),
-            exit_times=np.zeros(0) if exit_times is None else np.asarray(exit_times, float),
-            avalanches=np.zeros(0, np.int64) if avalanches is None else avalanches,
+            exit_times=tuple(float(t) for t in exit_times),
+            avalanches=tuple(int(a) for a in avalanches),
             clog_formed=bool(clog_formed),
             clog_cleared=bool(clog_cleared),
             emptied=bool(emptied),

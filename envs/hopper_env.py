@@ -33,11 +33,19 @@ def action_space() -> spaces.Box:
     return spaces.Box(-1.0, 1.0, (1,), np.float32)
 
 
+#: actions this far outside [-1, 1] are float32 rounding (e.g. of RescaleAction) and are clipped
+ACTION_TOL = 4 * float(np.finfo(np.float32).eps)
+
+
 def check_actions(actions: Any, k: int | None) -> np.ndarray:
     """Validate tilt commands and return them as float64 [k] (or [1] for the single env).
 
+    Values within ``ACTION_TOL`` (4 float32 epsilons, 4.8e-7) outside [-1, 1] are float32
+    rounding of an in-range command (``RescaleAction(env, 0.1, 0.7)`` maps 0.7 to 1.0000001) and
+    are clipped onto the box.
+
     Raises:
-        ValueError: wrong shape, non-finite, or outside [-1, 1].
+        ValueError: wrong shape, non-finite, or outside [-1, 1] by more than ``ACTION_TOL``.
     """
     want = (1,) if k is None else (k, 1)
     try:
@@ -54,11 +62,11 @@ def check_actions(actions: Any, k: int | None) -> np.ndarray:
         raise ValueError(f"action must have shape {want} (tilt in [-1, 1]), got shape {a.shape}")
     if not np.isfinite(a).all():
         raise ValueError(f"action must be finite (tilt in [-1, 1]), got {actions!r}")
-    if (a < -1.0).any() or (a > 1.0).any():
+    if (a < -1.0 - ACTION_TOL).any() or (a > 1.0 + ACTION_TOL).any():
         raise ValueError(
             f"action must lie in the action space [-1, 1] (the tilt range), got {actions!r}"
         )
-    return a.reshape(-1)
+    return np.clip(a, -1.0, 1.0).reshape(-1)
 
 
 class CohesiveHopperEnv(gym.Env):
@@ -80,8 +88,10 @@ class CohesiveHopperEnv(gym.Env):
     ``Box(-1, 1, (1,), float32)``: the commanded tilt, mapped linearly onto
     [theta_min_deg, theta_max_deg] (default [5, 90] degrees, g_s from 0.0035 to 0.04). With
     ``max_tilt_rate`` (degrees per unit of simulated time) the applied tilt follows the command at
-    most that fast (the chamber cannot jump between angles). An action outside the space, of the
-    wrong shape or non-finite raises ValueError.
+    most that fast (the chamber cannot jump between angles). An action within float32 rounding
+    of the box (4.8e-7) is clipped onto it; one further outside, of the wrong shape or
+    non-finite raises ValueError. Stepping after ``terminated`` warns (once per episode, in
+    Gymnasium's wording) and goes on simulating.
 
     ## Observation Space
 
@@ -177,6 +187,8 @@ class CohesiveHopperEnv(gym.Env):
         self.observation_space = observation_space(self.core)
         self.action_space = action_space()
         self._ready = False
+        self._terminated = False  # the episode returned terminated = True
+        self._warned = False  # stepping after it was warned about
         self._window: Any = None
         self._clock: Any = None
 
@@ -188,6 +200,7 @@ class CohesiveHopperEnv(gym.Env):
         trial = int(self.np_random.integers(0, 2**62))
         self.core.reset([0], [trial])
         self._ready = True
+        self._terminated = self._warned = False
         if self.render_mode == "human":
             self.render()
         info = self.core.info(0)
@@ -199,7 +212,16 @@ class CohesiveHopperEnv(gym.Env):
         if not self._ready:
             raise RuntimeError("call reset() before step()")
         a = check_actions(action, None)
+        if self._terminated and not self._warned:
+            # gymnasium's own wording (classic_control), once per episode; the physics goes on
+            gym.logger.warn(
+                "You are calling 'step()' even though this environment has already returned "
+                "terminated = True. You should always call 'reset()' once you receive "
+                "'terminated = True' -- any further steps are undefined behavior."
+            )
+            self._warned = True
         rewards, terms, infos = self.core.step(a, np.ones(1, bool))
+        self._terminated |= terms[0]
         if self.render_mode == "human":
             self.render()
         return self.core.observe()[0], rewards[0], terms[0], False, infos[0]

@@ -30,8 +30,9 @@ class CohesiveHopperVectorEnv(VectorEnv):
     sub-hopper terminates or truncates resets it; that step returns its first observation, reward
     0, terminated and truncated False and the reset info, and ignores its action.
 
-    Infos are dicts of arrays with boolean masks ``"_key"`` (which sub-hoppers carry the key);
-    variable-length entries (``exit_times``, ``avalanches``) are object arrays of arrays.
+    Infos are batched by Gymnasium's ``VectorEnv._add_info``, as in ``SyncVectorEnv``: dicts of
+    arrays with boolean masks ``"_key"`` (which sub-hoppers carry the key); the variable-length
+    entries (``exit_times``, ``avalanches``) are object arrays of tuples.
 
     Args:
         num_envs: number of sub-hoppers.
@@ -168,17 +169,10 @@ class CohesiveHopperVectorEnv(VectorEnv):
         return self.core.observe(), rewards, terminated, truncated, infos
 
     def _merge(self, infos: dict[str, Any], d: dict[str, Any], e: int) -> dict[str, Any]:
-        """Add sub-hopper ``e``'s info to the vector info (arrays, ``_key`` masks)."""
-        plain = {k: v for k, v in d.items() if not isinstance(v, np.ndarray)}
-        infos = self._add_info(infos, plain, e)
-        for key, v in d.items():
-            if isinstance(v, np.ndarray):
-                if key not in infos:
-                    infos[key] = np.full(self.num_envs, None, dtype=object)
-                    infos["_" + key] = np.zeros(self.num_envs, bool)
-                infos[key][e] = v
-                infos["_" + key][e] = True
-        return infos
+        """Add sub-hopper ``e``'s info to the vector info: Gymnasium's own batching (arrays
+        with ``_key`` masks; the tuples ``exit_times`` and ``avalanches`` as object arrays), so
+        the native, sync and async vector envs return the same infos."""
+        return self._add_info(infos, d, e)
 
     # -- rendering --------------------------------------------------------------------------
     def render(self) -> tuple[np.ndarray, ...] | None:

@@ -124,8 +124,8 @@ def test_discharge_events_add_up() -> None:
         total += info["discharged"]
         assert len(info["exit_times"]) == info["discharged"]
         # exits of this step lie inside this step's time window (measured from the opening)
-        assert np.all(info["exit_times"] <= info["time"] + 1e-9)
-        assert np.all(info["exit_times"] > info["time"] - 25.0 - 1e-9)
+        assert np.all(np.asarray(info["exit_times"]) <= info["time"] + 1e-9)
+        assert np.all(np.asarray(info["exit_times"]) > info["time"] - 25.0 - 1e-9)
         times.extend(info["exit_times"])
         avalanches.extend(info["avalanches"])
         assert obs[2] == pytest.approx(info["discharged"] / 10)
@@ -222,9 +222,9 @@ def test_settled_packing_is_static_and_independent_of_batch_and_cache() -> None:
 
     p = default_params(n=10)
     core = core_mod.HopperCore(1, p, "numpy")
-    core_mod._SETTLE_CACHE.clear()
+    core_mod.settled_packing.cache_clear()
     both = core.settle([11, 12])
-    core_mod._SETTLE_CACHE.clear()
+    core_mod.settled_packing.cache_clear()
     alone = core.settle([12])
     np.testing.assert_array_equal(both.pos[1], alone.pos[0])
     np.testing.assert_array_equal(both.vel[1], alone.vel[0])

@@ -9,6 +9,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from cohesive_hopper_envs import default_params
+from cohesive_hopper_envs.hopper_env import ACTION_TOL
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -46,14 +47,15 @@ def test_random_and_extreme_actions_stay_finite(actions, flip, rate, seed) -> No
         assert math.isfinite(r)
         for key in ("g_s", "tilt_deg", "delta", "w_over_delta", "time"):
             assert math.isfinite(info[key]), key
-        assert np.isfinite(info["exit_times"]).all()
+        assert np.isfinite(np.asarray(info["exit_times"], float)).all()
         assert 0 < info["g_s"] <= 0.04
         if te or tr:
             break
 
 
 bad = st.one_of(
-    st.floats(allow_nan=False, allow_infinity=True).filter(lambda x: abs(x) > 1.0),
+    # beyond float32 rounding of the box (closer ones are clipped, see test_env_ecosystem.py)
+    st.floats(allow_nan=False, allow_infinity=True).filter(lambda x: abs(x) > 1.0 + ACTION_TOL),
     st.just(float("nan")),
 )
 
