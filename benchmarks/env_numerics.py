@@ -127,37 +127,42 @@ def run_episode(env, seed: int, schedule: str) -> dict:
     }
 
 
-def collect(path: str, counts: dict[str, dict[str, int]]) -> None:
-    """Run the missing episodes of every (setting, schedule) and append them to ``path``."""
+def collect(path: str, counts: dict[str, dict[str, int]], rounds: int = 16) -> None:
+    """Run the missing episodes of every (setting, schedule) and append them to ``path``.
+
+    The episodes are interleaved in ``rounds`` rounds, each running the next 1/rounds of every
+    (setting, schedule), so a run stopped early (the file is appended episode by episode and a
+    new call resumes it) still holds comparable samples of every setting.
+    """
     from cohesive_hopper_envs import CohesiveHopperEnv
 
     done: dict[tuple[str, str], set[int]] = {}
     if os.path.exists(path):
         for rec in load(path):
             done.setdefault((rec["setting"], rec["schedule"]), set()).add(rec["seed"])
+    envs = {s: CohesiveHopperEnv(params=setting_params(s), backend="numba") for s in SETTINGS}
+    spent: dict[tuple[str, str], float] = {}
     with open(path, "a") as f:
-        for setting in SETTINGS:
-            env = CohesiveHopperEnv(params=setting_params(setting), backend="numba")
+        for r in range(rounds):
             for schedule in SCHEDULES:
-                have = done.get((setting, schedule), set())
-                t_start = time.perf_counter()
-                m = counts[setting][schedule]
-                for e in range(m):
-                    seed = SEED0 + e
-                    if seed in have:
-                        continue
-                    rec = {"setting": setting, "schedule": schedule}
-                    try:
-                        rec.update(run_episode(env, seed, schedule))
-                    except NumericalInstabilityError as err:
-                        rec.update(seed=seed, error=str(err))
-                    f.write(json.dumps(rec) + "\n")
-                    f.flush()
-                print(
-                    f"# {setting:>9} {schedule:>8}: {m} episodes, "
-                    f"{time.perf_counter() - t_start:.0f} s",
-                    flush=True,
-                )
+                for setting, env in envs.items():
+                    m = counts[setting][schedule]
+                    have = done.get((setting, schedule), set())
+                    t0 = time.process_time()
+                    for e in range(r * m // rounds, (r + 1) * m // rounds):
+                        seed = SEED0 + e
+                        if seed in have:
+                            continue
+                        rec = {"setting": setting, "schedule": schedule}
+                        try:
+                            rec.update(run_episode(env, seed, schedule))
+                        except NumericalInstabilityError as err:
+                            rec.update(seed=seed, error=str(err))
+                        f.write(json.dumps(rec) + "\n")
+                        f.flush()
+                    key = (setting, schedule)
+                    spent[key] = spent.get(key, 0.0) + time.process_time() - t0
+            print(f"# round {r + 1}/{rounds}: {sum(spent.values()):.0f} CPU s so far", flush=True)
 
 
 def load(path: str) -> list[dict]:
