@@ -91,24 +91,31 @@ class Evaluation:
 def evaluate(envs, controller: Controller, seed: int = 0) -> Evaluation:
     """Run the first episode of every sub-env of a vector env under ``controller``.
 
+    Returns and lengths come from Gymnasium's vector ``RecordEpisodeStatistics``.
+
     Args:
         envs: a :class:`~cohesive_hopper_envs.vector_env.CohesiveHopperVectorEnv` (or any vector
-            env with the same observations).
+            env with the same observations and infos, e.g. ``gym.make_vec(..., "sync")``).
         controller: observations [k, d] -> actions [k, 1].
         seed: ``reset(seed=seed)``; sub-env i gets seed + i.
     """
+    from gymnasium.wrappers.vector import RecordEpisodeStatistics
+
+    rec = RecordEpisodeStatistics(envs)
     k = envs.num_envs
-    obs, _ = envs.reset(seed=seed)
+    obs, _ = rec.reset(seed=seed)
     ret = np.zeros(k)
     length = np.zeros(k, np.int64)
     out = np.zeros(k, np.int64)
     term = np.zeros(k, bool)
     running = np.ones(k, bool)
     while running.any():
-        obs, r, te, tr, info = envs.step(controller(obs))
-        ret[running] += r[running]
-        length[running] += 1
+        obs, _, te, tr, info = rec.step(controller(obs))
         out[running] = info["n_discharged"][running]
         term[running] = te[running]
-        running &= ~(te | tr)
+        ended = running & (te | tr)
+        if ended.any():
+            ret[ended] = info["episode"]["r"][ended]
+            length[ended] = info["episode"]["l"][ended]
+        running &= ~ended
     return Evaluation(returns=ret, lengths=length, discharged=out, terminated=term)

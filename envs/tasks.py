@@ -9,8 +9,9 @@ Both tasks charge ``time_cost`` per step, so finishing sooner pays. Rewards are 
 with dN the droplets discharged in the step. Over an episode the first term sums to the fraction
 discharged. In the overdamped model every speed scales with g_s, so the time to empty scales as
 1 / u and the cost of emptying as (1 + tilt_cost u^2) / u: it is least at u* = 1/sqrt(tilt_cost)
-(35 degrees for the default tilt_cost = 3), not at the largest tilt, and below u* cohesion makes
-clogs likely (w/delta falls as sqrt(g_s)), which stops the flow and keeps the costs running.
+(theta* = asin(1/2) = 30 degrees for the default tilt_cost = 4), not at the largest tilt, and below
+u* cohesion makes clogs likely (w/delta falls as sqrt(g_s)), which stops the flow and keeps the
+costs running (measured constant-tilt returns: ``docs/environment.md``).
 
 ``dose``: deliver ``target`` droplets as precisely and quickly as possible. Per step
 

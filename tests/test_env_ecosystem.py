@@ -161,3 +161,23 @@ def test_record_episode_statistics_and_record_video(tmp_path) -> None:
     assert info["episode"]["l"] == n and info["episode"]["r"] == pytest.approx(ret)
     videos = list(tmp_path.glob("*.mp4"))
     assert len(videos) == 1 and videos[0].stat().st_size > 0
+
+
+def test_baseline_evaluation_matches_a_plain_rollout() -> None:
+    from cohesive_hopper_envs import CohesiveHopperVectorEnv, baselines
+
+    ctrl = baselines.constant(0.6)
+    ev = baselines.evaluate(
+        CohesiveHopperVectorEnv(num_envs=2, max_episode_steps=15, **tiny()), ctrl, seed=8
+    )
+    for i in range(2):  # sub-env i is the single env reset with seed 8 + i
+        env = gym.make(ENV_ID, max_episode_steps=15, **tiny())
+        obs, _ = env.reset(seed=8 + i)
+        ret, n = 0.0, 0
+        while True:
+            obs, r, te, tr, info = env.step(ctrl(obs[None])[0])
+            ret, n = ret + r, n + 1
+            if te or tr:
+                break
+        assert ev.returns[i] == pytest.approx(ret, rel=1e-12) and ev.lengths[i] == n
+        assert ev.discharged[i] == info["n_discharged"] and ev.terminated[i] == te
