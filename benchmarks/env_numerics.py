@@ -1,6 +1,6 @@
 """Cheaper numerics for the environment's scene: are they indistinguishable from the paper's?
 
-    nice -n 10 python benchmarks/env_numerics.py [--episodes 256] [--paper-episodes 64 48 48]
+    nice -n 10 python benchmarks/env_numerics.py [--episodes 400] [--paper-episodes 100 100 100]
         [--out benchmarks/results/env_numerics.jsonl] [--analyse-only]
 
 The scene is the ``rl`` preset (N = 40, w/d = 3, phi_c = 1e-4, g_max = 0.04) driven through
@@ -38,8 +38,12 @@ A candidate passes when none of its tests against ``paper`` rejects at the 5 % l
 Holm correction over its tests (the raw p-values are printed beside); the detectable
 difference of each design (80 % power, two-sided 5 %) is printed with it. The paper's numerics
 cost about 20x more per env step, so it runs fewer episodes (``--paper-episodes``, one count
-per schedule). Raw episodes go to a JSON-lines file; ``--analyse-only`` recomputes the report
-from it.
+per schedule). Measured CPU cost per episode (numba, one core): paper 4.7 s (const30), 2.5 s
+(const60), 2.5 s (square); rl 0.37 / 0.13 / 0.20 s; either Euler setting 0.10 / 0.03 / 0.05 s.
+The defaults (100 paper episodes per schedule, 400 of each other setting) thus cost about
+970 + 420 = 1,390 CPU seconds (23 minutes of one core). Raw episodes go to a JSON-lines file,
+appended episode by episode, in 16 interleaved rounds over every (setting, schedule); a new call
+with the same file resumes it, and ``--analyse-only`` recomputes the report from it.
 """
 
 from __future__ import annotations
@@ -332,9 +336,9 @@ def analyse(records: list[dict], emit: Callable[[str], None]) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--episodes", type=int, default=256, help="per schedule, cheap settings")
+    ap.add_argument("--episodes", type=int, default=400, help="per schedule, cheap settings")
     ap.add_argument(
-        "--paper-episodes", type=int, nargs=3, default=[64, 48, 48], help="per schedule"
+        "--paper-episodes", type=int, nargs=3, default=[100, 100, 100], help="per schedule"
     )
     ap.add_argument("--out", default="benchmarks/results/env_numerics.jsonl")
     ap.add_argument("--report", default="benchmarks/results/env_numerics.txt")
