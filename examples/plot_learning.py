@@ -118,7 +118,9 @@ def main(argv: list[str] | None = None) -> None:
         ax.fill_between(steps, mean - half, mean + half, color=colors[0], alpha=0.3, lw=0)
     ax.set_xlabel("training steps")
     ax.set_ylabel(f"return on {episodes} held-out episodes")
-    ax.set_title(f"{task}: PPO (95 % band over seeds) against scripted baselines (95 % CI)")
+    ax.set_title(
+        f"{task}: PPO (95 % band over seeds), baselines (95 % CI over episodes)", fontsize=10
+    )
     ax.legend(fontsize=8, loc="lower right")
     fig.tight_layout()
     fig.savefig(a.out, dpi=120)
