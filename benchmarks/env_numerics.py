@@ -131,42 +131,68 @@ def run_episode(env, seed: int, schedule: str) -> dict:
     }
 
 
-def collect(path: str, counts: dict[str, dict[str, int]], rounds: int = 16) -> None:
+_WORKER_ENVS: dict[str, object] = {}
+
+
+def run_task(task: tuple[str, str, int]) -> dict:
+    """The record of one episode (setting, schedule, seed), with the env kept per process."""
+    from cohesive_hopper_envs import CohesiveHopperEnv
+
+    setting, schedule, seed = task
+    env = _WORKER_ENVS.get(setting)
+    if env is None:
+        env = _WORKER_ENVS[setting] = CohesiveHopperEnv(
+            params=setting_params(setting), backend="numba"
+        )
+    rec = {"setting": setting, "schedule": schedule}
+    try:
+        rec.update(run_episode(env, seed, schedule))
+    except NumericalInstabilityError as err:
+        rec.update(seed=seed, error=str(err))
+    return rec
+
+
+def collect(path: str, counts: dict[str, dict[str, int]], rounds: int = 16, jobs: int = 1) -> None:
     """Run the missing episodes of every (setting, schedule) and append them to ``path``.
 
     The episodes are interleaved in ``rounds`` rounds, each running the next 1/rounds of every
     (setting, schedule), so a run stopped early (the file is appended episode by episode and a
-    new call resumes it) still holds comparable samples of every setting.
+    new call resumes it) still holds comparable samples of every setting. ``jobs`` > 1 runs the
+    episodes in that many processes (an episode's record does not depend on which).
     """
-    from cohesive_hopper_envs import CohesiveHopperEnv
-
-    done: dict[tuple[str, str], set[int]] = {}
+    done: set[tuple[str, str, int]] = set()
     if os.path.exists(path):
-        for rec in load(path):
-            done.setdefault((rec["setting"], rec["schedule"]), set()).add(rec["seed"])
-    envs = {s: CohesiveHopperEnv(params=setting_params(s), backend="numba") for s in SETTINGS}
-    spent: dict[tuple[str, str], float] = {}
+        done = {(r["setting"], r["schedule"], r["seed"]) for r in load(path)}
+    tasks = [
+        (setting, schedule, SEED0 + e)
+        for r in range(rounds)
+        for schedule in SCHEDULES
+        for setting in SETTINGS
+        for e in range(
+            r * counts[setting][schedule] // rounds, (r + 1) * counts[setting][schedule] // rounds
+        )
+        if (setting, schedule, SEED0 + e) not in done
+    ]
+    print(f"# {len(tasks)} episodes to run in {jobs} process(es)", flush=True)
+    pool = None
+    if jobs > 1:
+        import multiprocessing
+
+        pool = multiprocessing.get_context("fork").Pool(jobs)
+        results = pool.imap(run_task, tasks, chunksize=1)
+    else:
+        results = map(run_task, tasks)
+    cpu = 0.0
     with open(path, "a") as f:
-        for r in range(rounds):
-            for schedule in SCHEDULES:
-                for setting, env in envs.items():
-                    m = counts[setting][schedule]
-                    have = done.get((setting, schedule), set())
-                    t0 = time.process_time()
-                    for e in range(r * m // rounds, (r + 1) * m // rounds):
-                        seed = SEED0 + e
-                        if seed in have:
-                            continue
-                        rec = {"setting": setting, "schedule": schedule}
-                        try:
-                            rec.update(run_episode(env, seed, schedule))
-                        except NumericalInstabilityError as err:
-                            rec.update(seed=seed, error=str(err))
-                        f.write(json.dumps(rec) + "\n")
-                        f.flush()
-                    key = (setting, schedule)
-                    spent[key] = spent.get(key, 0.0) + time.process_time() - t0
-            print(f"# round {r + 1}/{rounds}: {sum(spent.values()):.0f} CPU s so far", flush=True)
+        for i, rec in enumerate(results):
+            f.write(json.dumps(rec) + "\n")
+            f.flush()
+            cpu += rec.get("cpu_s", 0.0)
+            if (i + 1) % 100 == 0:
+                print(f"# {i + 1}/{len(tasks)} episodes, {cpu:.0f} CPU s", flush=True)
+    if pool is not None:
+        pool.close()
+        pool.join()
 
 
 def load(path: str) -> list[dict]:
@@ -289,7 +315,7 @@ def analyse(records: list[dict], emit: Callable[[str], None]) -> None:
     by: dict[tuple[str, str], list[dict]] = {}
     for r in ok:
         by.setdefault((r["setting"], r["schedule"]), []).append(r)
-    emit("## episodes and cost per setting (numba backend, one process, nice -n 10)")
+    emit("## episodes and cost per setting (numba backend, CPU time per episode, nice -n 10)")
     cpu_all = 0.0
     for (setting, schedule), recs in sorted(by.items()):
         w = np.array([r["wall_s"] for r in recs])
@@ -343,6 +369,7 @@ def main() -> None:
     ap.add_argument("--out", default="benchmarks/results/env_numerics.jsonl")
     ap.add_argument("--report", default="benchmarks/results/env_numerics.txt")
     ap.add_argument("--analyse-only", action="store_true")
+    ap.add_argument("--jobs", type=int, default=1, help="worker processes")
     a = ap.parse_args()
     counts = {
         s: dict.fromkeys(SCHEDULES, a.episodes)
@@ -352,7 +379,7 @@ def main() -> None:
     }
     t0 = time.perf_counter()
     if not a.analyse_only:
-        collect(a.out, counts)
+        collect(a.out, counts, jobs=a.jobs)
     lines: list[str] = []
 
     def emit(s: str) -> None:
