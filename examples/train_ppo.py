@@ -32,7 +32,11 @@ from typing import Any
 
 import numpy as np
 
-ENV_IDS = {"discharge": "CohesiveHopper-v0", "dose": "CohesiveHopperDose-v0"}
+# the module prefix makes gym.make import (register) the envs, also in SubprocVecEnv workers
+ENV_IDS = {
+    "discharge": "cohesive_hopper_envs:CohesiveHopper-v0",
+    "dose": "cohesive_hopper_envs:CohesiveHopperDose-v0",
+}
 EVAL_SEED0 = 1_000_000  # held-out episodes: reset seeds EVAL_SEED0 + j
 TRAIN_SEED_STRIDE = 10_000  # training seed s resets env i with s * 10_000 + i
 INSTALL_HINT = (
