@@ -25,9 +25,8 @@ import platform
 import tempfile
 import time
 
-import gymnasium as gym
-
 import cohesive_hopper_envs  # noqa: F401  (registers the ids)
+import gymnasium as gym
 
 ENV = "cohesive_hopper_envs:CohesiveHopper-v0"
 LUNAR = "LunarLanderContinuous-v3"
