@@ -23,10 +23,13 @@ Meant for the compiled backend (``backend="numba"``). Results of the earlier 2.5
 
 ``rl``: what the Gymnasium environment steps (``cohesive_hopper_envs.default_params``): the paper's
 force laws and hopper with 40 droplets, phi_c = 1e-4, g_max = 0.04 (the packing settles at
-g_s = g_max), classical RK4 at dt = 2 t0 with 3 warm-started Jacobi sweeps (below the RK4 + jacobi
-stability limit of settled packings, about 5.8 t0), placement at area fraction 0.5 so settling is
-short, and the protocol checked every 20 steps. The agent tilts the chamber between decisions, so
-the clog indicator is the environment's own.
+g_s = g_max), with the ``fast`` numerics (explicit Euler at 3.5 t0, 3 warm-started Jacobi sweeps,
+settling at 3 t0), placement at area fraction 0.5 so settling is short, and the protocol checked
+every 20 steps. Driven through the environment with fixed tilt schedules, these numerics are
+indistinguishable from the paper's RK4 at 0.1 t0 with the lagged solve in clog probability,
+discharge-time distributions and per-step outflow, while RK4 at 2 t0 (the earlier setting) and
+Euler at 4.0 t0 are not (``benchmarks/env_numerics.py``, ``docs/environment.md``). The agent tilts
+the chamber between decisions, so the clog indicator is the environment's own.
 """
 
 from __future__ import annotations
@@ -71,10 +74,11 @@ RL_SCENE: dict[str, Any] = {
     "phi_c": 1e-4,
     "g_s": 0.04,
     "g_max": 0.04,
-    "numerics.dt": 2.0,
-    "integrator": "rk4",
+    "numerics.dt": 3.5,
+    "integrator": "euler",
     "solver": "jacobi",
     "sweeps": 3,
+    "settle_dt": 3.0,
     "fill_fraction": 0.5,
     "check_every": 20,
 }

@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import os
 from collections.abc import Sequence
 from typing import Any
 
@@ -21,6 +22,7 @@ import numpy as np
 from cohesive_hopper import Params, State, make_simulator, resolve_backend
 from cohesive_hopper.checks import check_choice, check_int, check_real
 from cohesive_hopper.cohesion import RHO, cohesion_force
+from cohesive_hopper.packings import PackingPool
 from cohesive_hopper.params import g_from_tilt
 from cohesive_hopper.render import build_scene, rasterize
 
@@ -70,6 +72,14 @@ def settled_packing(
         v = sim.max_speed_in_hopper(st)
         if v[0] < pr.settle_speed * st.g[0] or st.time[0] >= settle_max_time:
             return sim.open_exit(st, np.ones(1, bool))
+
+
+@functools.lru_cache(maxsize=8)
+def _pool(
+    params: Params, backend: str, g: float, max_time: float, size: int, cache: str | None
+) -> PackingPool:
+    """One packing pool per scene in a process (shared by every env of that scene)."""
+    return PackingPool(_simulator(params, backend), g, max_time, size=size, cache_dir=cache)
 
 
 def _splice(big: State, idx: np.ndarray, small: State) -> State:
@@ -123,6 +133,14 @@ class HopperCore:
         obs_type: ``"state"`` (float32 vector) or ``"rgb"`` (uint8 image of ``image_size``).
         image_size: (height, width) of image observations [pixels].
         color_by: droplet colouring of frames (``"speed"``, ``"cluster"``, ``"plain"``).
+        packing_pool: episodes start from a pool of this many settled packings of the scene
+            (:class:`cohesive_hopper.packings.PackingPool`: made in blocks on first use, drawn
+            by the episode's seed, mirrored for half of the seeds, so ``2 * packing_pool``
+            distinct starts); ``None`` settles a fresh random packing for every seed (the
+            protocol's own start, about 1,500 engine steps per reset).
+        packing_cache: folder that keeps the pool's packings across processes (vector-env
+            workers, later runs); ``True`` is ``$COHESIVE_HOPPER_CACHE`` or
+            ``~/.cache/cohesive_hopper``, ``None`` keeps them in memory only.
     """
 
     def __init__(
@@ -146,6 +164,8 @@ class HopperCore:
         obs_type: str = "state",
         image_size: tuple[int, int] = (72, 96),
         color_by: str = "speed",
+        packing_pool: int | None = 512,
+        packing_cache: str | os.PathLike | bool | None = True,
     ) -> None:
         self.num = check_int("num_envs", num, 1, 100_000)
         if not isinstance(params, Params):
@@ -203,6 +223,19 @@ class HopperCore:
             )
         self.image_size = (int(image_size[0]), int(image_size[1]))
 
+        self.packing_pool = (
+            None if packing_pool is None else check_int("packing_pool", packing_pool, 1, 10**6)
+        )
+        if packing_cache is True:
+            packing_cache = os.environ.get(
+                "COHESIVE_HOPPER_CACHE", os.path.join(os.path.expanduser("~"), ".cache")
+            )
+            packing_cache = os.path.join(packing_cache, "cohesive_hopper")
+        elif packing_cache is False:
+            packing_cache = None
+        elif packing_cache is not None and not isinstance(packing_cache, (str, os.PathLike)):
+            raise TypeError(f"packing_cache must be a folder, True or None, got {packing_cache!r}")
+        self.packing_cache = None if packing_cache is None else os.fspath(packing_cache)
         self.backend = backend
         self.sim = make_simulator(params, backend)
         self.g_max = params.gravity.g_max
@@ -248,8 +281,18 @@ class HopperCore:
 
     # -- reset ----------------------------------------------------------------------------
     def settle(self, seeds: Sequence[int]) -> State:
-        """Settled, opened packings of the trials ``seeds`` as one batch (see
-        :func:`settled_packing`; each is cached per seed)."""
+        """Settled, opened packings of the trials ``seeds`` as one batch: drawn from the
+        scene's packing pool, or (``packing_pool=None``) settled from each seed's own random
+        placement (:func:`settled_packing`; each is cached per seed)."""
+        if self.packing_pool is not None:
+            return _pool(
+                self.params,
+                self.backend,
+                self.g_settle,
+                self.settle_max_time,
+                self.packing_pool,
+                self.packing_cache,
+            ).draw(seeds)
         return _concat(
             [
                 settled_packing(

@@ -9,9 +9,10 @@ laws, units and hopper shape and changes only what sets the cost:
   length delta/d = 1.04 at g_s = 0.01 (Supplemental Table 2 of the paper) and w/delta runs
   from about 1.8 at the smallest tilt to 5.8 at the largest: low tilts clog, high tilts flow;
 * g_max = 0.04 (g_s = g_max sin(theta)); the packing settles at g_s = g_max;
-* classical RK4 at dt = 2 t0 with 3 warm-started Jacobi sweeps: below the linear stability limit
-  of the settled packing with the warm-started Jacobi solve (about 5.8 t0 for RK4), with
-  room for the stiffer contacts of a tilted, compressed packing;
+* the ``fast`` numerics: explicit Euler at dt = 3.5 t0 with 3 warm-started Jacobi sweeps
+  (settling at 3 t0), which an agent cannot tell from the paper's RK4 at 0.1 t0: same clog
+  probability, discharge-time distributions and per-step outflow under fixed tilt schedules
+  (``benchmarks/env_numerics.py``);
 * droplets placed at area fraction 0.5 (denser than the paper's 0.35) so settling is short.
 """
 

@@ -109,7 +109,9 @@ def test_step_types_bounds_and_physics_info() -> None:
     inter = core.params.interactions
     assert info["delta_over_d"] == pytest.approx(delta_over_d(inter, 0.04), rel=1e-9)
     assert info["w_over_delta"] == pytest.approx(3.0 / info["delta_over_d"], rel=1e-12)
-    assert core.step_time == pytest.approx(5.0)
+    # the step is a whole number of engine steps, the nearest to the 5.0 asked for
+    assert core.step_time == pytest.approx(core.n_sub * core.params.dt)
+    assert abs(core.step_time - 5.0) <= core.params.dt / 2
 
 
 def test_discharge_events_add_up() -> None:
@@ -139,13 +141,14 @@ def test_discharge_events_add_up() -> None:
 
 
 def test_rate_limited_tilt() -> None:
-    env = gym.make(ENV_ID, max_tilt_rate=0.4, **tiny())  # 0.4 deg/time * 5 time = 2 deg/step
+    env = gym.make(ENV_ID, max_tilt_rate=0.4, **tiny())  # 0.4 deg/time * ~5 time = ~2 deg/step
     env.reset(seed=2)
+    dmax = 0.4 * env.unwrapped.core.step_time
     theta = 47.5  # initial_tilt 0 -> the middle of [5, 90]
     for a in (1.0, 1.0, -1.0, 0.0):
         _, _, _, _, info = env.step(np.array([a], np.float32))
         want = 5.0 + 0.5 * (a + 1) * 85.0
-        theta = theta + float(np.clip(want - theta, -2.0, 2.0))
+        theta = theta + float(np.clip(want - theta, -dmax, dmax))
         assert info["tilt_deg"] == pytest.approx(theta)
 
 
