@@ -38,7 +38,9 @@ def _runner(env, vector: bool, seed: int):
 
     def step(n: int) -> int:
         for _ in range(n):
-            env.step(env.action_space.sample())
+            out = env.step(env.action_space.sample())
+            if not vector and (out[2] or out[3]):  # vector envs autoreset themselves
+                env.reset()
         return n * (env.num_envs if vector else 1)
 
     return step
@@ -94,8 +96,16 @@ def main() -> None:
     for env, _ in setups.values():
         env.close()
 
-    # resets with fresh seeds: first with a cold packing pool, then warm
-    for label in ("cold pool", "warm pool (on disk)"):
+    # resets with fresh seeds: a cold packing pool (made during these resets, in a new folder
+    # and a new pool object), the same pool warm on disk, and no pool (a fresh settle each)
+    from cohesive_hopper_envs import core
+
+    kw["packing_cache"] = tempfile.mkdtemp(prefix="hopper-packings-")
+    for label in ("cold pool", "warm pool (on disk)", "no pool (fresh settle)"):
+        core._pool.cache_clear()
+        if label.startswith("no pool"):
+            kw["packing_pool"] = None
+            a.resets = min(a.resets, 50)
         env = gym.make(ENV, **kw)
         t = time.perf_counter()
         for s in range(a.resets):

@@ -659,8 +659,7 @@ def _advance_trial(
     out_i[O_ITERS] = iters
 
 
-@pnjit
-def _advance_batch(
+def _batch_loop(
     pos,
     vel,
     rad,
@@ -690,7 +689,8 @@ def _advance_batch(
     out_f,
     out_i,
 ):  # pragma: no cover - compiled
-    """:func:`_advance_trial` for every trial of the batch, the trials in parallel."""
+    """:func:`_advance_trial` for every trial of the batch (``prange``: in parallel when
+    compiled with ``parallel=True``, one after the other otherwise)."""
     for k in numba.prange(pos.shape[0]):
         _advance_trial(
             pos[k],
@@ -722,6 +722,14 @@ def _advance_batch(
             out_f[k],
             out_i[k],
         )
+
+
+# the same loop twice: spread over threads, and serial (a batch of one, or one thread, would
+# only pay the threads' start-up and barrier, which on a loaded machine costs milliseconds)
+_advance_batch = pnjit(_batch_loop)
+_serial_loop = types.FunctionType(_batch_loop.__code__, _batch_loop.__globals__, "_serial_loop")
+_serial_loop.__qualname__ = "_serial_loop"  # its own entry in numba's disk cache
+_advance_batch_serial = njit(_serial_loop)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -813,7 +821,12 @@ class NumbaSimulator(SimulatorBase):
             path = np.zeros(state.alive.shape)
             out_f = np.zeros((state.k, 4))
             out_i = np.zeros((state.k, 4), np.int64)
-            _advance_batch(
+            kernel = (
+                _advance_batch
+                if state.k > 1 and numba.get_num_threads() > 1
+                else (_advance_batch_serial)
+            )
+            kernel(
                 pos,
                 vel,
                 np.ascontiguousarray(state.radius, float),
