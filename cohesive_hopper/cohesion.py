@@ -12,20 +12,91 @@ of F_c are offered:
 delta comes out in units of R. The paper's Supplemental Table 2 (right) lists delta in units of the
 diameter d = 2R: with the default a = 0.046, kT = 0.42 the equilibrium reading reproduces it
 within 1 % as ``delta(...) / 2`` (see :func:`delta_over_d`).
+
+Calibrations (a, kT and the reading of F_c) are named choices in :data:`CALIBRATIONS`; the name
+is a field of :class:`~cohesive_hopper.params.Interactions` (``interactions.calibration``), so it
+is stored with every trial and stores of different calibrations get different point keys.
+:func:`use_calibration` selects one by name; any other (a, kT) is ``"custom"``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import brentq
 
 from .forces import depletion_force, repulsion_force
-from .params import Interactions
+from .params import DEFAULT_CALIBRATION, Interactions, Params
 
 RHO = 3.0 / (4.0 * math.pi)  # droplet density: a unit sphere has unit mass
 READINGS = ("equilibrium", "pulloff")
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """A named depletion calibration.
+
+    Attributes:
+        name: registry key.
+        a: micelle radius [R].
+        kT: thermal energy [force * length].
+        reading: which force F_c is (``"equilibrium"`` or ``"pulloff"``, see module doc).
+        delta_unit: unit of the paper's tabulated delta this calibration matches (``"d"``).
+        source: where the numbers come from.
+    """
+
+    name: str
+    a: float
+    kT: float
+    reading: str
+    delta_unit: str
+    source: str
+
+
+#: named calibrations; ``interactions.calibration`` takes one of these names or ``"custom"``
+CALIBRATIONS: dict[str, Calibration] = {
+    DEFAULT_CALIBRATION: Calibration(
+        name=DEFAULT_CALIBRATION,
+        a=0.046,
+        kT=0.42,
+        reading="equilibrium",
+        delta_unit="d",
+        source=(
+            "Supplemental Table 2 (right) read in units of the diameter d, F_c the depletion "
+            "force at the equilibrium overlap of a free pair: delta within 0.6 % at all four "
+            "phi_c (a = 0.04598, kT = 0.4206 rounded). The range a is fixed only weakly (by the "
+            "9 % curvature of delta against phi_c)."
+        ),
+    ),
+}
+
+
+def calibration_of(inter: Interactions) -> Calibration | None:
+    """The named calibration of ``inter``, or None for ``"custom"``."""
+    return CALIBRATIONS.get(inter.calibration)
+
+
+def use_calibration(params: Params, name: str) -> Params:
+    """``params`` with the calibration ``name`` (a, kT and the name) in place of its own."""
+    if name not in CALIBRATIONS:
+        raise ValueError(
+            f"calibration must be one of {', '.join(CALIBRATIONS)}; got {name!r} "
+            "(for other a, kT set interactions.calibration='custom')"
+        )
+    cal = CALIBRATIONS[name]
+    return params.updated({"interactions.a": cal.a, "kT": cal.kT, "calibration": name})
+
+
+def _reading(inter: Interactions, reading: str | None) -> str:
+    if reading is None:
+        cal = calibration_of(inter)
+        return cal.reading if cal is not None else "equilibrium"
+    if reading not in READINGS:
+        raise ValueError(f"reading must be one of {', '.join(READINGS)}; got {reading!r}")
+    return reading
 
 
 def equilibrium_distance(inter: Interactions, radius: float = 1.0) -> float:
@@ -48,17 +119,19 @@ def equilibrium_distance(inter: Interactions, radius: float = 1.0) -> float:
     return brentq(net, lo, 2 * radius, xtol=1e-15, rtol=1e-15, maxiter=500)
 
 
-def cohesion_force(inter: Interactions, radius: float = 1.0, reading: str = "equilibrium") -> float:
-    """F_c of an equal pair of radius ``radius`` [force] under ``reading`` (see module doc)."""
-    if reading not in READINGS:
-        raise ValueError(f"reading must be one of {', '.join(READINGS)}; got {reading!r}")
+def cohesion_force(inter: Interactions, radius: float = 1.0, reading: str | None = None) -> float:
+    """F_c of an equal pair of radius ``radius`` [force] under ``reading`` (see module doc).
+
+    ``reading`` None takes the reading of ``inter``'s calibration (``"equilibrium"`` for
+    ``"custom"``)."""
+    reading = _reading(inter, reading)
     pressure = inter.osmotic_pressure
     r = equilibrium_distance(inter, radius) if reading == "equilibrium" else 2.0 * radius
     return float(-depletion_force(np.float64(r), radius, radius, inter.a, pressure))
 
 
 def delta(
-    inter: Interactions, g_s: float, radius: float = 1.0, reading: str = "equilibrium"
+    inter: Interactions, g_s: float, radius: float = 1.0, reading: str | None = None
 ) -> float:
     """Cohesive length delta = sqrt(F_c / (rho g_s pi R)) in units of R (length)."""
     if not g_s > 0:
@@ -67,23 +140,37 @@ def delta(
 
 
 def delta_over_d(
-    inter: Interactions, g_s: float, radius: float = 1.0, reading: str = "equilibrium"
+    inter: Interactions, g_s: float, radius: float = 1.0, reading: str | None = None
 ) -> float:
     """delta in units of the diameter d = 2R: the unit of the paper's tabulated delta."""
     return delta(inter, g_s, radius, reading) / (2.0 * radius)
 
 
-def w_over_delta(
-    w_over_d: float,
-    inter: Interactions,
-    g_s: float,
-    radius: float = 1.0,
-    reading: str = "equilibrium",
+def kT_for_force(
+    inter: Interactions, a: float, force: float, radius: float = 1.0, reading: str = "equilibrium"
 ) -> float:
-    """w / delta with both in the same unit: (w/d) / (delta/d)."""
-    return w_over_d / delta_over_d(inter, g_s, radius, reading)
+    """kT that gives the pair force F_c = ``force`` at micelle radius ``a`` [force * length].
 
+    Everything else (phi_c, f0) from ``inter``. F_c grows monotonically with kT (the osmotic
+    pressure Pi = phi_c kT / (4/3 pi a^3) is linear in kT), so the root is bracketed and found
+    by Brent's method. Used to compare depletion ranges at the same bond strength.
 
-def experiment_delta(A: float, delta_rho: float, g: float, tilt_rad: float) -> float:
-    """Experimental cohesive length delta = sqrt(A / (delta_rho g sin(theta))) (SI units)."""
-    return math.sqrt(A / (delta_rho * g * math.sin(tilt_rad)))
+    Raises:
+        ValueError: phi_c = 0 (no attraction to tune), or ``force`` not reachable before the
+            attraction overwhelms the contact spring.
+    """
+    if not inter.phi_c > 0:
+        raise ValueError(f"phi_c must be > 0 to set kT by the force, got {inter.phi_c!r}")
+    if not force > 0:
+        raise ValueError(f"force must be > 0, got {force!r}")
+
+    def fc(kt: float) -> float:
+        trial = dataclasses.replace(inter, a=a, kT=kt, calibration="custom")
+        return cohesion_force(trial, radius, reading) - force
+
+    hi = 1e-6
+    while fc(hi) < 0:
+        hi *= 2.0
+        if hi > 1e6:
+            raise ValueError(f"no kT up to 1e6 gives F_c = {force!r} at a = {a!r}")
+    return brentq(fc, 0.0, hi, xtol=1e-14, rtol=1e-13, maxiter=500)

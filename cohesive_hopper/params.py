@@ -21,9 +21,16 @@ from typing import Any
 
 import numpy as np
 
+from .checks import check_choice, check_real
+
 INTEGRATORS = ("euler", "heun", "rk4", "bs32")
 SOLVERS = ("exact", "lagged", "jacobi", "none")
 WALL_LAWS = ("durian", "linear")
+PLACEMENTS = ("random", "rows")
+#: smallest surface gap the placements leave between droplets and to the walls [R]
+PLACEMENT_GAP = 0.02
+#: the named depletion calibration of the defaults (see :mod:`cohesive_hopper.cohesion`)
+DEFAULT_CALIBRATION = "table2-diameter-equilibrium"
 
 
 def _check(
@@ -112,10 +119,16 @@ class Interactions:
             the wall's excluded slab of thickness a).
         visc_range: viscous coupling acts between droplets with centre distance
             < visc_range (R_i + R_j), and with a wall for s < visc_range R_i (original code: 1.1).
+        calibration: name of the depletion calibration (a, kT and the reading of F_c) in
+            :data:`cohesive_hopper.cohesion.CALIBRATIONS`, or ``"custom"`` for any other a, kT.
+            A named calibration fixes a and kT: other values are refused, so a stored trial's
+            parameters always say which calibration ran (select one with
+            :func:`cohesive_hopper.cohesion.use_calibration`).
 
-    The defaults a = 0.046, kT = 0.42 make the depletion force at the equilibrium overlap of a free
-    pair reproduce the paper's Supplemental Table 2 (right) when its delta is read in units of the
-    diameter d (see :mod:`cohesive_hopper.cohesion`).
+    The defaults a = 0.046, kT = 0.42 (calibration ``"table2-diameter-equilibrium"``) make the
+    depletion force at the equilibrium overlap of a free pair reproduce the paper's Supplemental
+    Table 2 (right) when its delta is read in units of the diameter d (see
+    :mod:`cohesive_hopper.cohesion`).
     """
 
     f0: float = 10.0
@@ -128,6 +141,7 @@ class Interactions:
     wall_clamp: float = 0.01
     wall_attraction: bool = True
     visc_range: float = 1.1
+    calibration: str = DEFAULT_CALIBRATION
 
     def __post_init__(self) -> None:
         _check("f0", self.f0, 0.0, None, lo_open=True)
@@ -139,6 +153,16 @@ class Interactions:
         _check_choice("wall_law", self.wall_law, WALL_LAWS)
         _check("wall_clamp", self.wall_clamp, 0.0, 0.5, lo_open=True)
         _check("visc_range", self.visc_range, 1.0, 2.0)
+        from .cohesion import CALIBRATIONS  # cohesion imports this module: import at use
+
+        check_choice("calibration", self.calibration, (*CALIBRATIONS, "custom"))
+        if self.calibration != "custom":
+            cal = CALIBRATIONS[self.calibration]
+            if (self.a, self.kT) != (cal.a, cal.kT):
+                raise ValueError(
+                    f"calibration {self.calibration!r} fixes a = {cal.a}, kT = {cal.kT}; got "
+                    f"a = {self.a!r}, kT = {self.kT!r} (set calibration='custom' for other values)"
+                )
 
     @property
     def osmotic_pressure(self) -> float:
@@ -224,6 +248,15 @@ class Protocol:
             that reaches it ends with status ``"timeout"``.
         check_every: the settle / clog / empty criteria are evaluated every this many steps.
         fill_fraction: area fraction of the region the droplets are placed in at random.
+        placement: initial placement (:mod:`cohesive_hopper.geometry`): ``"random"``, random
+            sequential addition at ``fill_fraction``; ``"rows"``, jittered rows from the bottom
+            (the original code's, with ``floor_height`` 0.5).
+        row_pitch: distance between neighbouring row slots, in x and in y [R] (original: 2.3).
+            With ``"rows"`` it must satisfy row_pitch - row_jitter >= 2 R_max + 0.02.
+        row_jitter: half-width of the uniform jitter of each row slot, in x and in y [R]
+            (original: 0.15).
+        floor_height: height of the temporary floor that closes the exit while the droplets
+            settle [R]; 0 joins the exit corners, the original code used 0.5.
     """
 
     settle_speed: float = 0.01
@@ -231,6 +264,10 @@ class Protocol:
     max_time: float = 1e6
     check_every: int = 50
     fill_fraction: float = 0.35
+    placement: str = "random"
+    row_pitch: float = 2.3
+    row_jitter: float = 0.15
+    floor_height: float = 0.0
 
     def __post_init__(self) -> None:
         _check("settle_speed", self.settle_speed, 0.0, 1.0, lo_open=True)
@@ -245,6 +282,10 @@ class Protocol:
                 f"check_every must be an integer in [1, 100000], got {self.check_every!r}"
             )
         _check("fill_fraction", self.fill_fraction, 0.01, 0.6)
+        check_choice("placement", self.placement, PLACEMENTS)
+        check_real("row_pitch", self.row_pitch, 2.0, 10.0)
+        check_real("row_jitter", self.row_jitter, 0.0, 1.0)
+        check_real("floor_height", self.floor_height, 0.0, 5.0)
 
 
 @dataclass(frozen=True)
@@ -327,6 +368,14 @@ class Params:
                 f"w_over_d must exceed the droplet size: opening w = {self.opening:.3g} must be "
                 f"wider than the largest droplet diameter {2 * r_max:.3g}; allowed w_over_d > "
                 f"{r_max / self.droplets.radius:.3g}"
+            )
+        pr = self.protocol
+        if pr.placement == "rows" and pr.row_pitch - pr.row_jitter < 2 * r_max + PLACEMENT_GAP:
+            # an unjittered slot must clear its jittered neighbours (see geometry.place_rows)
+            raise ValueError(
+                f"row_pitch - row_jitter must be >= 2 R_max + {PLACEMENT_GAP} = "
+                f"{2 * r_max + PLACEMENT_GAP:.4g} for the rows placement, got row_pitch = "
+                f"{pr.row_pitch!r}, row_jitter = {pr.row_jitter!r}"
             )
 
     # -- derived values -------------------------------------------------------------------
