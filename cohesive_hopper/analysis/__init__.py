@@ -32,8 +32,28 @@ from .stats import (
     poisson_error,
     wilson_interval,
 )
+from .survival import (
+    Avalanches,
+    avalanches,
+    fit_geometric,
+    fit_gompertz,
+    geometric_gof,
+    kaplan_meier,
+    life_table,
+    nelson_aalen,
+    simulate_avalanches,
+)
 
 __all__ = [
+    "Avalanches",
+    "avalanches",
+    "fit_geometric",
+    "fit_gompertz",
+    "geometric_gof",
+    "kaplan_meier",
+    "life_table",
+    "nelson_aalen",
+    "simulate_avalanches",
     "FitError",
     "FitResult",
     "MeanSem",
