@@ -256,6 +256,50 @@ def cmd_play(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    """Fit a and kT to Supp. Tables 1 and 2 (``cohesive_hopper.calibrate``); resumable."""
+    from .calibrate import calibrate
+
+    def floats(text: str | None, what: str) -> list[float] | None:
+        if text is None:
+            return None
+        try:
+            return [float(v) for v in text.split(",") if v.strip()]
+        except ValueError:
+            raise ValueError(f"{what} must be comma-separated numbers, got {text!r}") from None
+
+    out = calibrate(
+        args.out,
+        a_values=floats(args.a, "--a"),
+        kt=args.kt,
+        force_factors=floats(args.force_factors, "--force-factors") or (),
+        trials=args.trials,
+        quick=args.quick,
+        preset=args.preset,
+        reading=args.reading,
+        backend=args.backend,
+        scheduler=args.scheduler,
+        root_seed=args.seed,
+        batch_size=args.batch,
+        max_workers=args.workers,
+        progress=not args.no_progress,
+        command="cohesive-hopper " + " ".join(args.raw_argv),
+        overrides=_parse_set(args.set),
+    )
+    s = out.summary
+    e = out.a
+    est = (
+        f"a = {e.value:.4g} (-{e.err_lo:.2g} / +{e.err_hi:.2g})"
+        if e.bracketed
+        else f"a not bracketed ({e.note}), best grid point {e.value:.4g}"
+    )
+    print(
+        f"calibrate{' (QUICK: not the calibration)' if args.quick else ''}: {s.points} points, "
+        f"ran {s.ran} trials ({s.skipped} stored), {s.wall_time:.0f} s; {est}; report {out.report}"
+    )
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="cohesive-hopper", description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
@@ -380,6 +424,34 @@ def build_parser() -> argparse.ArgumentParser:
         help="no window (SDL dummy video driver), e.g. with --frames",
     )
     pl.set_defaults(func=cmd_play)
+    c = sub.add_parser(
+        "calibrate", help="fit the depletion range a and kT to Supp. Tables 1 and 2 (resumable)"
+    )
+    c.add_argument("--out", default="calibration", help="output folder (default calibration)")
+    c.add_argument(
+        "--a", default=None, help="micelle radii [R], comma-separated (default 0.01,...,0.2)"
+    )
+    c.add_argument(
+        "--kt",
+        default="table",
+        choices=("table", "free"),
+        help="kT from Table 2 at each a (table), or also over F_c factors (free)",
+    )
+    c.add_argument(
+        "--force-factors",
+        default="0.55,0.75,1.0",
+        help="factors on F_c for --kt free (default 0.55,0.75,1.0)",
+    )
+    c.add_argument("--trials", type=int, default=None, help="trials per point (default 100)")
+    c.add_argument(
+        "--quick", action="store_true", help="reduced scene, few trials: not the calibration"
+    )
+    c.add_argument(
+        "--reading", default="equilibrium", choices=("equilibrium", "pulloff"), help="F_c reading"
+    )
+    c.add_argument("--set", action="append", default=[], help="NAME=VALUE on the preset")
+    _executor_args(c)
+    c.set_defaults(func=cmd_calibrate, preset="fast")
     return ap
 
 

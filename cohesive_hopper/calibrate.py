@@ -1,0 +1,723 @@
+"""Calibration of the depletion parameters (a, kT) against the paper's Supplemental Tables 1 and 2.
+
+The paper gives the cohesion of its simulations only through phi_c and the cohesive lengths of
+Supplemental Table 2 (right, 19 entries delta(phi_c, g_s) in units of d); it does not give the
+micelle radius a or kT. Clogging depends on the range a at a fixed F_c, so a and kT are fitted
+to Table 2 *and* to Supplemental Table 1 (right: g0 and b of Eq. 1 at the four phi_c):
+
+* **Table 2.** delta = sqrt(F_c / (rho g_s pi R)) / 2 with F_c the calibration's reading of the
+  pair force (:mod:`cohesive_hopper.cohesion`). The table prints three significant figures, so
+  each entry carries a rounding error, uniform over +-half a unit of its last digit (standard
+  deviation u / sqrt(3)); chi2_T2 = sum ((delta_model - delta_table) / sd)^2 over the 19 entries.
+  At a given a the kT that minimises chi2_T2 (:func:`kT_from_table2`, Brent's method in log kT)
+  is "kT set by Table 2".
+* **Table 1.** At each candidate (a, kT) the model's trials run at Fig. 2's points (w/d = 3, the
+  g_s of Table 2 at each phi_c); Eq. 1 is fitted to the clog counts by binomial maximum likelihood
+  (:func:`cohesive_hopper.analysis.fit_sigmoid`), and
+  chi2_T1 = sum over phi_c of r^T (C_model + C_paper)^-1 r, r = (g0 - g0_paper, b - b_paper),
+  with C_model the fit's covariance (g0 and b correlated) and C_paper the table's errors squared.
+* **Profile.** chi2 = chi2_T1 + chi2_T2 is profiled over a on a grid: with ``kt="table"`` kT is
+  Table 2's at each a; with ``kt="free"`` kT also runs over factors of F_c (``force_factors``) and
+  is profiled out by a parabola in log F_c. The estimate of a (and its one-sigma error, from
+  Delta chi2 = 1) comes from a parabola in log a through the lowest grid points, fitted with
+  :func:`scipy.optimize.curve_fit`. An estimate at the edge of the grid is reported as a bound.
+
+The trials run through :func:`cohesive_hopper.sweep.run_sweep` into one result store, so a killed
+calibration resumes where it stopped and runs on a Dask cluster unchanged (``scheduler``). Every
+candidate's parameters carry ``interactions.calibration = "custom"`` and their own a and kT, so
+each candidate is its own point in the store.
+
+``quick=True`` runs the reduced scene of :mod:`cohesive_hopper.reproduce` (N = 16, g_s and phi_c
+scaled by 3, the paper's g0 and b scaled with them) with few trials: it exercises the machinery
+in minutes and is *not* the calibration; its report says so.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import functools
+import math
+import os
+import time
+import warnings
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy import optimize
+
+from . import data, presets
+from .analysis import FitError, fit_sigmoid
+from .backends import resolve_backend
+from .checks import check_choice, check_int, check_real
+from .cohesion import READINGS, cohesion_force, delta_over_d, kT_for_force
+from .params import Interactions, Params
+from .reproduce import QUICK_SCALE, QUICK_SCENE
+from .store import ResultStore
+from .sweep import SweepSummary, expand_grid, run_sweep
+
+#: default grid of micelle radii [R]
+A_GRID = (0.01, 0.02, 0.046, 0.1, 0.2)
+#: default factors on F_c for ``kt="free"``
+FORCE_FACTORS = (0.55, 0.75, 1.0)
+KT_MODES = ("table", "free")
+QUICK_A_GRID = (0.046, 0.1)
+QUICK_TRIALS = 6
+
+
+# -- Table 2 ---------------------------------------------------------------------------------
+def table2() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(phi_c, g_s, delta/d, rounding sd) of the 19 entries of Supplemental Table 2 (right).
+
+    The entries print three significant figures: sd = 0.5 * 10^(floor(log10 delta) - 2) / sqrt(3).
+    """
+    t = data.load("table2_simulation")
+    d = np.asarray(t["delta"], float)
+    sd = 0.5 * 10.0 ** (np.floor(np.log10(d)) - 2) / math.sqrt(3.0)
+    return np.asarray(t["phi_c"], float), np.asarray(t["g_s"], float), d, sd
+
+
+def table2_chi2(
+    a: float, kT: float, reading: str = "equilibrium", base: Interactions | None = None
+) -> float:
+    """chi2_T2 of (a, kT) against the 19 entries of Table 2 (see module doc)."""
+    base = base or Interactions()
+    phi, g, d, sd = table2()
+    model = np.array(
+        [
+            delta_over_d(_inter(base, a, kT, p), gs, reading=reading)
+            for p, gs in zip(phi, g, strict=True)
+        ]
+    )
+    return float(np.sum(((model - d) / sd) ** 2))
+
+
+def _inter(base: Interactions, a: float, kT: float, phi_c: float) -> Interactions:
+    return dataclasses.replace(base, a=a, kT=kT, phi_c=phi_c, calibration="custom")
+
+
+def kT_from_table2(
+    a: float, reading: str = "equilibrium", base: Interactions | None = None
+) -> tuple[float, float]:
+    """(kT, chi2_T2) with kT minimising chi2_T2 at micelle radius ``a`` [R].
+
+    Brackets kT around the value that gives Table 2's F_c at phi_c = 1e-4, g_s = 0.01
+    (delta/d = 1.04), then minimises in log kT with :func:`scipy.optimize.minimize_scalar`."""
+    a = check_real("a", a, 0.0, 0.5, lo_open=True)
+    check_choice("reading", reading, READINGS)
+    base = base or Interactions()
+    f_ref = 1.04**2 * 4.0 * (3.0 / (4.0 * math.pi)) * 0.01 * math.pi  # F_c = rho g pi R (2 delta)^2
+    k0 = kT_for_force(_inter(base, a, 1.0, 1e-4), a, f_ref, reading=reading)
+    res = optimize.minimize_scalar(
+        lambda lk: table2_chi2(a, math.exp(lk), reading, base),
+        bounds=(math.log(k0) - 0.3, math.log(k0) + 0.3),
+        method="bounded",
+        options={"xatol": 1e-9},
+    )
+    return float(math.exp(res.x)), float(res.fun)
+
+
+@functools.lru_cache(maxsize=8)
+def table2_minimum(reading: str = "equilibrium") -> tuple[float, float, float, int]:
+    """(a, kT, chi2_min, dof) of the best fit of Table 2 alone (dof = 19 - 2).
+
+    Brent's method in log a over [0.005, 0.4] R of :func:`kT_from_table2`'s profile. A chi2_min
+    above dof says the force law does not reproduce the table to its printed digits; the
+    calibration then inflates the Table 2 errors by the Birge ratio sqrt(chi2_min / dof)."""
+    check_choice("reading", reading, READINGS)
+    res = optimize.minimize_scalar(
+        lambda la: kT_from_table2(math.exp(la), reading)[1],
+        bounds=(math.log(0.005), math.log(0.4)),
+        method="bounded",
+        options={"xatol": 1e-7},
+    )
+    a = float(math.exp(res.x))
+    kT, chi2 = kT_from_table2(a, reading)
+    return a, kT, chi2, 19 - 2
+
+
+def birge_ratio(reading: str = "equilibrium") -> float:
+    """max(1, sqrt(chi2_min / dof)) of Table 2 alone (see :func:`table2_minimum`)."""
+    _, _, chi2, dof = table2_minimum(reading)
+    return max(1.0, math.sqrt(chi2 / dof))
+
+
+# -- Table 1 ---------------------------------------------------------------------------------
+def table1(scale: float = 1.0) -> dict[float, tuple[float, float, float, float]]:
+    """phi_c -> (g0, g0_err, b, b_err) of Supplemental Table 1 (right), g values times ``scale``
+    (phi_c keys unscaled)."""
+    t = data.load("table1_simulation")
+    return {
+        float(p): (g0 * scale, ge * scale, b * scale, be * scale)
+        for p, g0, ge, b, be in zip(
+            t["phi_c"], t["g0"], t["g0_err"], t["b"], t["b_err"], strict=True
+        )
+    }
+
+
+@dataclass(frozen=True)
+class PhiFit:
+    """Eq. 1 fitted at one phi_c and its distance to Table 1.
+
+    Attributes:
+        phi_c: cohesion (unscaled).
+        g0, g0_err, b, b_err: fitted values and standard errors (NaN when the fit failed).
+        chi2: r^T (C_model + C_paper)^-1 r (NaN when the fit failed).
+        note: why a fit failed, else "".
+    """
+
+    phi_c: float
+    g0: float
+    g0_err: float
+    b: float
+    b_err: float
+    chi2: float
+    note: str = ""
+
+
+def table1_chi2(
+    g: np.ndarray, clogs: np.ndarray, trials: np.ndarray, paper: tuple[float, float, float, float]
+) -> PhiFit:
+    """Fit Eq. 1 to one phi_c's clog counts and compare with its Table 1 row ``paper``.
+
+    Args:
+        g: g_s of the points [m]; clogs, trials: counts per point [m].
+        paper: (g0, g0_err, b, b_err) of the paper.
+    """
+    g0p, g0pe, bp, bpe = paper
+    try:
+        fit = fit_sigmoid(g, clogs, trials)
+    except FitError as e:
+        return PhiFit(math.nan, math.nan, math.nan, math.nan, math.nan, math.nan, str(e))
+    r = fit.value - np.array([g0p, bp])
+    cov = fit.covariance + np.diag([g0pe**2, bpe**2])
+    chi2 = float(r @ np.linalg.solve(cov, r))
+    (g0, g0e), (b, be) = fit["g0"], fit["b"]
+    return PhiFit(math.nan, g0, g0e, b, be, chi2)
+
+
+# -- the profile -----------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ProfileEstimate:
+    """The minimum of a chi2 profile over log x (a or a factor on F_c).
+
+    Attributes:
+        value: estimate of x (the grid point of lowest chi2 when not bracketed).
+        err_lo, err_hi: one-sigma interval of x from Delta chi2 = 1 on the parabola (NaN when
+            not bracketed).
+        chi2_min: chi2 at the estimate.
+        bracketed: whether the minimum lies inside the grid (with a positive curvature).
+        note: what limits the estimate.
+    """
+
+    value: float
+    err_lo: float
+    err_hi: float
+    chi2_min: float
+    bracketed: bool
+    note: str = ""
+
+
+def profile_minimum(x: Sequence[float], chi2: Sequence[float]) -> ProfileEstimate:
+    """Minimum of chi2 against log x by a parabola through the lowest point and its neighbours.
+
+    chi2(u) = A (u - u0)^2 + c with u = log x, fitted by least squares
+    (:func:`scipy.optimize.curve_fit`) to the grid minimum and up to two neighbours on each
+    side (three points are fitted exactly); the estimate is
+    exp(u0), its interval exp(u0 -+ 1 / sqrt(A)). A minimum at an end of the grid, or a curvature
+    A <= 0, is not bracketed: the grid point is returned with a note.
+    """
+    xs = np.asarray(x, float)
+    cs = np.asarray(chi2, float)
+    ok = np.isfinite(cs)
+    if ok.sum() == 0:
+        return ProfileEstimate(math.nan, math.nan, math.nan, math.nan, False, "no finite chi2")
+    order = np.argsort(xs[ok])
+    xs, cs = xs[ok][order], cs[ok][order]
+    i = int(np.argmin(cs))
+    if xs.size < 3 or i == 0 or i == xs.size - 1:
+        side = "lower" if i == 0 else "upper"
+        note = "fewer than 3 grid points" if xs.size < 3 else f"minimum at the {side} grid edge"
+        return ProfileEstimate(float(xs[i]), math.nan, math.nan, float(cs[i]), False, note)
+    lo, hi = max(0, i - 2), min(xs.size, i + 3)
+    u = np.log(xs[lo:hi])
+    c = cs[lo:hi]
+
+    def par(uu: np.ndarray, A: float, u0: float, c0: float) -> np.ndarray:
+        return A * (uu - u0) ** 2 + c0
+
+    j = i - lo
+    curv = (c[j - 1] + c[j + 1] - 2 * c[j]) / ((u[j + 1] - u[j - 1]) ** 2 / 2)
+    with warnings.catch_warnings():
+        # three points fit a parabola exactly; its covariance is not used
+        warnings.simplefilter("ignore", optimize.OptimizeWarning)
+        (A, u0, c0), _ = optimize.curve_fit(
+            par, u, c, p0=(max(1e-6, curv), u[j], c[j]), maxfev=10000
+        )
+    if not A > 0:
+        return ProfileEstimate(
+            float(xs[i]), math.nan, math.nan, float(cs[i]), False, "no curvature"
+        )
+    s = 1.0 / math.sqrt(A)
+    x0 = math.exp(u0)
+    return ProfileEstimate(x0, x0 - math.exp(u0 - s), math.exp(u0 + s) - x0, float(c0), True)
+
+
+# -- plan and analysis -----------------------------------------------------------------------
+@dataclass(frozen=True)
+class Candidate:
+    """One (a, kT) the calibration runs trials at.
+
+    Attributes:
+        a: micelle radius [R]; kT: thermal energy [force * length].
+        factor: F_c over Table 2's F_c at this a (1 for ``kt="table"``).
+        chi2_t2: chi2_T2 of this (a, kT).
+    """
+
+    a: float
+    kT: float
+    factor: float
+    chi2_t2: float
+
+    def changes(self) -> dict[str, Any]:
+        """The parameter changes of this candidate (names as in :meth:`Params.updated`)."""
+        return {"interactions.a": self.a, "kT": self.kT, "calibration": "custom"}
+
+
+@dataclass(frozen=True)
+class CalibrationPlan:
+    """What a calibration runs: base parameters, candidates, Fig. 2's points, trials."""
+
+    base: Params
+    candidates: list[Candidate]
+    fig2: list[tuple[float, float]]
+    trials: int
+    quick: bool
+    scale: float
+    kt: str
+    reading: str
+    notes: list[str] = field(default_factory=list)
+
+    def points(self) -> list[dict[str, Any]]:
+        """Every sweep point: candidates x Fig. 2's (phi_c, g_s), scaled in quick mode."""
+        out = []
+        for c in self.candidates:
+            for phi, g in self.fig2:
+                pt = dict(c.changes())
+                pt.update({"w_over_d": 3.0, "phi_c": phi * self.scale, "g_s": g * self.scale})
+                out.append(pt)
+        return out
+
+
+def plan(
+    a_values: Sequence[float] | None = None,
+    kt: str = "table",
+    force_factors: Sequence[float] = FORCE_FACTORS,
+    trials: int | None = None,
+    quick: bool = False,
+    preset: str = "fast",
+    reading: str = "equilibrium",
+    overrides: Mapping[str, Any] | None = None,
+) -> CalibrationPlan:
+    """The candidates and points of a calibration (validated before any work).
+
+    Args:
+        a_values: micelle radii [R] (default :data:`A_GRID`, :data:`QUICK_A_GRID` if quick).
+        kt: ``"table"`` (kT from Table 2 at each a) or ``"free"`` (also F_c x ``force_factors``).
+        force_factors: factors on F_c for ``kt="free"``.
+        trials: trials per point (default 100, :data:`QUICK_TRIALS` if quick).
+        quick: the reduced scene (module doc).
+        preset: parameter preset of the trials.
+        reading: which pair force F_c is (:data:`cohesive_hopper.cohesion.READINGS`).
+        overrides: parameters set on the preset for every point.
+    """
+    check_choice("kt", kt, KT_MODES)
+    check_choice("reading", reading, READINGS)
+    if a_values is None:
+        a_values = QUICK_A_GRID if quick else A_GRID
+    a_values = [check_real("a", a, 0.0, 0.5, lo_open=True) for a in a_values]
+    if not a_values:
+        raise ValueError("a_values must hold at least one micelle radius")
+    factors = (
+        [check_real("force factor", f, 0.05, 5.0) for f in force_factors] if kt == "free" else [1.0]
+    )
+    if not factors:
+        raise ValueError("force_factors must hold at least one factor")
+    if trials is None:
+        trials = QUICK_TRIALS if quick else 100
+    trials = check_int("trials", trials, 1, None)
+    base = presets.get(preset)
+    notes: list[str] = []
+    scale = 1.0
+    if quick:
+        base = base.updated(QUICK_SCENE)
+        scale = QUICK_SCALE
+        notes.append(
+            "QUICK MODE: this is NOT the calibration. Reduced scene ("
+            + ", ".join(f"{k} = {v}" for k, v in QUICK_SCENE.items())
+            + f"), g_s and phi_c x {QUICK_SCALE:g} and the paper's g0 and b scaled with them, "
+            f"{trials} trials per point: it exercises the machinery only."
+        )
+    if overrides:
+        base = base.updated(dict(overrides))
+        notes.append("set on the preset: " + ", ".join(f"{k} = {v}" for k, v in overrides.items()))
+    cands: list[Candidate] = []
+    for a in sorted(set(a_values)):
+        kT0, _ = kT_from_table2(a, reading, base.interactions)
+        f0 = cohesion_force(_inter(base.interactions, a, kT0, 1e-4), reading=reading)
+        for fac in factors:
+            kT = (
+                kT0
+                if fac == 1.0
+                else kT_for_force(
+                    _inter(base.interactions, a, kT0, 1e-4), a, fac * f0, reading=reading
+                )
+            )
+            cands.append(Candidate(a, kT, fac, table2_chi2(a, kT, reading, base.interactions)))
+    phi, g, _, _ = table2()
+    fig2 = sorted(zip(phi.tolist(), g.tolist(), strict=True))
+    pl = CalibrationPlan(base, cands, fig2, trials, quick, scale, kt, reading, notes)
+    expand_grid(base, pl.points())  # every point valid before any work
+    return pl
+
+
+@dataclass(frozen=True)
+class CandidateResult:
+    """The fits of one candidate: Eq. 1 per phi_c, chi2_T1, chi2_T2 and their sum."""
+
+    candidate: Candidate
+    fits: list[PhiFit]
+    chi2_t1: float
+    chi2: float
+    dof_t1: int
+
+
+def analyse(
+    outcomes: Mapping[Candidate, Mapping[tuple[float, float], tuple[int, int]]],
+    scale: float = 1.0,
+    t2_weight: float = 1.0,
+) -> tuple[list[CandidateResult], ProfileEstimate, ProfileEstimate | None]:
+    """Fit every candidate and profile chi2 over a (and over F_c when several factors ran).
+
+    Args:
+        outcomes: candidate -> {(phi_c unscaled, g_s): (clogs, trials)}.
+        scale: the g scale of the run (quick mode), applied to Table 1.
+        t2_weight: factor on chi2_T2: 1 / Birge ratio^2 (:func:`birge_ratio`) to inflate
+            Table 2's rounding errors to the model's reach, 0 for the Table 1 part alone.
+
+    Returns:
+        (per-candidate results, estimate of a, estimate of the F_c factor or None).
+        A failed Eq. 1 fit makes that candidate's chi2 infinite (reported, not hidden).
+    """
+    paper = table1(scale)
+    results: list[CandidateResult] = []
+    for cand, pts in outcomes.items():
+        fits = []
+        for phi in sorted({p for p, _ in pts}):
+            gs = sorted(g for p, g in pts if p == phi)
+            k = np.array([pts[(phi, g)][0] for g in gs])
+            n = np.array([pts[(phi, g)][1] for g in gs])
+            f = table1_chi2(np.array(gs), k, n, paper[phi])
+            fits.append(PhiFit(phi, f.g0, f.g0_err, f.b, f.b_err, f.chi2, f.note))
+        c1 = (
+            float(sum(f.chi2 for f in fits)) if all(np.isfinite(f.chi2) for f in fits) else math.inf
+        )
+        total = c1 + t2_weight * cand.chi2_t2
+        results.append(CandidateResult(cand, fits, c1, total, 2 * len(fits)))
+    # profile over the force factor at each a, then over a
+    by_a: dict[float, list[CandidateResult]] = {}
+    for r in results:
+        by_a.setdefault(r.candidate.a, []).append(r)
+    prof_a, prof_c = [], []
+    fac_est = None
+    for a, rs in sorted(by_a.items()):
+        if len(rs) >= 3:
+            est = profile_minimum([r.candidate.factor for r in rs], [r.chi2 for r in rs])
+            prof_c.append(est.chi2_min if est.bracketed else min(r.chi2 for r in rs))
+        else:
+            prof_c.append(min(r.chi2 for r in rs))
+        prof_a.append(a)
+    a_est = profile_minimum(prof_a, prof_c)
+    if any(len(rs) >= 3 for rs in by_a.values()):
+        best_a = min(by_a, key=lambda a: min(r.chi2 for r in by_a[a]))
+        rs = by_a[best_a]
+        fac_est = profile_minimum([r.candidate.factor for r in rs], [r.chi2 for r in rs])
+    return results, a_est, fac_est
+
+
+def profile_table(results: Sequence[CandidateResult]) -> list[dict[str, Any]]:
+    """One row per candidate (a, kT, F_c factor, chi2 parts, Eq. 1 fits per phi_c)."""
+    rows = []
+    for r in sorted(results, key=lambda r: (r.candidate.a, r.candidate.factor)):
+        row: dict[str, Any] = {
+            "a": r.candidate.a,
+            "kT": r.candidate.kT,
+            "F_c_factor": r.candidate.factor,
+            "chi2_T2": r.candidate.chi2_t2,
+            "chi2_T1": r.chi2_t1,
+            "dof_T1": r.dof_t1,
+            "chi2": r.chi2,
+        }
+        for f in r.fits:
+            tag = f"{f.phi_c:g}"
+            row.update(
+                {
+                    f"g0[{tag}]": f.g0,
+                    f"g0_err[{tag}]": f.g0_err,
+                    f"b[{tag}]": f.b,
+                    f"b_err[{tag}]": f.b_err,
+                }
+            )
+        rows.append(row)
+    return rows
+
+
+# -- running ---------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class CalibrationOutput:
+    """Where a calibration wrote its results, and what ran."""
+
+    report: Path
+    table: Path
+    figure: Path | None
+    summary: SweepSummary
+    a: ProfileEstimate
+    factor: ProfileEstimate | None
+
+
+def collect(store: ResultStore, pl: CalibrationPlan, backend: str) -> dict:
+    """candidate -> {(phi_c, g_s): (clogs, trials ended)} from the stored trials of ``pl``."""
+    out: dict[Candidate, dict[tuple[float, float], tuple[int, int]]] = {}
+    pts = expand_grid(pl.base, pl.points())
+    i = 0
+    for cand in pl.candidates:
+        d: dict[tuple[float, float], tuple[int, int]] = {}
+        for phi, _ in pl.fig2:
+            pt = pts[i]
+            i += 1
+            res = [t.result for t in store.trials(pt.key, backend) if t.trial < pl.trials]
+            ended = [r for r in res if r.status != "timeout"]
+            g = pt.params.gravity.g_s
+            d[(phi, g)] = (sum(r.clogged for r in ended), len(ended))
+        out[cand] = d
+    return out
+
+
+def calibrate(
+    out: str | os.PathLike[str],
+    a_values: Sequence[float] | None = None,
+    kt: str = "table",
+    force_factors: Sequence[float] = FORCE_FACTORS,
+    trials: int | None = None,
+    quick: bool = False,
+    preset: str = "fast",
+    reading: str = "equilibrium",
+    backend: str = "auto",
+    scheduler: str | None = None,
+    root_seed: int = 0,
+    batch_size: int = 8,
+    max_workers: int | None = None,
+    progress: bool = True,
+    command: str | None = None,
+    overrides: Mapping[str, Any] | None = None,
+) -> CalibrationOutput:
+    """Run (or resume) a calibration into the folder ``out`` and write its report.
+
+    Writes ``calibration.sqlite`` (the result store), ``calibration.csv`` (the profile table),
+    ``calibration.png`` (the profile over a and g0, b against phi_c; extra ``plot``) and
+    ``calibration_report.md``. Arguments as in :func:`plan` and
+    :func:`cohesive_hopper.sweep.run_sweep`.
+    """
+    pl = plan(a_values, kt, force_factors, trials, quick, preset, reading, overrides)
+    backend = resolve_backend(backend)
+    outp = Path(out)
+    if not outp.parent.is_dir():
+        raise ValueError(f"out: parent folder {str(outp.parent)!r} does not exist")
+    outp.mkdir(exist_ok=True)
+    if not os.access(outp, os.W_OK):
+        raise ValueError(f"out: folder {str(outp)!r} is not writable")
+    db_path = outp / "calibration.sqlite"
+    t0 = time.perf_counter()
+    summary = run_sweep(
+        pl.base,
+        pl.points(),
+        pl.trials,
+        db_path,
+        root_seed=root_seed,
+        scheduler=scheduler,
+        batch_size=batch_size,
+        backend=backend,
+        max_workers=max_workers,
+        progress=progress,
+    )
+    with ResultStore(db_path) as db:
+        outcomes = collect(db, pl, backend)
+    # the store holds scaled g_s; Table 1 is scaled the same way
+    results, a_est, f_est = analyse(outcomes, pl.scale, 1.0 / birge_ratio(pl.reading) ** 2)
+    rows = profile_table(results)
+    table = outp / "calibration.csv"
+    with open(table, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    fig: Path | None = outp / "calibration.png"
+    fig_note = ""
+    try:
+        plot(results, pl, fig)
+    except ImportError as e:
+        fig, fig_note = None, str(e)
+    report = outp / "calibration_report.md"
+    _report(
+        report,
+        pl,
+        results,
+        a_est,
+        f_est,
+        summary,
+        time.perf_counter() - t0,
+        backend,
+        command,
+        fig,
+        fig_note,
+    )
+    return CalibrationOutput(report, table, fig, summary, a_est, f_est)
+
+
+def plot(results: Sequence[CandidateResult], pl: CalibrationPlan, path: Path) -> None:
+    """The chi2 profile over a (left) and g0, b against phi_c beside Table 1 (right)."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError as e:
+        raise ImportError("figures need matplotlib: pip install cohesive-hopper[plot]") from e
+    fig, (ax, bx, cx) = plt.subplots(1, 3, figsize=(14, 4))
+    for fac in sorted({r.candidate.factor for r in results}):
+        rs = sorted((r for r in results if r.candidate.factor == fac), key=lambda r: r.candidate.a)
+        a = [r.candidate.a for r in rs]
+        ax.plot(a, [r.chi2 for r in rs], "o-", label=f"total, F_c x {fac:g}")
+        ax.plot(a, [r.chi2_t1 for r in rs], "s:", label=f"Table 1 part, F_c x {fac:g}")
+    rs = sorted((r for r in results if r.candidate.factor == 1.0), key=lambda r: r.candidate.a)
+    ax.plot(
+        [r.candidate.a for r in rs], [r.candidate.chi2_t2 for r in rs], "k^--", label="Table 2 part"
+    )
+    ax.set_xscale("log")
+    ax.set_yscale("symlog", linthresh=1.0)
+    ax.set_xlabel("micelle radius a [R]")
+    ax.set_ylabel("chi2")
+    ax.legend(fontsize=7)
+    paper = table1(pl.scale)
+    phis = sorted(paper)
+    for xx, name, idx in ((bx, "g0", 0), (cx, "b", 2)):
+        xx.errorbar(
+            phis,
+            [paper[p][idx] for p in phis],
+            yerr=[paper[p][idx + 1] for p in phis],
+            fmt="ks",
+            capsize=3,
+            label="paper (Supp. Table 1)",
+        )
+        for r in results:
+            v = [getattr(f, name) for f in r.fits]
+            e = [getattr(f, name + "_err") for f in r.fits]
+            xx.errorbar(
+                [f.phi_c for f in r.fits],
+                v,
+                yerr=e,
+                fmt="o-",
+                capsize=2,
+                alpha=0.8,
+                label=f"a = {r.candidate.a:g}, F_c x {r.candidate.factor:g}",
+            )
+        xx.set_xlabel("phi_c")
+        xx.set_ylabel(name + (" (scaled)" if pl.quick else ""))
+    cx.legend(fontsize=7)
+    if pl.quick:
+        fig.suptitle("QUICK MODE (reduced scene): not the calibration")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _fmt_est(e: ProfileEstimate, name: str) -> str:
+    if e.bracketed:
+        return (
+            f"{name} = {e.value:.4g} (-{e.err_lo:.2g} / +{e.err_hi:.2g}), "
+            f"chi2_min = {e.chi2_min:.1f}"
+        )
+    return (
+        f"{name}: not bracketed ({e.note}); best grid point {e.value:.4g}, chi2 = {e.chi2_min:.1f}"
+    )
+
+
+def _report(
+    path: Path,
+    pl: CalibrationPlan,
+    results: Sequence[CandidateResult],
+    a_est: ProfileEstimate,
+    f_est: ProfileEstimate | None,
+    summary: SweepSummary,
+    wall: float,
+    backend: str,
+    command: str | None,
+    fig: Path | None,
+    fig_note: str,
+) -> None:
+    from . import __version__
+
+    txt = ["# Calibration of the depletion parameters (a, kT)", ""]
+    txt += [f"> {n}" for n in pl.notes]
+    txt += [
+        "",
+        f"- command: `{command}`" if command else "- called from Python",
+        f"- cohesive-hopper {__version__}, backend {backend}; kT mode `{pl.kt}`, F_c reading "
+        f"`{pl.reading}`; {len(pl.candidates)} candidates x {len(pl.fig2)} points x {pl.trials} "
+        f"trials; this call ran {summary.ran} trials ({summary.skipped} already stored) in "
+        f"{wall:.0f} s",
+        "- chi2 = chi2_T1 (g0 and b of Eq. 1 against Supp. Table 1, both errors, 8 numbers) + "
+        "chi2_T2 / B^2 (19 deltas of Supp. Table 2 against their rounding error, inflated by "
+        f"the Birge ratio B = {birge_ratio(pl.reading):.3f} of Table 2's own best fit: "
+        "a = {:.4g}, kT = {:.4g}, chi2 = {:.1f} / {})".format(*table2_minimum(pl.reading)),
+        "",
+        "## Estimates",
+        "",
+        "- " + _fmt_est(a_est, "a [R]"),
+    ]
+    if f_est is not None:
+        txt.append("- at the best a: " + _fmt_est(f_est, "F_c / F_c(Table 2)"))
+    txt += [
+        "",
+        "## Profile",
+        "",
+        "| a | kT | F_c factor | chi2_T2 | chi2_T1 (dof) | chi2 |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in sorted(results, key=lambda r: (r.candidate.a, r.candidate.factor)):
+        c = r.candidate
+        txt.append(
+            f"| {c.a:g} | {c.kT:.4g} | {c.factor:g} | {c.chi2_t2:.1f} | {r.chi2_t1:.1f} "
+            f"({r.dof_t1}) | {r.chi2:.1f} |"
+        )
+    txt += [
+        "",
+        "## Eq. 1 per candidate",
+        "",
+        "| a | F_c factor | phi_c | g0 | b | paper g0 | paper b | chi2 | note |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    paper = table1(pl.scale)
+    for r in sorted(results, key=lambda r: (r.candidate.a, r.candidate.factor)):
+        for f in r.fits:
+            p = paper[f.phi_c]
+            txt.append(
+                f"| {r.candidate.a:g} | {r.candidate.factor:g} | {f.phi_c:g} | "
+                f"{f.g0:.3e} +- {f.g0_err:.1e} | {f.b:.2e} +- {f.b_err:.1e} | {p[0]:.3e} +- "
+                f"{p[1]:.1e} | {p[2]:.2e} +- {p[3]:.1e} | {f.chi2:.1f} | {f.note[:60]} |"
+            )
+    txt.append("")
+    txt.append(f"![profile]({fig.name})" if fig is not None else f"(no figure: {fig_note})")
+    path.write_text("\n".join(txt) + "\n")

@@ -1,0 +1,140 @@
+"""The calibration's fit pieces on synthetic outcomes of known g0 and b, and its plan."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from cohesive_hopper import calibrate as cal
+from cohesive_hopper.analysis import sigmoid
+
+PHI = (7.5e-5, 1e-4, 1.5e-4, 2e-4)
+G = {p: sorted(g for q, g in cal.plan(a_values=[0.046]).fig2 if q == p) for p in PHI}
+
+
+def _outcomes(g0: dict, b: dict, trials: int, rng: np.random.Generator) -> dict:
+    """{(phi, g): (clogs, trials)} drawn from Eq. 1 with the given g0, b per phi."""
+    out = {}
+    for p in PHI:
+        for g in G[p]:
+            out[(p, g)] = (int(rng.binomial(trials, sigmoid(np.array(g), g0[p], b[p]))), trials)
+    return out
+
+
+def test_table2_has_19_entries_with_rounding_errors():
+    phi, g, d, sd = cal.table2()
+    assert phi.size == 19
+    # three significant figures: 1.04 -> +-0.005, 0.733 -> +-0.0005, uniform
+    i = int(np.flatnonzero((phi == 1e-4) & (g == 0.01))[0])
+    assert sd[i] == pytest.approx(0.005 / math.sqrt(3))
+    j = int(np.flatnonzero((phi == 7.5e-5) & (g == 0.015))[0])
+    assert sd[j] == pytest.approx(0.0005 / math.sqrt(3))
+
+
+def test_kT_from_table2_finds_the_published_default():
+    # physics.md: a = 0.04598, kT = 0.4206 reproduce Table 2 under the diameter reading
+    kT, chi2 = cal.kT_from_table2(0.04598)
+    assert kT == pytest.approx(0.4206, rel=0.01)
+    # and the kT it picks is a minimum of chi2_T2
+    assert chi2 < cal.table2_chi2(0.04598, kT * 1.01)
+    assert chi2 < cal.table2_chi2(0.04598, kT * 0.99)
+
+
+def test_table1_chi2_recovers_known_g0_and_b():
+    rng = np.random.default_rng(0)
+    paper = cal.table1()
+    g0 = {p: paper[p][0] for p in PHI}
+    b = {p: paper[p][2] * 2.5 for p in PHI}  # wide enough for every g point to carry weight
+    out = _outcomes(g0, b, 2000, rng)
+    for p in PHI:
+        gs = np.array(G[p])
+        k = np.array([out[(p, g)][0] for g in G[p]])
+        n = np.array([out[(p, g)][1] for g in G[p]])
+        f = cal.table1_chi2(gs, k, n, paper[p])
+        assert abs(f.g0 - g0[p]) < 3.5 * f.g0_err
+        assert abs(f.b - b[p]) < 3.5 * f.b_err
+
+
+def test_table1_chi2_is_chi2_distributed_under_the_paper_values():
+    # outcomes drawn from the paper's own (g0, b), compared with a reference whose error is the
+    # fit's own: chi2 over the 4 phi_c is chi2 with 8 degrees of freedom
+    rng = np.random.default_rng(1)
+    paper = cal.table1()
+    g0 = {p: paper[p][0] for p in PHI}
+    b = {p: paper[p][2] * 3.0 for p in PHI}
+    vals = []
+    for _ in range(60):
+        out = _outcomes(g0, b, 400, rng)
+        tot = 0.0
+        for p in PHI:
+            k = np.array([out[(p, g)][0] for g in G[p]])
+            n = np.array([out[(p, g)][1] for g in G[p]])
+            tot += cal.table1_chi2(np.array(G[p]), k, n, (g0[p], 0.0, b[p], 0.0)).chi2
+        vals.append(tot)
+    assert np.mean(vals) == pytest.approx(8.0, rel=0.25)
+
+
+def test_profile_minimum_of_an_exact_parabola():
+    a = np.array([0.01, 0.02, 0.046, 0.1, 0.2])
+    u0, A = math.log(0.05), 20.0
+    chi2 = A * (np.log(a) - u0) ** 2 + 3.0
+    est = cal.profile_minimum(a, chi2)
+    assert est.bracketed
+    assert est.value == pytest.approx(0.05, rel=1e-6)
+    assert est.chi2_min == pytest.approx(3.0, abs=1e-6)
+    s = 1 / math.sqrt(A)
+    assert est.err_hi == pytest.approx(0.05 * (math.exp(s) - 1), rel=1e-5)
+    edge = cal.profile_minimum(a, np.log(a))
+    assert not edge.bracketed and edge.value == 0.01 and "lower grid edge" in edge.note
+
+
+def test_profile_over_a_recovers_a_known_range(monkeypatch):
+    # a synthetic world where g0 grows and b shrinks with the range, passing through the
+    # paper's Table 1 at a* = 0.07: the profile must find a* within its error
+    rng = np.random.default_rng(2)
+    paper = cal.table1()
+    a_star = 0.07
+    outcomes = {}
+    for a in (0.02, 0.035, 0.05, 0.07, 0.1, 0.14, 0.2):
+        r = a / a_star
+        g0 = {p: paper[p][0] * r**0.2 for p in PHI}
+        b = {p: paper[p][2] * 2.5 * r**-0.3 for p in PHI}
+        cand = cal.Candidate(a=a, kT=1.0, factor=1.0, chi2_t2=0.0)
+        outcomes[cand] = _outcomes(g0, b, 800, rng)
+    # the reference is the synthetic world at a*: Table 1's g0 and 2.5 x its b
+
+    def fake_table1(scale=1.0):
+        return {p: (paper[p][0], paper[p][1], paper[p][2] * 2.5, paper[p][3]) for p in PHI}
+
+    monkeypatch.setattr(cal, "table1", fake_table1)
+    results, a_est, f_est = cal.analyse(outcomes, t2_weight=0.0)
+    assert f_est is None
+    assert a_est.bracketed
+    assert a_est.value - 3 * a_est.err_lo <= a_star <= a_est.value + 3 * a_est.err_hi
+    assert len(cal.profile_table(results)) == 7
+
+
+def test_quick_plan_and_validation():
+    pl = cal.plan(quick=True)
+    assert pl.quick and pl.scale == 3.0
+    assert len(pl.points()) == len(pl.candidates) * 19
+    assert all(pt["calibration"] == "custom" for pt in pl.points())
+    assert "NOT the calibration" in pl.notes[0]
+    free = cal.plan(a_values=[0.1], kt="free", force_factors=[0.6, 1.0])
+    assert [c.factor for c in free.candidates] == [0.6, 1.0]
+    from cohesive_hopper.cohesion import cohesion_force
+    from cohesive_hopper.params import Interactions
+
+    f = [
+        cohesion_force(Interactions(a=c.a, kT=c.kT, phi_c=1e-4, calibration="custom"))
+        for c in free.candidates
+    ]
+    assert f[0] / f[1] == pytest.approx(0.6, rel=1e-9)
+    with pytest.raises(ValueError, match="kt must be one of"):
+        cal.plan(kt="fixed")
+    with pytest.raises(ValueError, match="a must lie in"):
+        cal.plan(a_values=[0.9])
+    with pytest.raises(ValueError, match="trials must be"):
+        cal.plan(trials=0)
