@@ -71,6 +71,20 @@ CALIBRATIONS: dict[str, Calibration] = {
             "9 % curvature of delta against phi_c)."
         ),
     ),
+    "table2-fit-diameter-equilibrium": Calibration(
+        name="table2-fit-diameter-equilibrium",
+        a=0.0488,
+        kT=0.4765,
+        reading="equilibrium",
+        delta_unit="d",
+        source=(
+            "The least-squares fit of the 19 deltas of Supplemental Table 2 (right) against "
+            "their rounding error (three significant figures), diameter reading, equilibrium "
+            "F_c: a = 0.0488 +- 0.0006 R, kT = 0.477, chi2 = 14.7 for 17 degrees of freedom "
+            "(the default gives 567); cohesive_hopper.calibrate.table2_minimum. Table 1 is not "
+            "used: not a calibration of the clogging."
+        ),
+    ),
 }
 
 

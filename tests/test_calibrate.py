@@ -138,3 +138,57 @@ def test_quick_plan_and_validation():
         cal.plan(a_values=[0.9])
     with pytest.raises(ValueError, match="trials must be"):
         cal.plan(trials=0)
+
+
+def test_collect_reads_each_candidate_point_from_the_store(tmp_path):
+    from cohesive_hopper import TrialResult
+    from cohesive_hopper.store import ResultStore
+    from cohesive_hopper.sweep import expand_grid
+
+    pl = cal.plan(a_values=[0.046, 0.1], quick=True, trials=3)
+    pts = expand_grid(pl.base, pl.points())
+    assert len({p.key for p in pts}) == len(pts)  # every candidate is its own point
+
+    def res(i, clogged):
+        n = pl.base.droplets.n
+        return TrialResult(
+            seed=i, status="clogged" if clogged else "empty", clogged=clogged,
+            avalanche=3 if clogged else n, left=n - 3 if clogged else 0,
+            exit_times=np.arange(3 if clogged else n, dtype=float), settle_time=1.0,
+            discharge_time=2.0, settle_steps=1, discharge_steps=2, wall_time=0.0,
+        )  # fmt: skip
+
+    with ResultStore(tmp_path / "s.sqlite") as db:
+        for j, pt in enumerate(pts):
+            k = j % 4  # clogs at this point
+            db.add(pt.key, "numpy", pt.values, pt.params, [(i, res(i, i < k)) for i in range(3)])
+        out = cal.collect(db, pl, "numpy")
+    assert list(out) == pl.candidates
+    flat = [v for c in pl.candidates for v in out[c].values()]
+    assert flat == [(min(j % 4, 3), 3) for j in range(len(pts))]
+    # keys are (unscaled phi_c, scaled g_s)
+    first = next(iter(out[pl.candidates[0]]))
+    assert first == (pl.fig2[0][0], pytest.approx(pl.fig2[0][1] * pl.scale))
+
+
+def test_cli_calibrate_refuses_bad_input_before_any_work(tmp_path, capsys):
+    from cohesive_hopper import cli
+
+    assert cli.main(["calibrate", "--quick", "--a", "0.9", "--out", str(tmp_path / "c")]) == 2
+    assert "a must lie in" in capsys.readouterr().err
+    assert cli.main(["calibrate", "--quick", "--a", "x", "--out", str(tmp_path / "c")]) == 2
+    assert "--a must be comma-separated numbers" in capsys.readouterr().err
+    assert not (tmp_path / "c").exists()
+
+
+def test_table2_fit_calibration_is_the_table2_minimum():
+    from cohesive_hopper.cohesion import CALIBRATIONS
+
+    a, kT, chi2, dof = cal.table2_minimum()
+    named = CALIBRATIONS["table2-fit-diameter-equilibrium"]
+    assert named.a == pytest.approx(a, abs=1e-4)
+    assert named.kT == pytest.approx(kT, rel=2e-3)
+    # the rounded named values sit within Delta chi2 = 0.5 of the minimum, and the table's
+    # printed digits are reproduced to their rounding (chi2 ~ dof)
+    assert cal.table2_chi2(named.a, named.kT) < chi2 + 0.5
+    assert chi2 < dof + 3 * math.sqrt(2 * dof)
