@@ -38,7 +38,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("store", help="result store of the sweep")
     ap.add_argument("--out", default="hazard", help="output folder")
-    ap.add_argument("--width", type=int, default=19, help="droplets per life-table bin")
+    ap.add_argument(
+        "--width", type=int, default=0, help="droplets per life-table bin (0: ~10 bins per point)"
+    )
     ap.add_argument("--boot", type=int, default=1999, help="bootstrap resamples of the KS test")
     args = ap.parse_args()
     out = Path(args.out)
@@ -57,7 +59,8 @@ def main() -> None:
         )
         gof = geometric_gof(av, n_boot=args.boot, seed=1)
         gz = fit_gompertz(av)
-        lt = life_table(av, width=args.width)
+        reach = int(av.exposure.max())  # no trial is at risk beyond this exposure
+        lt = life_table(av, width=args.width or max(1, round(reach / 10)))
         label = _label(trials[0].params)
         rows.append((label, av, gof, gz, lt))
         curves.append((label, lt, nelson_aalen(av), kaplan_meier(av), gz, gof))
@@ -110,7 +113,7 @@ def main() -> None:
             capsize=3,
             label="life table (95 %)",
         )
-        xs = np.linspace(0, lt.n - 1, 200)
+        xs = np.linspace(0, lt.hi[-1] - 1, 200)  # up to the last droplet at risk
         ax.plot(xs, np.full_like(xs, gof.fit.h), "k--", label=f"constant h = {gof.fit.h:.1e}")
         ax.plot(xs, gz.hazard(xs / lt.n), "r-", label=f"Gompertz beta = {gz.beta:+.2f}")
         ax.set_xlabel("droplets discharged")
@@ -122,16 +125,19 @@ def main() -> None:
         top.set_xlabel("droplets left")
         ax.legend(fontsize=8)
         ax2 = row[1]
-        ax2.step(na.k - 1, na.value, where="post", label="Nelson-Aalen H")
-        ax2.fill_between(na.k - 1, na.lo, na.hi, step="post", alpha=0.3)
+        at = na.k <= lt.hi[-1]
+        ax2.step(na.k[at] - 1, na.value[at], where="post", label="Nelson-Aalen H (95 %)")
+        ax2.fill_between(na.k[at] - 1, na.lo[at], na.hi[at], step="post", alpha=0.3)
         ax2.plot(xs, gof.fit.h * (xs + 1), "k--", label="constant hazard")
         ax2.set_xlabel("droplets discharged")
         ax2.set_ylabel("cumulative hazard")
         ax3 = ax2.twinx()
-        ax3.step(km.k - 1, km.value, where="post", color="C2", label="Kaplan-Meier S")
-        ax3.fill_between(km.k - 1, km.lo, km.hi, step="post", alpha=0.2, color="C2")
-        ax3.set_ylabel("survival S", color="C2")
-        ax2.legend(loc="upper left", fontsize=8)
+        ax3.step(km.k[at] - 1, km.value[at], where="post", color="C2", label="Kaplan-Meier S")
+        ax3.fill_between(km.k[at] - 1, km.lo[at], km.hi[at], step="post", alpha=0.2, color="C2")
+        ax3.set_ylabel("survival S (95 %)", color="C2")
+        h1, l1 = ax2.get_legend_handles_labels()
+        h2, l2 = ax3.get_legend_handles_labels()
+        ax2.legend(h1 + h2, l1 + l2, loc="center left", fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "hazard.png", dpi=110)
     print(f"wrote {out / 'hazard.png'}")
