@@ -65,7 +65,7 @@ A_GRID = (0.01, 0.02, 0.046, 0.1, 0.2)
 FORCE_FACTORS = (0.55, 0.75, 1.0)
 KT_MODES = ("table", "free")
 QUICK_A_GRID = (0.046, 0.1)
-QUICK_TRIALS = 6
+QUICK_TRIALS = 12
 
 
 # -- Table 2 ---------------------------------------------------------------------------------
@@ -196,7 +196,9 @@ def table1_chi2(
     cov = fit.covariance + np.diag([g0pe**2, bpe**2])
     chi2 = float(r @ np.linalg.solve(cov, r))
     (g0, g0e), (b, be) = fit["g0"], fit["b"]
-    return PhiFit(math.nan, g0, g0e, b, be, chi2)
+    # near-separated counts: the fit converges but its errors are not a Gaussian approximation
+    note = "b not determined (stderr > value): more trials near g0" if be > b else ""
+    return PhiFit(math.nan, g0, g0e, b, be, chi2, note)
 
 
 # -- the profile -----------------------------------------------------------------------------
@@ -421,7 +423,7 @@ def analyse(
             k = np.array([pts[(phi, g)][0] for g in gs])
             n = np.array([pts[(phi, g)][1] for g in gs])
             f = table1_chi2(np.array(gs), k, n, paper[phi])
-            fits.append(PhiFit(phi, f.g0, f.g0_err, f.b, f.b_err, f.chi2, f.note))
+            fits.append(dataclasses.replace(f, phi_c=phi))
         c1 = (
             float(sum(f.chi2 for f in fits)) if all(np.isfinite(f.chi2) for f in fits) else math.inf
         )
@@ -606,7 +608,7 @@ def plot(results: Sequence[CandidateResult], pl: CalibrationPlan, path: Path) ->
         [r.candidate.a for r in rs], [r.candidate.chi2_t2 for r in rs], "k^--", label="Table 2 part"
     )
     ax.set_xscale("log")
-    ax.set_yscale("symlog", linthresh=1.0)
+    ax.set_yscale("log")
     ax.set_xlabel("micelle radius a [R]")
     ax.set_ylabel("chi2")
     ax.legend(fontsize=7)
@@ -635,6 +637,8 @@ def plot(results: Sequence[CandidateResult], pl: CalibrationPlan, path: Path) ->
             )
         xx.set_xlabel("phi_c")
         xx.set_ylabel(name + (" (scaled)" if pl.quick else ""))
+        # undetermined fits carry huge error bars: keep the axis on the physical range
+        xx.set_ylim(0.0, 2.5 * max(paper[p][idx] for p in phis))
     cx.legend(fontsize=7)
     if pl.quick:
         fig.suptitle("QUICK MODE (reduced scene): not the calibration")
