@@ -41,6 +41,9 @@ def main() -> None:
     ap.add_argument("--store", required=True)
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument(
+        "--analyse-only", action="store_true", help="fit what the store holds, run nothing"
+    )
     args = ap.parse_args()
     base = presets.fast(w_over_d=3.0, phi_c=1e-4)
     if args.placement == "rows":
@@ -56,17 +59,18 @@ def main() -> None:
             cal = {"interactions.a": a, "kT": kT, "calibration": "custom"}
         per_a[a] = (kT, [dict(cal, g_s=g) for g in gs])
         points += per_a[a][1]
-    s = run_sweep(
-        base,
-        points,
-        args.trials,
-        args.store,
-        root_seed=args.seed,
-        backend="numba",
-        max_workers=args.workers,
-        progress=False,
-    )
-    print(f"# ran {s.ran} trials ({s.skipped} stored) in {s.wall_time:.0f} s")
+    if not args.analyse_only:
+        s = run_sweep(
+            base,
+            points,
+            args.trials,
+            args.store,
+            root_seed=args.seed,
+            backend="numba",
+            max_workers=args.workers,
+            progress=False,
+        )
+        print(f"# ran {s.ran} trials ({s.skipped} stored) in {s.wall_time:.0f} s")
     print(f"# placement {args.placement}, F_c = {args.force_factor:g} x {f_ref:.5f}")
     print("| a [R] | kT | P_c per g_s | g0 | b | b/g0 |")
     print("|---|---|---|---|---|---|")
