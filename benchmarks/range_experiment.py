@@ -44,6 +44,12 @@ def main() -> None:
     ap.add_argument(
         "--analyse-only", action="store_true", help="fit what the store holds, run nothing"
     )
+    ap.add_argument("--plot", default=None, help="PNG of P_c against g_s with the Eq. 1 fits")
+    ap.add_argument(
+        "--reference",
+        default=None,
+        help="a reproduce fig2 points CSV to draw beside (its phi_c = 1e-4 rows)",
+    )
     args = ap.parse_args()
     base = presets.fast(w_over_d=3.0, phi_c=1e-4)
     if args.placement == "rows":
@@ -72,6 +78,7 @@ def main() -> None:
         )
         print(f"# ran {s.ran} trials ({s.skipped} stored) in {s.wall_time:.0f} s")
     print(f"# placement {args.placement}, F_c = {args.force_factor:g} x {f_ref:.5f}")
+    curves = []
     print("| a [R] | kT | P_c per g_s | g0 | b | b/g0 |")
     print("|---|---|---|---|---|---|")
     with ResultStore(args.store) as db:
@@ -83,6 +90,7 @@ def main() -> None:
                 k.append(sum(r.clogged for r in ended))
                 n.append(len(ended))
             pcs = " ".join(f"{ki}/{ni}" for ki, ni in zip(k, n, strict=True))
+            f = None
             try:
                 f = fit_sigmoid(np.array(gs), np.array(k), np.array(n))
                 (g0, g0e), (b, be) = f["g0"], f["b"]
@@ -93,6 +101,53 @@ def main() -> None:
             except FitError as e:
                 fit = f"fit failed: {e} | | "
             print(f"| {a:g} | {kT:.4g} | {pcs} | {fit} |")
+            curves.append((f"a = {a:g}, {args.placement}", np.array(k), np.array(n), f))
+    if args.plot:
+        _plot(args, gs, curves)
+
+
+def _plot(args: argparse.Namespace, gs: list[float], curves: list) -> None:
+    import csv
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from cohesive_hopper.analysis import sigmoid, wilson_interval
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    x = np.linspace(min(gs), max(gs), 200)
+    g_arr = np.array(gs)
+    if args.reference:
+        with open(args.reference) as fh:
+            rows = [r for r in csv.DictReader(fh) if float(r["phi_c"]) == 1e-4]
+        rg = np.array([float(r["g_s"]) for r in rows])
+        rk = np.array([int(r["clogs"]) for r in rows])
+        rn = np.array([int(r["trials"]) for r in rows])
+        lo, hi = wilson_interval(rk, rn)
+        ax.errorbar(rg, rk / rn, yerr=[rk / rn - lo, hi - rk / rn], fmt="ks", capsize=2,
+                    label="reference: a = 0.046, random (100 trials)")  # fmt: skip
+        try:
+            fr = fit_sigmoid(rg, rk, rn)
+            ax.plot(x, sigmoid(x, *fr.value), "k-", lw=0.8)
+        except FitError:
+            pass
+    for i, (label, k, n, f) in enumerate(curves):
+        lo, hi = wilson_interval(k, n)
+        p = k / n
+        lab = f"{label} ({int(n.min())}-{int(n.max())} trials)"
+        ax.errorbar(g_arr * (1 + 0.01 * (i + 1)), p, yerr=[p - lo, hi - p], fmt="o",
+                    color=f"C{i}", capsize=2, label=lab)  # fmt: skip
+        if f is not None:
+            ax.plot(x, sigmoid(x, *f.value), color=f"C{i}", lw=0.8)
+    ax.plot(x, sigmoid(x, 10.1e-3, 0.9e-3), "r--", label="paper, Eq. 1 (Supp. Table 1)")
+    ax.set_xlabel("g_s")
+    ax.set_ylabel("P_c")
+    ax.set_title("w/d = 3, phi_c = 1e-4, N = 190, fast preset", fontsize=10)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(args.plot, dpi=110)
 
 
 if __name__ == "__main__":
