@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from .calibrations import CALIBRATIONS, DEFAULT_CALIBRATION
 from .checks import InvalidTypeError, check_bool, check_choice, check_int, check_real
 
 INTEGRATORS = ("euler", "heun", "rk4", "bs32")
@@ -30,6 +31,9 @@ WALL_LAWS = ("durian", "linear")
 RADIUS_RANGE = (0.1, 10.0)
 #: smallest time step (numerics.dt, settle_dt) in units of t0
 DT_MIN = 1e-6
+PLACEMENTS = ("random", "rows")
+#: smallest surface gap the placements leave between droplets and to the walls [R]
+PLACEMENT_GAP = 0.02
 
 
 def _set(obj: Any, name: str, value: Any) -> None:
@@ -98,10 +102,16 @@ class Interactions:
             the wall's excluded slab of thickness a).
         visc_range: viscous coupling acts between droplets with centre distance
             < visc_range (R_i + R_j), and with a wall for s < visc_range R_i (original code: 1.1).
+        calibration: name of the depletion calibration (a, kT and the reading of F_c) in
+            :data:`cohesive_hopper.cohesion.CALIBRATIONS`, or ``"custom"`` for any other a, kT.
+            A named calibration fixes a and kT: other values are refused, so a stored trial's
+            parameters always say which calibration ran (select one with
+            :func:`cohesive_hopper.cohesion.use_calibration`).
 
-    The defaults a = 0.046, kT = 0.42 make the depletion force at the equilibrium overlap of a free
-    pair reproduce the paper's Supplemental Table 2 (right) when its delta is read in units of the
-    diameter d (see :mod:`cohesive_hopper.cohesion`).
+    The defaults a = 0.046, kT = 0.42 (calibration ``"table2-diameter-equilibrium"``) make the
+    depletion force at the equilibrium overlap of a free pair reproduce the paper's Supplemental
+    Table 2 (right) when its delta is read in units of the diameter d (see
+    :mod:`cohesive_hopper.cohesion`).
     """
 
     f0: float = 10.0
@@ -114,6 +124,7 @@ class Interactions:
     wall_clamp: float = 0.01
     wall_attraction: bool = True
     visc_range: float = 1.1
+    calibration: str = DEFAULT_CALIBRATION
 
     def __post_init__(self) -> None:
         _real(self, "f0", 0.0, None, lo_open=True)
@@ -126,6 +137,14 @@ class Interactions:
         _real(self, "wall_clamp", 0.0, 0.5, lo_open=True)
         _set(self, "wall_attraction", check_bool("wall_attraction", self.wall_attraction))
         _real(self, "visc_range", 1.0, 2.0)
+        check_choice("calibration", self.calibration, (*CALIBRATIONS, "custom"))
+        if self.calibration != "custom":
+            cal = CALIBRATIONS[self.calibration]
+            if (self.a, self.kT) != (cal.a, cal.kT):
+                raise ValueError(
+                    f"calibration {self.calibration!r} fixes a = {cal.a}, kT = {cal.kT}; got "
+                    f"a = {self.a!r}, kT = {self.kT!r} (set calibration='custom' for other values)"
+                )
 
     @property
     def osmotic_pressure(self) -> float:
@@ -212,6 +231,15 @@ class Protocol:
             that reaches it ends with status ``"timeout"``.
         check_every: the settle / clog / empty criteria are evaluated every this many steps.
         fill_fraction: area fraction of the region the droplets are placed in at random.
+        placement: initial placement (:mod:`cohesive_hopper.geometry`): ``"random"``, random
+            sequential addition at ``fill_fraction``; ``"rows"``, jittered rows from the bottom
+            (the original code's, with ``floor_height`` 0.5).
+        row_pitch: distance between neighbouring row slots, in x and in y [R] (original: 2.3).
+            With ``"rows"`` it must satisfy row_pitch - row_jitter >= 2 R_max + 0.02.
+        row_jitter: half-width of the uniform jitter of each row slot, in x and in y [R]
+            (original: 0.15).
+        floor_height: height of the temporary floor that closes the exit while the droplets
+            settle [R]; 0 joins the exit corners, the original code used 0.5.
     """
 
     settle_speed: float = 0.01
@@ -219,6 +247,10 @@ class Protocol:
     max_time: float = 1e6
     check_every: int = 50
     fill_fraction: float = 0.35
+    placement: str = "random"
+    row_pitch: float = 2.3
+    row_jitter: float = 0.15
+    floor_height: float = 0.0
 
     def __post_init__(self) -> None:
         _real(self, "settle_speed", 0.0, 1.0, lo_open=True)
@@ -226,6 +258,10 @@ class Protocol:
         _real(self, "max_time", 0.0, None, lo_open=True)
         _set(self, "check_every", check_int("check_every", self.check_every, 1, 100_000))
         _real(self, "fill_fraction", 0.01, 0.6)
+        check_choice("placement", self.placement, PLACEMENTS)
+        _real(self, "row_pitch", 2.0, 10.0)
+        _real(self, "row_jitter", 0.0, 1.0)
+        _real(self, "floor_height", 0.0, 5.0)
 
 
 @dataclass(frozen=True)
@@ -314,6 +350,14 @@ class Params:
                 f"height must be >= {self.min_wall_height:.4g} (the fill height of "
                 f"{self.droplets.n} droplets at fill_fraction {self.protocol.fill_fraction:g} "
                 f"plus one droplet diameter) or None (sized automatically), got {h!r}"
+            )
+        pr = self.protocol
+        if pr.placement == "rows" and pr.row_pitch - pr.row_jitter < 2 * r_max + PLACEMENT_GAP:
+            # an unjittered slot must clear its jittered neighbours (see geometry.place_rows)
+            raise ValueError(
+                f"row_pitch - row_jitter must be >= 2 R_max + {PLACEMENT_GAP} = "
+                f"{2 * r_max + PLACEMENT_GAP:.4g} for the rows placement, got row_pitch = "
+                f"{pr.row_pitch!r}, row_jitter = {pr.row_jitter!r}"
             )
 
     # -- derived values -------------------------------------------------------------------
