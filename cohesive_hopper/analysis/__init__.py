@@ -1,4 +1,5 @@
-"""Analysis of clogging data: fits of the paper's laws, error bars and cohesive lengths.
+"""Analysis of clogging data: fits of the paper's laws, error bars, cohesive lengths and paired
+comparisons of numerical settings.
 
 Pure functions on arrays; results are typed (:class:`FitResult`: value, stderr, covariance,
 model). They never reach into a simulator: feed them the counts and sizes a sweep stored.
@@ -24,6 +25,19 @@ from .lengths import (
     simulation_delta_over_d,
     simulation_w_over_delta,
 )
+from .paired import (
+    Interval,
+    OrderFit,
+    PairedBinary,
+    PairedReal,
+    detectable_difference_independent,
+    detectable_difference_paired,
+    detectable_mean_difference,
+    observed_order,
+    paired_binary,
+    paired_real,
+    wilson,
+)
 from .stats import (
     MeanSem,
     binomial_stderr,
@@ -36,6 +50,17 @@ from .stats import (
 __all__ = [
     "FitError",
     "FitResult",
+    "Interval",
+    "OrderFit",
+    "PairedBinary",
+    "PairedReal",
+    "detectable_difference_independent",
+    "detectable_difference_paired",
+    "detectable_mean_difference",
+    "observed_order",
+    "paired_binary",
+    "paired_real",
+    "wilson",
     "MeanSem",
     "binomial_stderr",
     "clog_probability",
