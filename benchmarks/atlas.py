@@ -339,36 +339,37 @@ def _scene_of(p: Params) -> dict:
     }
 
 
-def cost_per_time(params: Params, state, sim_time: float, repeat: int = 3) -> float:
+def cost_per_time(params: Params, state, sim_time: float) -> float:
     """Wall seconds per unit of simulated time of ``params`` on the compiled backend, stepping
-    ``state`` for ``sim_time`` (best of ``repeat``: the least disturbed by other load)."""
+    ``state`` for at least ``sim_time`` (compiled and warmed up before the timing)."""
     sim = make_simulator(params, BACKEND)
     sim.advance(state, 2)  # compile / warm up outside the timing
-    best = math.inf
-    for _ in range(repeat):
-        t = time.perf_counter()
-        s = state
-        t_sim = 0.0
-        while t_sim < sim_time:
-            s1 = sim.advance(s, 200)
-            t_sim += float(s1.time[0] - s.time[0])
-            s = s1
-        best = min(best, (time.perf_counter() - t) / t_sim)
-    return best
+    t = time.perf_counter()
+    s = state
+    t_sim = 0.0
+    while t_sim < sim_time:
+        s1 = sim.advance(s, 200)
+        t_sim += float(s1.time[0] - s.time[0])
+        s = s1
+    return (time.perf_counter() - t) / t_sim
 
 
-def measure_costs(sets: list[Setting], sim_time: float = 100.0) -> dict[str, float]:
-    """Cost per simulated time unit of every setting in this one process (see cost_per_time)."""
+def measure_costs(
+    sets: list[Setting], sim_time: float = 100.0, repeat: int = 3
+) -> dict[str, float]:
+    """Cost per simulated time unit of every setting, in this one process, from the same state
+    (see :func:`opened_state`): ``repeat`` interleaved rounds over all settings, the best of
+    each kept (the round least disturbed by other load)."""
     state = opened_state(sets[0].params)
-    out = {}
-    for s in sets:
-        if s.group == "beyond":
-            continue
-        try:
-            out[s.name] = cost_per_time(s.params, state, sim_time)
-        except NumericalInstabilityError:
-            out[s.name] = math.nan
-    return out
+    todo = [s for s in sets if s.group != "beyond"]
+    best = {s.name: math.inf for s in todo}
+    for _ in range(repeat):
+        for s in todo:
+            try:
+                best[s.name] = min(best[s.name], cost_per_time(s.params, state, sim_time))
+            except NumericalInstabilityError:
+                best[s.name] = math.nan
+    return best
 
 
 # -- paired statistics ----------------------------------------------------------------------

@@ -21,8 +21,9 @@ same refinement over a horizon shorter than the first event shows what the event
 
 Errors are max |x - x_ref| over the droplets (units of R), the reference RK4 + exact (cg_tol
 1e-14) at a 10x smaller step than the smallest of the ladder. Orders are least-squares slopes
-(``cohesive_hopper.analysis.observed_order``) over the errors above 1e-10 R (below it the
-reference's round-off shows). Writes ``atlas_orders.{txt,png}``.
+(``cohesive_hopper.analysis.observed_order``) over the errors above the reference's round-off
+floor (1e-11 R in the smooth test, whose droplets sit at |x| ~ 25 R; 1e-13 R in the real
+scene). Writes ``atlas_orders.{txt,png}``.
 """
 
 from __future__ import annotations
@@ -45,7 +46,10 @@ METHODS = ("euler", "heun", "rk4")
 SOLVERS = ("exact", "lagged", "jacobi")
 SMOOTH_DTS = (0.4, 0.2, 0.1, 0.05, 0.025)  # [t0]
 REAL_DTS = (1.0, 0.5, 0.2, 0.1, 0.05)  # [t0]
-FLOOR = 1e-10  # [R] errors below this are left out of the order fits (round-off of the reference)
+#: [R] errors below these are left out of the order fits: the round-off of the reference, about
+#: sqrt(steps) eps |x| (4000 steps at |x| ~ 25 R in the smooth test, 1000 at |x| ~ 5 R in the real
+#: scene), with the CG solve at 1e-14
+FLOOR = {"smooth": 1e-11, "real": 1e-13}
 
 
 def smooth_case():
@@ -142,12 +146,12 @@ def refine(p, s0, dts, T: float, ref_pos: np.ndarray, alive: np.ndarray, bs32: b
     return rows
 
 
-def _orders(rows):
+def _orders(rows, floor: float):
     out = {}
     for key in sorted({(r[0], r[1]) for r in rows}):
         # errors near the round-off floor of the reference (a few 1e-12 R) carry no order
         sel = [
-            (r[2], r[3]) for r in rows if (r[0], r[1]) == key and np.isfinite(r[3]) and r[3] > FLOOR
+            (r[2], r[3]) for r in rows if (r[0], r[1]) == key and np.isfinite(r[3]) and r[3] > floor
         ]
         if len(sel) >= 2:
             h, e = np.array(sel).T
@@ -185,8 +189,8 @@ def main() -> None:
         + ", ".join(f"{k} {len(v)}" for k, v in ev.items())
     )
     rows = refine(p, s0, SMOOTH_DTS, T, ref.pos[0], alive, bs32=True)
-    charts.append(("(a) smooth: fixed contacts, no switch crossed", rows))
-    lines += _table(rows)
+    charts.append(("(a) smooth: fixed contacts, no switch crossed", rows, FLOOR["smooth"]))
+    lines += _table(rows, FLOOR["smooth"])
 
     # real scene, full horizon and the event-free start
     s0 = _start_state()
@@ -207,8 +211,10 @@ def main() -> None:
         + f"; first event at t = {t_first:.3f} ({t_first / p.t0:.1f} t0)"
     )
     rows = refine(p, s0, REAL_DTS, T, ref.pos[0], alive, bs32=False)
-    charts.append((f"(b) real scene, T = 50 t0 ({sum(map(len, ev.values()))} events)", rows))
-    lines += _table(rows)
+    charts.append(
+        (f"(b) real scene, T = 50 t0 ({sum(map(len, ev.values()))} events)", rows, FLOOR["real"])
+    )
+    lines += _table(rows, FLOOR["real"])
     # the start of the same horizon before the first event, with steps that divide it
     Ts = float(np.floor(0.9 * t_first / (max(REAL_DTS) * p.t0))) * max(REAL_DTS) * p.t0
     if Ts >= 4 * max(REAL_DTS) * p.t0:
@@ -216,8 +222,8 @@ def main() -> None:
         rows = refine(p, s0, REAL_DTS, Ts, ref_s, alive, bs32=False)
         lines.append("")
         lines.append(f"real scene before its first event: T = {Ts:.2f} ({Ts / p.t0:.0f} t0)")
-        lines += _table(rows)
-        charts.append((f"(c) real scene, first {Ts / p.t0:.0f} t0 (no event)", rows))
+        lines += _table(rows, FLOOR["real"])
+        charts.append((f"(c) real scene, first {Ts / p.t0:.0f} t0 (no event)", rows, FLOOR["real"]))
     else:
         lines.append(
             f"(the first event comes too early, at {t_first / p.t0:.1f} t0, for an event-free "
@@ -228,14 +234,14 @@ def main() -> None:
     _plot(charts, out / "atlas_orders.png")
 
 
-def _table(rows) -> list[str]:
+def _table(rows, floor: float) -> list[str]:
     lines = [
         f"{'method':8s} {'solver':7s} "
         + " ".join(f"{'dt=' + format(d, 'g'):>9s}" for d in sorted({r[2] for r in rows}))
         + "   order (lsq)  local orders"
     ]
     dts = sorted({r[2] for r in rows})
-    fits = _orders(rows)
+    fits = _orders(rows, floor)
     for key in sorted({(r[0], r[1]) for r in rows}):
         e = {r[2]: r[3] for r in rows if (r[0], r[1]) == key}
         f = fits.get(key)
@@ -261,8 +267,8 @@ def _plot(charts, path: Path) -> None:
     colors = {"euler": "tab:blue", "heun": "tab:orange", "rk4": "tab:green", "bs32": "tab:purple"}
     styles = {"exact": "o-", "lagged": "s--", "jacobi": "^-."}
     fig, axes = plt.subplots(1, len(charts), figsize=(5.5 * len(charts), 4.8))
-    for ax, (title, rows) in zip(np.atleast_1d(axes), charts, strict=True):
-        fits = _orders(rows)
+    for ax, (title, rows, floor) in zip(np.atleast_1d(axes), charts, strict=True):
+        fits = _orders(rows, floor)
         for key in sorted({(r[0], r[1]) for r in rows}):
             sel = sorted((r[2], r[3]) for r in rows if (r[0], r[1]) == key and np.isfinite(r[3]))
             if sel:
