@@ -487,6 +487,16 @@ _COLORS = {"euler": "tab:blue", "heun": "tab:orange", "rk4": "tab:green", "bs32"
 _STYLES = {"exact": "o-", "lagged": "s--", "jacobi": "^-.", "none": "x:"}
 
 
+#: short labels of the shipped scenes' stars and their offsets [points], staggered so they
+#: do not overlap
+_SHORT = {
+    "fast": ("fast (campaign)", (6, 8)),
+    "paper_early": ("paper_early (full-size ref.)", (6, -12)),
+    "rk4/jacobi/2t0": ("rl env + interactive", (6, 14)),
+    "euler/lagged/1t0": ("pymunk cross-check", (6, -16)),
+}
+
+
 def plot_main(rows: list[dict], costs: dict[str, float], path: Path, title: str) -> None:
     """Main chart: paired accuracy against cost per simulated time, shipped scenes marked."""
     import matplotlib
@@ -546,10 +556,8 @@ def plot_main(rows: list[dict], costs: dict[str, float], path: Path, title: str)
                     ms=12,
                     capsize=3,
                 )
-                lab = s.name if not s.marks else ", ".join(s.marks)
-                ax.annotate(
-                    lab, (c, v.value), textcoords="offset points", xytext=(6, 6), fontsize=7
-                )
+                lab, off = _SHORT.get(s.name, (s.name, (6, 6)))
+                ax.annotate(lab, (c, v.value), textcoords="offset points", xytext=off, fontsize=7)
         if "paper" in costs:
             ax.axvline(costs["paper"], color="gray", lw=0.8, ls=":")
             ax.annotate(
@@ -595,11 +603,13 @@ def reduced(args) -> None:
     print(f"limits in {time.perf_counter() - t:.1f} s", flush=True)
     sets = settings(limits)
     n = args.trials
-    # the dear and the side settings get a quarter of the seeds: bs32 (~200k steps per trial),
-    # paper_early (the full-size reference; paired with paper on 200 seeds in reduced.jsonl)
-    # and the trials beyond the limit (what happens there, not how accurate)
+    # the dear and the side settings get a quarter of the seeds: paper_early (the full-size
+    # reference, paired with paper on 200 seeds in reduced.jsonl) and the trials beyond the
+    # limit (what happens there, not how accurate)
     few = max(2, n // 4)
-    trials = {"reference": n, "grid": n, "none": n, "bs32": few, "scene": n, "beyond": few}
+    # bs32 at rtol 1e-9 is the dearest of all (up to 1.1 M steps for one trial): an eighth
+    trials = {"reference": n, "grid": n, "none": n, "bs32": max(2, n // 8), "scene": n}
+    trials["beyond"] = few
     trials["paper_early"] = few
     store = Path(args.store)
     if not args.report_only:

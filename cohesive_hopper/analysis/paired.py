@@ -173,11 +173,17 @@ def _t_interval(v: np.ndarray, level: float) -> Interval:
     return Interval(m, m - half, m + half, level, n)
 
 
+def _nonnegative(iv: Interval) -> Interval:
+    # a mean of absolute values is >= 0: the symmetric t interval is cut there
+    return Interval(iv.value, max(iv.lo, 0.0), iv.hi, iv.level, iv.n)
+
+
 def paired_real(a: np.ndarray, b: np.ndarray, level: float = 0.95) -> PairedReal:
     """Compare a real outcome on the same seeds (e.g. avalanche size s, discharge time).
 
     The mean difference and the mean absolute difference each get the Student t interval
-    mean -+ t_{n-1} sd / sqrt(n) (for |d| an approximation that needs n of a few tens).
+    mean -+ t_{n-1} sd / sqrt(n) (for |d| an approximation that needs n of a few tens; its lower
+    end is cut at 0).
 
     Args:
         a: outcomes of the reference [n].
@@ -195,7 +201,7 @@ def paired_real(a: np.ndarray, b: np.ndarray, level: float = 0.95) -> PairedReal
     return PairedReal(
         n=x.size,
         difference=_t_interval(d, level),
-        abs_difference=_t_interval(np.abs(d), level),
+        abs_difference=_nonnegative(_t_interval(np.abs(d), level)),
         sd_difference=float(d.std(ddof=1)),
         sd_a=sa,
         sd_b=sb,
