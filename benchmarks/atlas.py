@@ -355,7 +355,7 @@ def cost_per_time(params: Params, state, sim_time: float) -> float:
 
 
 def measure_costs(
-    sets: list[Setting], sim_time: float = 100.0, repeat: int = 3
+    sets: list[Setting], sim_time: float = 300.0, repeat: int = 5
 ) -> dict[str, float]:
     """Cost per simulated time unit of every setting, in this one process, from the same state
     (see :func:`opened_state`): ``repeat`` interleaved rounds over all settings, the best of
@@ -623,6 +623,8 @@ def reduced(args) -> None:
         costs_f.write_text(json.dumps(costs, indent=1) + "\n")
         print(f"costs in {time.perf_counter() - t:.1f} s", flush=True)
     data = load(sets, store)
+    with ResultStore(store) as db:  # the store file stays local; its rows go with the results
+        db.export_csv(out / "atlas_trials.csv")
     rows = paired_rows(sets, data)
     title = (
         f"reduced scene (N = 30, w/d = 2, phi_c = 1e-4, g_s = 0.03), {n} seeds per setting paired "
@@ -658,6 +660,8 @@ def tail(args) -> None:
     if not args.report_only:
         run_settings(sets, trials, store, workers=args.workers, chunk=1)
     data = load(sets, store)
+    with ResultStore(store) as db:
+        db.export_csv(out / "atlas_tail_trials.csv")
     rows = paired_rows(sets, data, ref="paper_early")
     lines = [
         "full size at the tail of Fig. 2 (N = 190, w/d = 3, phi_c = 1e-4, g_s = 0.015), seeds "
