@@ -1,6 +1,6 @@
 """Speed-accuracy atlas: paired accuracy, wall-clock cost, orders and stability of every numerics.
 
-    python benchmarks/atlas.py --quick            # the reduced-scene atlas, ~6 min on 2 cores
+    python benchmarks/atlas.py --quick            # reduced-scene atlas, ~14 CPU-minutes
     python benchmarks/atlas.py [--trials 200]     # the same with more seeds per setting
     python benchmarks/atlas.py tail [--trials K]  # full-size candidates at the tail of Fig. 2
     python benchmarks/atlas.py report             # tables and charts from what is stored
@@ -21,7 +21,8 @@ of the pair's linear stability limit on a settled packing of the scene
 (``cohesive_hopper.stability.theory_limit``), the solve ``none`` (no viscous coupling: a
 different model, not an approximation; labelled so) at 50 and 90 %, bs32 (adaptive) at
 rtol = 1e-9 (its residual speed ~260 rtol g_s must fall below the clog criterion 1e-6 g_s), and
-at 110 % of every fixed-step limit a few trials to see what happens beyond it. Every grid
+at 110 % of every fixed-step limit a few trials to see what happens beyond it (bs32 runs on an
+eighth of the seeds, ``paper_early`` and the trials beyond the limit on a quarter). Every grid
 setting settles at its own dt and declares a clog at 1e-6 g_s, the shortcut checked on its own
 in ``benchmarks/early_clog_check.py``.
 
