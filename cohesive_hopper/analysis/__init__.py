@@ -1,4 +1,5 @@
-"""Analysis of clogging data: fits of the paper's laws, error bars, cohesive lengths, arches.
+"""Analysis of clogging data: fits of the paper's laws, error bars, cohesive lengths, arches,
+clog hazards and paired comparisons of numerical settings.
 
 Pure functions on arrays; results are typed (:class:`FitResult`: value, stderr, covariance,
 model; :class:`Arch`). They never reach into a simulator: feed them the counts and sizes a sweep
@@ -26,6 +27,19 @@ from .lengths import (
     fit_cohesion_constant,
     simulation_delta_over_d,
     simulation_w_over_delta,
+)
+from .paired import (
+    Interval,
+    OrderFit,
+    PairedBinary,
+    PairedReal,
+    detectable_difference_independent,
+    detectable_difference_paired,
+    detectable_mean_difference,
+    observed_order,
+    paired_binary,
+    paired_real,
+    wilson,
 )
 from .stats import (
     MeanSem,
@@ -60,6 +74,17 @@ __all__ = [
     "simulate_avalanches",
     "FitError",
     "FitResult",
+    "Interval",
+    "OrderFit",
+    "PairedBinary",
+    "PairedReal",
+    "detectable_difference_independent",
+    "detectable_difference_paired",
+    "detectable_mean_difference",
+    "observed_order",
+    "paired_binary",
+    "paired_real",
+    "wilson",
     "MeanSem",
     "binomial_stderr",
     "bond_gap",
