@@ -9,6 +9,7 @@ import numpy as np
 from gymnasium import spaces
 
 from cohesive_hopper import Params
+from cohesive_hopper.checks import check_seed
 
 from .core import N_FIXED_OBS, HopperCore, default_backend
 from .scene import default_params
@@ -196,6 +197,8 @@ class CohesiveHopperEnv(gym.Env):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """Start an episode from a settled packing drawn with ``np_random``."""
+        if seed is not None:
+            seed = check_seed("seed", seed)  # an int in [0, 2^63): not a bool, not a float
         super().reset(seed=seed)
         trial = int(self.np_random.integers(0, 2**62))
         self.core.reset([0], [trial])

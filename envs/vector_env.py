@@ -10,6 +10,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from cohesive_hopper import Params
+from cohesive_hopper.checks import check_seed
 
 from .core import HopperCore, default_backend
 from .hopper_env import RENDER_FPS, _check_size, action_space, check_actions, observation_space
@@ -116,6 +117,7 @@ class CohesiveHopperVectorEnv(VectorEnv):
                 raise ValueError(
                     f"seed must be an int or a list of {self.num_envs} seeds, got {len(seeds)}"
                 )
+        seeds = [None if s is None else check_seed("seed", s) for s in seeds]
         for e, s in enumerate(seeds):
             if s is not None or self._rngs[e] is None:
                 self._rngs[e], _ = seeding.np_random(s)

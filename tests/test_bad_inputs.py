@@ -38,11 +38,6 @@ def _grid(*grid: str) -> list[str]:
     return out + ["--trials", "1", "--store", "{tmp}/s", "--workers", "1"] + CHEAP
 
 
-def _env_gap(what: str) -> pytest.MarkDecorator:
-    """A case the env accepts today: its validation belongs to the env's own module."""
-    return pytest.mark.xfail(strict=True, reason=f"env validation: {what}")
-
-
 def _table(cases: list[tuple]) -> list:
     """Cases (id, values..., [mark]) as pytest params."""
     out = []
@@ -388,7 +383,7 @@ ENV_CTOR_CASES = [
     ("obs_type", {"obs_type": "voxels"}, V, "obs_type"),
     ("color_by", {"color_by": "mood"}, V, "color_by"),
     ("step_time-negative", {"step_time": -1.0}, V, "step_time"),
-    ("step_time-str", {"step_time": "5"}, (V, T), "step_time", _env_gap("step_time='5' taken")),
+    ("step_time-str", {"step_time": "5"}, (V, T), "step_time"),
     ("theta_min", {"theta_min_deg": 0.0}, V, "theta_min_deg"),
     ("theta_max", {"theta_max_deg": 100.0}, V, "theta_max_deg"),
     ("theta-order", {"theta_min_deg": 50.0, "theta_max_deg": 40.0}, V, "theta_max_deg"),
@@ -448,8 +443,8 @@ ENV_SEED_CASES = [
     ("float", 1.5),
     ("str", "7"),
     ("list", [1]),
-    ("bool", True, _env_gap("seed=True taken as 1")),
-    ("2^63", 2**63, _env_gap("seeds beyond [0, 2^63) taken")),
+    ("bool", True),
+    ("2^63", 2**63),
 ]
 
 

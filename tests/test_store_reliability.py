@@ -167,13 +167,14 @@ def test_resume_across_code_versions_is_refused_unless_allowed(tmp_path, monkeyp
     base, grid = presets.paper(n=8), {"n": [8]}
     # the same code: the three stored trials are simply skipped
     assert run_sweep(base, grid, 3, db, executor=_NoWork(), progress=False).skipped == 3
-    monkeypatch.setattr(store_mod, "MODEL_REVISION", store_mod.MODEL_REVISION + 1)
+    stored = store_mod.MODEL_REVISION
+    monkeypatch.setattr(store_mod, "MODEL_REVISION", stored + 1)
     with pytest.raises(ValueError, match=r"holds 3 trials of .*a resume would mix"):
         run_sweep(base, grid, 3, db, executor=_NoWork(), progress=False)
     s = run_sweep(base, grid, 3, db, executor=_NoWork(), progress=False, allow_version_mix=True)
     assert s.skipped == 3
     with ResultStore(db, readonly=True) as st:
-        assert st.versions() == {f"{version_tag().rsplit('-', 1)[0]}-1": 3}
+        assert st.versions() == {f"{version_tag().rsplit('-', 1)[0]}-{stored}": 3}
 
 
 # -- disk full, read-only --------------------------------------------------------------------
