@@ -31,9 +31,9 @@ class CohesiveHopperVectorEnv(VectorEnv):
     sub-hopper terminates or truncates resets it; that step returns its first observation, reward
     0, terminated and truncated False and the reset info, and ignores its action.
 
-    Infos are batched by Gymnasium's ``VectorEnv._add_info``, as in ``SyncVectorEnv``: dicts of
-    arrays with boolean masks ``"_key"`` (which sub-hoppers carry the key); the variable-length
-    entries (``exit_times``, ``avalanches``) are object arrays of tuples.
+    Infos are batched as Gymnasium's ``VectorEnv._add_info`` batches them in ``SyncVectorEnv``:
+    dicts of arrays with boolean masks ``"_key"`` (which sub-hoppers carry the key); the
+    variable-length entries (``exit_times``, ``avalanches``) are object arrays of tuples.
 
     Args:
         num_envs: number of sub-hoppers.
@@ -127,12 +127,10 @@ class CohesiveHopperVectorEnv(VectorEnv):
         self._elapsed[:] = 0
         self._autoreset[:] = False
         self._ready = True
-        infos: dict[str, Any] = {}
-        for e in idx:
-            d = self.core.info(e)
-            d["trial_seed"] = trials[e]
-            infos = self._merge(infos, d, e)
-        return self.core.observe(), infos
+        ds = [self.core.info(e) for e in idx]
+        for d, trial in zip(ds, trials, strict=True):
+            d["trial_seed"] = trial
+        return self.core.observe(), self._batch_infos(ds)
 
     # -- step -------------------------------------------------------------------------------
     def step(
@@ -160,21 +158,37 @@ class CohesiveHopperVectorEnv(VectorEnv):
             truncated = active & (self._elapsed >= self.max_episode_steps)
         rewards[resetting] = 0.0
         terminated[resetting] = False
-        for e in range(self.num_envs):
-            if resetting[e]:
-                d = self.core.info(e)
-                d["trial_seed"] = trials[list(reset_idx).index(e)]
-            else:
-                d = infos_l[e]
-            infos = self._merge(infos, d, e)
+        ds = list(infos_l)
+        for e, trial in zip(reset_idx, trials, strict=True):
+            ds[e] = self.core.info(e)
+            ds[e]["trial_seed"] = trial
+        infos = self._batch_infos(ds)
         self._autoreset = terminated | truncated
         return self.core.observe(), rewards, terminated, truncated, infos
 
-    def _merge(self, infos: dict[str, Any], d: dict[str, Any], e: int) -> dict[str, Any]:
-        """Add sub-hopper ``e``'s info to the vector info: Gymnasium's own batching (arrays
-        with ``_key`` masks; the tuples ``exit_times`` and ``avalanches`` as object arrays), so
-        the native, sync and async vector envs return the same infos."""
-        return self._add_info(infos, d, e)
+    def _batch_infos(self, ds: list[dict[str, Any]]) -> dict[str, Any]:
+        """The vector info of the sub-hoppers' infos ``ds``, exactly as Gymnasium's
+        ``VectorEnv._add_info`` builds it env by env (an array per key, of the type of the first
+        value given, zeros or None where a sub-hopper has no such key, and a ``_key`` mask; the
+        tuples ``exit_times`` and ``avalanches`` in object arrays), one key at a time: the
+        native, sync and async vector envs return the same infos."""
+        n = self.num_envs
+        keys: dict[str, None] = {}
+        for d in ds:
+            keys.update(dict.fromkeys(d))
+        out: dict[str, Any] = {}
+        for key in keys:
+            mask = np.array([key in d for d in ds], np.bool_)
+            first = next(d[key] for d in ds if key in d)
+            if type(first) in (int, float, bool) or issubclass(type(first), np.number):
+                arr = np.zeros(n, dtype=type(first))
+                arr[mask] = [d[key] for d in ds if key in d]
+            else:
+                arr = np.full(n, None, dtype=object)
+                for e in np.flatnonzero(mask):
+                    arr[e] = ds[e][key]
+            out[key], out[f"_{key}"] = arr, mask
+        return out
 
     # -- rendering --------------------------------------------------------------------------
     def render(self) -> tuple[np.ndarray, ...] | None:
