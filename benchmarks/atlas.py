@@ -203,9 +203,9 @@ def settings(limits: dict[tuple[str, str], float], scene: str = "reduced") -> li
         {"integrator": "euler", "numerics.dt": 1.0, "protocol.clog_speed": EARLY_CLOG}
     )
     for name, p, marks in (
-        ("fast", fast, ("campaign (fast)",)),
+        ("fast", fast, ("campaign (fast)", "Gymnasium env (rl)")),
         ("paper_early", early, ("full-size reference",)),
-        ("rk4/jacobi/2t0", rl, ("Gymnasium env (rl)", "interactive program")),
+        ("rk4/jacobi/2t0", rl, ("interactive program",)),
         ("euler/lagged/1t0", pym, ("pymunk cross-check",)),
     ):
         n = p.numerics
@@ -491,9 +491,9 @@ _STYLES = {"exact": "o-", "lagged": "s--", "jacobi": "^-.", "none": "x:"}
 #: short labels of the shipped scenes' stars and their offsets [points], staggered so they
 #: do not overlap
 _SHORT = {
-    "fast": ("fast (campaign)", (6, 8)),
+    "fast": ("fast (campaign, rl env)", (6, 8)),
     "paper_early": ("paper_early (full-size ref.)", (6, -12)),
-    "rk4/jacobi/2t0": ("rl env + interactive", (6, 14)),
+    "rk4/jacobi/2t0": ("interactive", (6, 14)),
     "euler/lagged/1t0": ("pymunk cross-check", (6, -16)),
 }
 
