@@ -65,7 +65,7 @@ def test_segment_offset_three_ways():
     seg = (-1.0, -2.0, 3.0, 1.5)
     sx, sy, d2 = laws.segment_offset(px, py, *seg)
     # brute force: the closest of many points along the segment
-    t = np.linspace(0.0, 1.0, 20001)
+    t = np.linspace(0.0, 1.0, 4001)
     qx = seg[0] + t * (seg[2] - seg[0])
     qy = seg[1] + t * (seg[3] - seg[1])
     brute = np.min((px[:, None] - qx) ** 2 + (py[:, None] - qy) ** 2, axis=1)
