@@ -34,6 +34,7 @@ import numpy as np
 
 from cohesive_hopper import State, make_simulator, presets
 from cohesive_hopper.geometry import draw_radii
+from cohesive_hopper.state import at_rest
 
 PEER = Path(__file__).resolve().parents[2] / "shared" / "peers" / "lammps_hopper.py"
 
@@ -51,24 +52,7 @@ def lattice_state(params, seed: int = 1) -> State:
             pos.append((x, y))
             x += a
         y, row = y + a * math.sqrt(3) / 2, row + 1
-    k = 1
-    return State(
-        pos=np.array(pos)[None],
-        vel=np.zeros((k, n, 2)),
-        radius=rad[None],
-        alive=np.ones((k, n), bool),
-        exited=np.zeros((k, n), bool),
-        exit_time=np.full((k, n), np.nan),
-        time=np.zeros(k),
-        g=np.full(k, params.gravity.g_s),
-        floor=np.ones(k, bool),
-        phase=np.zeros(k, np.int8),
-        steps=np.zeros(k, np.int64),
-        settle_steps=np.zeros(k, np.int64),
-        settle_time=np.zeros(k),
-        seed=np.array([seed], np.int64),
-        status=np.full(k, "", dtype="<U8"),
-    )
+    return at_rest(np.array(pos)[None], rad[None], params.gravity.g_s, [seed])
 
 
 def scene(n: int, numerics: str):

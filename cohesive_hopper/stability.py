@@ -1,27 +1,12 @@
-"""Linear stability of the time step on a settled packing: measurement (and the theory,
-re-exported from :mod:`cohesive_hopper.linear_stability`).
+"""Linear stability of the time step on a settled packing: the measurement, and the theory
+re-exported from :mod:`cohesive_hopper.linear_stability` (the linearised velocity field, the
+linear map of one step, the limit where its spectral radius reaches 1; see that module).
 
-Near a static packing x* the overdamped field is linear in the displacement dx = x - x*:
-the conservative forces change by -H dx (H = -dF/dx, the Hessian of the energy, found here by
-central differences of the forces), and the velocity solve turns forces into velocities:
-
-* ``exact``:  v = A^-1 F, so dv = J dx with J = -A^-1 H (A = c diag(R^2) + b L, the viscous
-  matrix; its change with x multiplies v ~ 0 and drops out);
-* ``none``:   J = -H / (c R^2);
-* ``lagged`` / ``jacobi``: each evaluation does ``sweeps`` Jacobi sweeps
-  v <- D^-1 (F + N v) from the previous evaluation's v (D the diagonal of A, N its neighbour part),
-  so the velocity is part of the state: the step is a linear map of (dx, dv).
-
-For ``exact`` and ``none`` the eigenvalues lambda of J are real and negative (J is similar to
-the symmetric -A^-1/2 H A^-1/2), and a method with amplification R(z) is stable while
-|R(dt lambda)| <= 1 for all of them: dt_max = x_R / |lambda|_max with x_R the method's real-axis
-limit (:attr:`cohesive_hopper.integrators.Tableau.stability_real`). For every solver,
-:func:`step_matrix` builds the linear map of one whole step (stages, warm starts and sweeps
-included) and :func:`theory_limit` finds the largest dt with spectral radius <= 1; for ``exact``
-and ``none`` the two agree.
-
-:func:`measure_limit` finds the largest stable dt of the engine itself by bisection: a settled
-packing, slightly perturbed, relaxes back below the limit and runs away (or chatters) above.
+:func:`settle` makes a static packing to linearise about; :func:`is_stable` asks the engine
+itself whether a slightly perturbed packing relaxes back at a given dt; :func:`measure_limit`
+finds the largest stable dt by bisection: below the limit the packing relaxes, above it runs
+away or chatters. Measured limits agree with :func:`theory_limit` within about 1 %
+(``benchmarks/atlas_stability.py``).
 """
 
 from __future__ import annotations

@@ -160,21 +160,29 @@ def initial_state(params: Params, seeds: Sequence[int]) -> State:
         rng = np.random.default_rng(s)
         rad[t] = geometry.draw_radii(params, rng)
         pos[t] = geometry.place_droplets(params, rad[t], rng)
+    return at_rest(pos, rad, params.gravity.g_s, seeds)
+
+
+def at_rest(pos: np.ndarray, radius: np.ndarray, g: float, seeds: Sequence[int]) -> State:
+    """A batch at rest with the exit closed, from given positions [k, n, 2] and radii [k, n]
+    (the placement of :func:`initial_state`, or a caller's own, e.g. a lattice) under gravity
+    ``g``, one seed per trial."""
+    k, n = radius.shape
     return State(
-        pos=pos,
+        pos=np.asarray(pos, float),
         vel=np.zeros((k, n, 2)),
-        radius=rad,
+        radius=np.asarray(radius, float),
         alive=np.ones((k, n), bool),
         exited=np.zeros((k, n), bool),
         exit_time=np.full((k, n), np.nan),
         time=np.zeros(k),
-        g=np.full(k, params.gravity.g_s),
+        g=np.full(k, float(g)),
         floor=np.ones(k, bool),
         phase=np.zeros(k, np.int8),
         steps=np.zeros(k, np.int64),
         settle_steps=np.zeros(k, np.int64),
         settle_time=np.zeros(k),
-        seed=np.asarray(seeds, np.int64),
+        seed=np.asarray([check_seed("seeds", x) for x in seeds], np.int64),
         status=np.full(k, "", dtype="<U8"),
     )
 

@@ -22,7 +22,7 @@ import numpy as np
 from cohesive_hopper import Params, State, make_simulator, resolve_backend
 from cohesive_hopper.checks import check_choice, check_int, check_real
 from cohesive_hopper.cohesion import RHO, cohesion_force
-from cohesive_hopper.packings import PackingPool
+from cohesive_hopper.packings import PackingPool, concat
 from cohesive_hopper.params import g_from_tilt
 from cohesive_hopper.render import build_scene, rasterize
 
@@ -94,19 +94,6 @@ def _splice(big: State, idx: np.ndarray, small: State) -> State:
         elif f.default is not dataclasses.MISSING:
             kw[f.name] = f.default  # batch caches (the pair list) are rebuilt on demand
     return dataclasses.replace(big, **kw)
-
-
-def _concat(parts: Sequence[State]) -> State:
-    """One batch from several (trial axis concatenated)."""
-    first = parts[0]
-    kw: dict[str, Any] = {}
-    for f in dataclasses.fields(first):
-        v = getattr(first, f.name)
-        if isinstance(v, np.ndarray) and v.shape[:1] == (first.k,):
-            kw[f.name] = np.concatenate([getattr(p, f.name) for p in parts])
-        elif f.default is not dataclasses.MISSING:
-            kw[f.name] = f.default
-    return dataclasses.replace(first, **kw)
 
 
 class HopperCore:
@@ -293,7 +280,7 @@ class HopperCore:
                 self.packing_pool,
                 self.packing_cache,
             ).draw(seeds)
-        return _concat(
+        return concat(
             [
                 settled_packing(
                     self.params, self.backend, self.g_settle, self.settle_max_time, int(s)

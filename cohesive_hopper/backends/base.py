@@ -49,7 +49,30 @@ class Backend(Protocol):
         ...
 
 
-class SimulatorBase:
+class ProtocolMethods:
+    """The protocol's functions as methods, for callers that hold a simulator (the env, the
+    interactive session): the same functions as :mod:`cohesive_hopper.protocol`."""
+
+    params: Params
+
+    def max_speed_in_hopper(self, state: State) -> np.ndarray:
+        """:func:`cohesive_hopper.protocol.max_speed_in_hopper`."""
+        return protocol.max_speed_in_hopper(state)
+
+    def open_exit(self, state: State, which: np.ndarray) -> State:
+        """:func:`cohesive_hopper.protocol.open_exit`."""
+        return protocol.open_exit(state, which)
+
+    def update_protocol(self, state: State) -> State:
+        """:func:`cohesive_hopper.protocol.update` with this simulator's params."""
+        return protocol.update(self.params, state)
+
+    def result(self, state: State, t: int, wall_time: float = 0.0) -> TrialResult:
+        """:func:`cohesive_hopper.protocol.result`."""
+        return protocol.result(state, t, wall_time)
+
+
+class SimulatorBase(ProtocolMethods):
     """Build-time decisions and the shared reference force evaluation of this model's engines.
 
     Args:
@@ -189,20 +212,3 @@ class SimulatorBase:
         if not h > 0:
             raise ValueError(f"dt must be > 0, got {dt!r}")
         return h, protocol.phase_dt(self.params, state, h, dt is not None)
-
-    # -- the protocol, for callers that hold a simulator (same functions as protocol.*) -------
-    def max_speed_in_hopper(self, state: State) -> np.ndarray:
-        """:func:`cohesive_hopper.protocol.max_speed_in_hopper`."""
-        return protocol.max_speed_in_hopper(state)
-
-    def open_exit(self, state: State, which: np.ndarray) -> State:
-        """:func:`cohesive_hopper.protocol.open_exit`."""
-        return protocol.open_exit(state, which)
-
-    def update_protocol(self, state: State) -> State:
-        """:func:`cohesive_hopper.protocol.update` with this simulator's params."""
-        return protocol.update(self.params, state)
-
-    def result(self, state: State, t: int, wall_time: float = 0.0) -> TrialResult:
-        """:func:`cohesive_hopper.protocol.result`."""
-        return protocol.result(state, t, wall_time)

@@ -105,6 +105,7 @@ from .. import forces, geometry, laws, neighbors, protocol
 from ..diagnostics import NumericalInstabilityError
 from ..params import Params
 from ..state import DONE, State, TrialResult, initial_state
+from .base import ProtocolMethods
 
 ATTRACTION_MODES = ("callback", "batched", "off")
 INSTALL_HINT = "pip install cohesive-hopper[pymunk]"
@@ -422,7 +423,7 @@ def batched_forces(
 # ---------------------------------------------------------------------------------------------
 
 
-class PymunkSimulator:
+class PymunkSimulator(ProtocolMethods):
     """Hard-contact engine with the backend contract (:class:`cohesive_hopper.Backend`).
 
     Each trial of a batch is its own ``pymunk.Space``; the simulator holds those spaces, and the
@@ -695,23 +696,6 @@ class PymunkSimulator:
                 f"(limit {self.v_runaway:.3g}) at dt = {h:.4g} ({h / self.params.t0:.3g} t0); "
                 f"reduce numerics.dt"
             )
-
-    # -- the protocol: the shared functions of cohesive_hopper.protocol -------------------------
-    def max_speed_in_hopper(self, state: State) -> np.ndarray:
-        """:func:`cohesive_hopper.protocol.max_speed_in_hopper`."""
-        return protocol.max_speed_in_hopper(state)
-
-    def open_exit(self, state: State, which: np.ndarray) -> State:
-        """:func:`cohesive_hopper.protocol.open_exit` (the spaces follow on advance)."""
-        return protocol.open_exit(state, which)
-
-    def update_protocol(self, state: State) -> State:
-        """:func:`cohesive_hopper.protocol.update` with this simulator's params."""
-        return protocol.update(self.params, state)
-
-    def result(self, state: State, t: int, wall_time: float = 0.0) -> TrialResult:
-        """:func:`cohesive_hopper.protocol.result`."""
-        return protocol.result(state, t, wall_time)
 
 
 def run_trials_pymunk(
