@@ -23,10 +23,14 @@ import numpy as np
 
 from .calibrations import CALIBRATIONS, DEFAULT_CALIBRATION
 from .checks import InvalidTypeError, check_bool, check_choice, check_int, check_real
+from .integrators import REGISTRY as INTEGRATOR_REGISTRY
+from .laws import WALL_LAW_CODES
+from .velocity import SOLVERS as VELOCITY_SOLVERS
 
-INTEGRATORS = ("euler", "heun", "rk4", "bs32")
-SOLVERS = ("exact", "lagged", "jacobi", "none")
-WALL_LAWS = ("durian", "linear")
+#: the names of the registries (listed there, once)
+INTEGRATORS = tuple(INTEGRATOR_REGISTRY)
+SOLVERS = VELOCITY_SOLVERS
+WALL_LAWS = tuple(WALL_LAW_CODES)
 #: allowed mean radius R: it is the length unit (1), other lengths are given in units of it
 RADIUS_RANGE = (0.1, 10.0)
 #: smallest time step (numerics.dt, settle_dt) in units of t0

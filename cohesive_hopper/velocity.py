@@ -159,14 +159,21 @@ def make_cg(tol: float, max_iter: int = CG_MAX_ITER) -> Solver:
     return _CG(tol, max_iter)
 
 
+#: the solvers by name: (sweeps, cg_tol) -> solver
+REGISTRY: dict[str, Callable[[int, float], Solver]] = {
+    "exact": lambda sweeps, cg_tol: make_cg(cg_tol),
+    "lagged": lambda sweeps, cg_tol: make_jacobi(1),
+    "jacobi": lambda sweeps, cg_tol: make_jacobi(sweeps),
+    "none": lambda sweeps, cg_tol: solve_none,
+}
+#: the solver names (``Numerics.solver``)
+SOLVERS = tuple(REGISTRY)
+
+
 def make_solver(name: str, sweeps: int = 3, cg_tol: float = 1e-10) -> Solver:
     """Velocity solver by name: ``exact``, ``lagged``, ``jacobi`` (``sweeps``), ``none``."""
-    if name == "exact":
-        return make_cg(cg_tol)
-    if name == "lagged":
-        return make_jacobi(1)
-    if name == "jacobi":
-        return make_jacobi(sweeps)
-    if name == "none":
-        return solve_none
-    raise ValueError(f"solver must be one of exact, lagged, jacobi, none; got {name!r}")
+    try:
+        make = REGISTRY[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"solver must be one of {', '.join(SOLVERS)}; got {name!r}") from None
+    return make(sweeps, cg_tol)

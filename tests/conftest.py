@@ -15,8 +15,10 @@ from cohesive_hopper.params import Params  # noqa: E402
 
 
 def tiny(**over) -> Params:
-    """A small fast scene: few droplets, strong gravity, large stable step."""
-    base = dict(n=12, w_over_d=3.0, phi_c=0.0, g_s=0.03, dt=1.0, solver="jacobi")
+    """A small fast scene: few droplets, strong gravity, explicit Euler at a large stable step."""
+    base = dict(
+        n=12, w_over_d=3.0, phi_c=0.0, g_s=0.03, dt=2.0, solver="jacobi", integrator="euler"
+    )
     base.update(over)
     return presets.paper(**base)
 

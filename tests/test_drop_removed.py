@@ -19,6 +19,8 @@ def _flowing(**over):
     base = dict(
         n=12, w_over_d=4.0, g_s=0.04, fill_fraction=0.5, settle_speed=0.05, channel_length=2.0
     )
+    if over.get("solver") == "none":
+        base["dt"] = 0.3  # the uncoupled model's Euler limit is ~0.4 t0
     return tiny(**{**base, **over})
 
 
