@@ -104,8 +104,9 @@ class PackingPool:
         size: packings in the pool (>= 1); ``2 * size`` distinct starts with the mirror images.
         block: packings settled together in one batch when a missing one is asked for.
         cache_dir: folder to keep the packings in across processes (``None``: memory only).
-            Files are keyed by the scene, the backend, the settling and the package version,
-            written atomically, and verified on load (a file of another shape is ignored).
+            Files are keyed by the scene, the backend, the settling, the package version and
+            the model revision (:data:`cohesive_hopper.store.MODEL_REVISION`), written
+            atomically, and verified on load (a file of another shape is ignored).
     """
 
     def __init__(
@@ -125,9 +126,11 @@ class PackingPool:
         self._blocks: dict[int, State] = {}
         self.cache_dir = None if cache_dir is None else Path(cache_dir)
         from . import __version__
+        from .store import MODEL_REVISION
 
+        # what made the packings: a change of model (MODEL_REVISION) makes other packings
         key = json.dumps(
-            [sim.params.to_dict(), sim.backend, self.g, self.max_time, __version__],
+            [sim.params.to_dict(), sim.backend, self.g, self.max_time, __version__, MODEL_REVISION],
             sort_keys=True,
         )
         self.key = hashlib.sha256(key.encode()).hexdigest()[:20]
