@@ -23,10 +23,11 @@ from typing import Any
 
 import numpy as np
 
-from . import protocol
+from . import __version__, protocol
 from .checks import check_int, check_real, check_seed
 from .runner import trial_seed
 from .state import State
+from .store import MODEL_REVISION
 
 #: the root seed of the packings of every pool (packing i is trial_seed(POOL_ROOT, i))
 POOL_ROOT = 20_260_001
@@ -125,9 +126,6 @@ class PackingPool:
         self.block = check_int("block", block, 1, 100_000)
         self._blocks: dict[int, State] = {}
         self.cache_dir = None if cache_dir is None else Path(cache_dir)
-        from . import __version__
-        from .store import MODEL_REVISION
-
         # what made the packings: a change of model (MODEL_REVISION) makes other packings
         key = json.dumps(
             [sim.params.to_dict(), sim.backend, self.g, self.max_time, __version__, MODEL_REVISION],
