@@ -49,13 +49,13 @@ from typing import Any
 import numpy as np
 from scipy import optimize
 
-from . import data, presets
+from . import data
 from .analysis import FitError, fit_sigmoid
 from .backends import resolve_backend
 from .checks import check_choice, check_int, check_real
 from .cohesion import READINGS, cohesion_force, delta_over_d, kT_for_force
 from .params import Interactions, Params
-from .reproduce import QUICK_SCALE, QUICK_SCENE
+from .reproduce import QUICK_SCALE, QUICK_SCENE, preset_scene
 from .store import ResultStore
 from .sweep import SweepSummary, expand_grid, run_sweep
 
@@ -351,12 +351,9 @@ def plan(
     if trials is None:
         trials = QUICK_TRIALS if quick else 100
     trials = check_int("trials", trials, 1, None)
-    base = presets.get(preset)
+    base, scale = preset_scene(preset, quick)
     notes: list[str] = []
-    scale = 1.0
     if quick:
-        base = base.updated(QUICK_SCENE)
-        scale = QUICK_SCALE
         notes.append(
             "QUICK MODE: this is NOT the calibration. Reduced scene ("
             + ", ".join(f"{k} = {v}" for k, v in QUICK_SCENE.items())

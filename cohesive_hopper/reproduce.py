@@ -95,6 +95,15 @@ class Plan:
     notes: list[str] = field(default_factory=list)
 
 
+def preset_scene(preset: str, quick: bool) -> tuple[Params, float]:
+    """The base scene of a campaign: the preset, on the reduced scene if ``quick``, and the
+    factor its points' g_s and phi_c are scaled by (``QUICK_SCALE`` if quick, else 1)."""
+    base = presets.get(preset)
+    if not quick:
+        return base, 1.0
+    return base.updated(QUICK_SCENE), QUICK_SCALE
+
+
 def plan(
     target: str,
     trials: int | None = None,
@@ -114,12 +123,9 @@ def plan(
         trials = QUICK_TRIALS if quick else 100
     if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
         raise ValueError(f"trials must be an integer >= 1, got {trials!r}")
-    base = presets.get(preset)
+    base, scale = preset_scene(preset, quick)
     notes: list[str] = []
-    scale = 1.0
     if quick:
-        base = base.updated(QUICK_SCENE)
-        scale = QUICK_SCALE
         notes.append(
             "QUICK MODE: reduced scene, not the paper's: "
             + ", ".join(f"{k} = {v}" for k, v in QUICK_SCENE.items())

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_sweep import BASE_KW  # the tiny scene of test_sweep: trials of a fraction of a second
 
 from cohesive_hopper import TrialResult, presets
 from cohesive_hopper import store as store_mod
@@ -31,21 +32,6 @@ from cohesive_hopper.store import (
     version_tag,
 )
 from cohesive_hopper.sweep import expand_grid, run_sweep, sweep_seed
-
-# the tiny scene of test_sweep: 8 droplets, big steps, trials of a fraction of a second
-BASE_KW = {
-    "n": 8,
-    "w_over_d": 3.0,
-    "phi_c": 2e-4,
-    "g_s": 0.04,
-    "numerics.dt": 2.0,
-    "solver": "jacobi",
-    "settle_speed": 0.5,
-    "clog_speed": 1e-3,
-    "max_time": 100.0,
-    "fill_fraction": 0.5,
-    "check_every": 10,
-}
 
 
 def _base():
