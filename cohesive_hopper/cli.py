@@ -20,6 +20,7 @@ from . import NumericalInstabilityError, TrialResult, presets, run_trials, trial
 from .backends import BACKEND_NAMES, resolve_backend
 from .checks import InvalidTypeError, check_int, check_seed
 from .cohesion import delta_over_d
+from .protocol import check_runnable
 from .store import atomic_write, check_output_file
 
 #: errors that are the user's input or environment, answered with one line and status 2
@@ -97,6 +98,7 @@ def cmd_trial(args: argparse.Namespace) -> int:
     if args.integrator is not None:
         over["integrator"] = args.integrator
     params = presets.get(args.preset, **over)
+    check_runnable(params)  # before the header: numerics the protocol cannot run are refused
     seeds = [trial_seed(root, i) for i in range(trials)]
     d = delta_over_d(params.interactions, params.gravity.g_s)
     print(

@@ -78,3 +78,10 @@ def test_pymunk_without_attraction_runs():
 
     (r,) = run_trials_pymunk(_scene(), [trial_seed(2, 0)], attraction="off")
     assert r.status == "empty" and r.avalanche == 6
+
+
+def test_the_cli_refuses_bs32_trials_before_printing_anything(capsys):
+    rc = main(["trial", "--integrator", "bs32", "--n", "4", "--trials", "1"])
+    out, err = capsys.readouterr()
+    assert rc == 2 and out == ""
+    assert err.count("\n") == 1 and "integrator must be one of euler, heun, rk4" in err
