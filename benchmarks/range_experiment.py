@@ -91,8 +91,11 @@ def main() -> None:
                 n.append(len(ended))
             pcs = " ".join(f"{ki}/{ni}" for ki, ni in zip(k, n, strict=True))
             f = None
+            has = np.array(n) > 0  # a point with no finished trial yet (a run in progress)
             try:
-                f = fit_sigmoid(np.array(gs), np.array(k), np.array(n))
+                if has.sum() < 3:
+                    raise FitError(f"{int(has.sum())} of {len(gs)} g_s points have trials")
+                f = fit_sigmoid(np.array(gs)[has], np.array(k)[has], np.array(n)[has])
                 (g0, g0e), (b, be) = f["g0"], f["b"]
                 r = b / g0
                 cov = float(f.covariance[0, 1])  # g0 and b are correlated

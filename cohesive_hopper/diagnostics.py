@@ -44,19 +44,47 @@ CHATTER_PATH_RATIO = 20.0
 CHATTER_STAGE_RATIO = 1e3
 
 
+def hopper_motion(
+    old: State, new: State, path: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """What :func:`check_chatter` reads of one advance call, per trial [k].
+
+    With m the droplets alive before the call and above the exit after it:
+
+    Returns:
+        (paths, net, v_start, v_end, counted): the summed path lengths ``path`` [length] and
+        the summed net displacements |x_new - x_old| [length] of the droplets m; the largest
+        speed above the exit before and after the call [length / time]; the number of droplets
+        m. A compiled backend may compute these itself (sums in another order agree to
+        rounding).
+    """
+    m = new.in_hopper & old.alive
+    net = np.sqrt(np.sum((new.pos - old.pos) ** 2, axis=-1))
+    return (
+        np.sum(np.where(m, path, 0.0), axis=1),
+        np.sum(np.where(m, net, 0.0), axis=1),
+        max_speed_in_hopper(old),
+        max_speed_in_hopper(new),
+        m.sum(axis=1),
+    )
+
+
 def check_chatter(
     sim: Any,
     old: State,
     new: State,
-    path: np.ndarray,
+    path: np.ndarray | None,
     last_speed: np.ndarray,
     max_step: np.ndarray,
     n_steps: int,
     h_trial: np.ndarray,
+    motion: tuple[np.ndarray, ...] | None = None,
 ) -> State:
     """Raise :class:`NumericalInstabilityError` if a trial chatters instead of relaxing.
 
-    Returns ``new`` with its chatter counters updated.
+    Returns ``new`` with its chatter counters updated. ``path`` [k, n] is each droplet's path
+    length over the call; ``motion`` may give :func:`hopper_motion` instead (then ``path`` is
+    not read).
 
     Just above the stability limit a packing does not blow up: its stiffest mode saturates
     into a bounded oscillation and the packing never comes to rest.
@@ -97,13 +125,10 @@ def check_chatter(
     if n_steps < CHATTER_MIN_STEPS or sim.tableau.adaptive:
         return new
     pr = sim.params.protocol
-    m = new.in_hopper & old.alive
-    net = np.sqrt(np.sum((new.pos - old.pos) ** 2, axis=-1))
-    P = np.sum(np.where(m, path, 0.0), axis=1)
-    Nt = np.sum(np.where(m, net, 0.0), axis=1)
-    v_end = max_speed_in_hopper(new)
-    v_start = max_speed_in_hopper(old)
-    running = (old.phase != DONE) & (m.sum(axis=1) > 0)
+    if motion is None:
+        motion = hopper_motion(old, new, path)
+    P, Nt, v_start, v_end, counted = motion
+    running = (old.phase != DONE) & (counted > 0)
     # speeds below the clog threshold, or at rounding level (1e-13 of the contact speed
     # f0 / (c R)), are rest whatever they do
     floor = np.maximum(pr.clog_speed * new.g, 1e-13 * sim.v_runaway / 10.0)
@@ -139,9 +164,18 @@ def estimate_limit(sim: Any, state: State, t: int) -> float:
         return float("nan")
 
 
-def check_finite(sim: Any, pos: np.ndarray, vel: np.ndarray, h: float) -> None:
-    vmax = float(np.max(np.abs(vel), initial=0.0))
-    if not (np.isfinite(pos).all() and np.isfinite(vmax)) or vmax > sim.v_runaway:
+def check_finite(
+    sim: Any, pos: np.ndarray, vel: np.ndarray, h: float, vmax: float | None = None
+) -> None:
+    """Raise :class:`NumericalInstabilityError` if a position is not finite or a velocity
+    component is not finite or exceeds ``sim.v_runaway``. A backend that has the largest
+    |velocity component| already passes it as ``vmax`` (NaN if any position or velocity is not
+    finite)."""
+    if vmax is None:
+        vmax = float(np.max(np.abs(vel), initial=0.0))
+        if not np.isfinite(pos).all():
+            vmax = float("nan")
+    if not np.isfinite(vmax) or vmax > sim.v_runaway:
         raise_unstable(sim, f"velocities reached {vmax:.3g} (limit {sim.v_runaway:.3g})", h)
 
 

@@ -96,6 +96,26 @@ def _splice(big: State, idx: np.ndarray, small: State) -> State:
     return dataclasses.replace(big, **kw)
 
 
+@dataclasses.dataclass(frozen=True)
+class Events:
+    """What happened in one environment step, per sub-hopper [k].
+
+    Attributes:
+        exit_times: per sub-hopper, the exit times of the step's discharged droplets, sorted
+            [time, from the opening].
+        avalanches: per sub-hopper, the avalanche that ended in the step (droplets out since
+            the previous clog, or since the opening), as a tuple of zero or one size.
+        clog_formed, clog_cleared: bool [k], the clog indicator switched on / off.
+        emptied: bool [k], the last droplet left in the step.
+    """
+
+    exit_times: list[tuple[float, ...]]
+    avalanches: list[tuple[int, ...]]
+    clog_formed: np.ndarray
+    clog_cleared: np.ndarray
+    emptied: np.ndarray
+
+
 class HopperCore:
     """k sub-hoppers stepped together, with the environment's action map, observation and events.
 
@@ -227,17 +247,15 @@ class HopperCore:
         self.sim = make_simulator(params, backend)
         self.g_max = params.gravity.g_max
         self.g_settle = g_from_tilt(self.theta_max, self.g_max)
-        self.reward_fn = {"discharge": self._discharge_reward, "dose": self._dose_reward}[task]
         self.done_fn = {"discharge": tasks.discharge_done, "dose": tasks.dose_done}[task]
         # F_c does not depend on g_s; delta(g_s) = sqrt(F_c / (rho g_s pi R)) follows per step
         self.f_c = cohesion_force(params.interactions, params.droplets.radius)
         al = math.radians(params.hopper.wall_angle_deg)
         self._cot = 1.0 / math.tan(al)
-        lo = np.arange(self.n_bands) * self.band_height
-        hi = lo + self.band_height
-        w = params.opening
-        self._band_lo, self._band_hi = lo, hi
-        self._band_area = w * (hi - lo) + self._cot * (hi**2 - lo**2)
+        # band b spans edges[b] <= y < edges[b + 1]; its area within the hopper
+        self._band_edges = np.arange(self.n_bands + 1) * self.band_height
+        lo, hi = self._band_edges[:-1], self._band_edges[1:]
+        self._band_area = params.opening * (hi - lo) + self._cot * (hi**2 - lo**2)
         self.time_ref = 20.0 * self.step_time
 
         k = self.num
@@ -312,28 +330,25 @@ class HopperCore:
         self.last_out[idx] = 0
 
     # -- step -----------------------------------------------------------------------------
-    def _discharge_reward(self, n_before: int, n_after: int, g_frac: float) -> float:
-        return tasks.discharge_reward(
-            n_after - n_before, self.params.droplets.n, g_frac, self.time_cost, self.tilt_cost
-        )
-
-    def _dose_reward(self, n_before: int, n_after: int, g_frac: float) -> float:
-        return tasks.dose_reward(n_before, n_after, self.dose_target, self.time_cost)
-
     def step(
         self, actions: np.ndarray, active: np.ndarray
-    ) -> tuple[list[float], list[bool], list[dict[str, Any]]]:
+    ) -> tuple[np.ndarray, np.ndarray, Events]:
         """Advance the ``active`` sub-hoppers by one environment step in one engine call.
+
+        Everything after the engine call is whole-batch array work: events, rewards and
+        terminations of all k sub-hoppers at once.
 
         Args:
             actions: commanded tilts in action units [k] (validated by the caller).
             active: bool [k]; inactive sub-hoppers are frozen (phase DONE for the engine).
 
         Returns:
-            (rewards, terminated, infos) for every sub-hopper (entries of inactive ones unused).
+            (rewards [k] float64, terminated [k] bool, events of the step); entries of inactive
+            sub-hoppers are 0, False and no events.
         """
         st = self.state
         assert st is not None
+        k = self.num
         target = self.action_to_tilt(actions)
         if self.max_tilt_rate is not None:
             dmax = self.max_tilt_rate * self.step_time
@@ -348,71 +363,71 @@ class HopperCore:
         n_after = st.n_exited
         vmax = self.sim.max_speed_in_hopper(st)
         n = st.n
-        clog_now = (n_after < n) & (vmax < self.clog_speed * g)
+        clog_now = active & (n_after < n) & (vmax < self.clog_speed * g)
+
+        # exits of the step, sorted, as times from the opening
         new = st.exited & ~prev_exited
-        rewards: list[float] = []
-        terms: list[bool] = []
-        infos: list[dict[str, Any]] = []
-        for e in range(self.num):
-            if not active[e]:
-                rewards.append(0.0)
-                terms.append(False)
-                infos.append({})
-                continue
-            nb, na = int(n_before[e]), int(n_after[e])
-            times = np.sort(st.exit_time[e][new[e]])
-            if times.size:
-                self.last_exit[e] = times[-1]
-            formed = bool(clog_now[e] and not self.clogged[e])
-            cleared = bool(self.clogged[e] and not clog_now[e])
-            avalanches = []
-            if formed:
-                avalanches.append(na - int(self.aval_start[e]))
-                self.aval_start[e] = na
-            emptied = na >= n > nb
-            if emptied and not self.clogged[e]:
-                avalanches.append(n - int(self.aval_start[e]))
-            self.clogged[e] = bool(clog_now[e])
-            self.last_out[e] = na - nb
-            g_frac = float(g[e]) / self.g_max
-            rewards.append(float(self.reward_fn(nb, na, g_frac)))
-            terms.append(bool(self.done_fn(na, n, bool(clog_now[e]), self.target)))
-            infos.append(
-                self.info(
-                    e,
-                    exit_times=tuple(float(t) for t in times - st.settle_time[e]),
-                    avalanches=tuple(avalanches),
-                    clog_formed=formed,
-                    clog_cleared=cleared,
-                    emptied=emptied,
-                )
+        counts = new.sum(axis=1)
+        times = np.sort(np.where(new, st.exit_time, np.inf), axis=1)
+        got = counts > 0
+        if got.any():
+            rows = np.flatnonzero(got)
+            self.last_exit[rows] = times[rows, counts[rows] - 1]
+        rel = (times - st.settle_time[:, None]).tolist()
+        exit_times = [tuple(rel[e][: counts[e]]) if counts[e] else () for e in range(k)]
+
+        # clog indicator transitions and avalanches (droplets out between two clogs)
+        was = self.clogged
+        formed = clog_now & ~was
+        cleared = active & was & ~clog_now
+        emptied = active & (n_after >= n) & (n_before < n)
+        size = np.where(formed, n_after, n) - self.aval_start
+        ended = formed | (emptied & ~was)
+        avalanches = [(int(size[e]),) if ended[e] else () for e in range(k)]
+        self.aval_start = np.where(formed, n_after, self.aval_start)
+        self.clogged = np.where(active, clog_now, was)
+        self.last_out = np.where(active, n_after - n_before, self.last_out)
+
+        if self.task == "discharge":
+            rewards = tasks.discharge_reward(
+                n_after - n_before, n, g / self.g_max, self.time_cost, self.tilt_cost
             )
-        return rewards, terms, infos
+        else:
+            rewards = tasks.dose_reward(n_before, n_after, self.dose_target, self.time_cost)
+        rewards = np.where(active, rewards, 0.0)
+        terms = active & self.done_fn(n_after, n, clog_now, self.target)
+        events = Events(
+            exit_times=exit_times,
+            avalanches=avalanches,
+            clog_formed=formed,
+            clog_cleared=cleared,
+            emptied=emptied,
+        )
+        return rewards, terms, events
 
     # -- observation and info ---------------------------------------------------------------
     def state_obs(self) -> np.ndarray:
         """Float32 observations [k, 6 + 2 n_bands] (see the environment's docstring)."""
         st = self.state
         assert st is not None
-        n = st.n
+        k, n, nb = self.num, st.n, self.n_bands
         n_ex = st.n_exited
-        obs = np.empty((self.num, N_FIXED_OBS + 2 * self.n_bands), np.float64)
+        obs = np.empty((k, N_FIXED_OBS + 2 * nb), np.float64)
         obs[:, 0] = np.clip(self.tilt_to_action(self.tilt), -1.0, 1.0)
         obs[:, 1] = 1.0 - n_ex / n
         obs[:, 2] = self.last_out / n
         obs[:, 3] = np.clip((st.time - self.last_exit) / self.time_ref, 0.0, 1.0)
         obs[:, 4] = self.clogged
         obs[:, 5] = np.clip((self.target - n_ex) / n, -1.0, 1.0)
-        y = st.pos[..., 1]
-        live = st.alive
-        area = np.pi * st.radius**2
-        vy = st.vel[..., 1]
-        for b in range(self.n_bands):
-            m = live & (y >= self._band_lo[b]) & (y < self._band_hi[b])
-            cnt = m.sum(axis=1)
-            obs[:, N_FIXED_OBS + b] = np.clip((area * m).sum(axis=1) / self._band_area[b], 0, 1)
-            mean_down = -(vy * m).sum(axis=1) / np.maximum(cnt, 1)
-            obs[:, N_FIXED_OBS + self.n_bands + b] = np.clip(mean_down / self.g_max, -1.0, 1.0)
+        # band b holds the living droplets with edges[b] <= y < edges[b + 1]
+        band = np.searchsorted(self._band_edges, st.pos[..., 1], side="right") - 1
+        m = st.alive & (band >= 0) & (band < nb)
+        cell = (np.arange(k)[:, None] * nb + band)[m]
+        cnt = np.bincount(cell, minlength=k * nb).reshape(k, nb)
+        area = np.bincount(cell, (np.pi * st.radius**2)[m], k * nb).reshape(k, nb)
+        down = -np.bincount(cell, st.vel[..., 1][m], k * nb).reshape(k, nb)
+        obs[:, N_FIXED_OBS : N_FIXED_OBS + nb] = np.clip(area / self._band_area, 0.0, 1.0)
+        obs[:, N_FIXED_OBS + nb :] = np.clip(down / np.maximum(cnt, 1) / self.g_max, -1.0, 1.0)
         return obs.astype(np.float32)
 
     def image_obs(self) -> np.ndarray:
@@ -424,34 +439,56 @@ class HopperCore:
         """Observations of every sub-hopper (fresh arrays)."""
         return self.state_obs() if self.obs_type == "state" else self.image_obs()
 
-    def physics_info(self, e: int) -> dict[str, Any]:
-        """Physical quantities of sub-hopper ``e``: g_s, tilt, delta (in R and d), w/delta."""
+    def physics_arrays(self) -> dict[str, np.ndarray]:
+        """Physical quantities of every sub-hopper [k]: g_s, tilt, delta (in R and d), w/delta,
+        time since the opening, droplets discharged, clog indicator."""
         st = self.state
         assert st is not None
-        g = float(st.g[e])
+        g = st.g.astype(float)
         r = self.params.droplets.radius
-        delta = math.sqrt(self.f_c / (RHO * g * math.pi * r)) if self.f_c > 0 else 0.0
+        delta = np.sqrt(self.f_c / (RHO * g * math.pi * r)) if self.f_c > 0 else np.zeros(self.num)
         delta_d = delta / (2.0 * r)
+        with np.errstate(divide="ignore"):
+            wd = np.where(delta_d > 0, self.params.hopper.w_over_d / delta_d, math.inf)
         return {
             "g_s": g,
-            "tilt_deg": float(self.tilt[e]),
+            "tilt_deg": self.tilt.astype(float),
             "delta": delta,
             "delta_over_d": delta_d,
-            "w_over_delta": self.params.hopper.w_over_d / delta_d if delta_d > 0 else math.inf,
-            "time": float(st.time[e] - st.settle_time[e]),
-            "n_discharged": int(st.exited[e].sum()),
-            "clogged": bool(self.clogged[e]),
+            "w_over_delta": wd,
+            "time": st.time - st.settle_time,
+            "n_discharged": st.exited.sum(axis=1).astype(np.int64),
+            "clogged": self.clogged.astype(np.bool_),
         }
 
-    def info(
-        self,
-        e: int,
-        exit_times: tuple[float, ...] = (),
-        avalanches: tuple[int, ...] = (),
-        clog_formed: bool = False,
-        clog_cleared: bool = False,
-        emptied: bool = False,
-    ) -> dict[str, Any]:
+    def physics_info(self, e: int) -> dict[str, Any]:
+        """:meth:`physics_arrays` of sub-hopper ``e`` as Python scalars."""
+        return {key: v[e].item() for key, v in self.physics_arrays().items()}
+
+    def batch_info(self, events: Events | None = None) -> dict[str, Any]:
+        """The info of every sub-hopper, batched as Gymnasium's vector envs batch infos
+        (``VectorEnv._add_info``): per key an array [k] and a mask ``"_key"``; the
+        variable-length ``exit_times`` [time, from the opening] and ``avalanches`` [droplets]
+        as object arrays of tuples. ``events`` (of :meth:`step`) default to none."""
+        k = self.num
+        arrays: dict[str, np.ndarray] = self.physics_arrays()
+        no = np.zeros(k, np.bool_)
+        arrays["discharged"] = self.last_out.astype(np.int64)
+        ex = np.empty(k, object)
+        av = np.empty(k, object)
+        ex[:] = [()] * k if events is None else events.exit_times
+        av[:] = [()] * k if events is None else events.avalanches
+        arrays["exit_times"] = ex
+        arrays["avalanches"] = av
+        for key in ("clog_formed", "clog_cleared", "emptied"):
+            arrays[key] = no.copy() if events is None else getattr(events, key).astype(np.bool_)
+        out: dict[str, Any] = {}
+        every = np.ones(k, np.bool_)
+        for key, v in arrays.items():
+            out[key], out[f"_{key}"] = v, every.copy()
+        return out
+
+    def info(self, e: int, events: Events | None = None) -> dict[str, Any]:
         """The info dict of sub-hopper ``e`` (events of the step and physical quantities).
 
         Every value has the same type at every step, so vector wrappers batch it: scalars
@@ -461,14 +498,11 @@ class HopperCore:
         between steps would not batch).
         """
         d = self.physics_info(e)
-        d.update(
-            discharged=int(self.last_out[e]),
-            exit_times=tuple(float(t) for t in exit_times),
-            avalanches=tuple(int(a) for a in avalanches),
-            clog_formed=bool(clog_formed),
-            clog_cleared=bool(clog_cleared),
-            emptied=bool(emptied),
-        )
+        d["discharged"] = int(self.last_out[e])
+        d["exit_times"] = () if events is None else events.exit_times[e]
+        d["avalanches"] = () if events is None else events.avalanches[e]
+        for key in ("clog_formed", "clog_cleared", "emptied"):
+            d[key] = False if events is None else bool(getattr(events, key)[e])
         return d
 
     # -- rendering --------------------------------------------------------------------------

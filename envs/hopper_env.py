@@ -223,11 +223,12 @@ class CohesiveHopperEnv(gym.Env):
                 "'terminated = True' -- any further steps are undefined behavior."
             )
             self._warned = True
-        rewards, terms, infos = self.core.step(a, np.ones(1, bool))
-        self._terminated |= terms[0]
+        rewards, terms, events = self.core.step(a, np.ones(1, bool))
+        term = bool(terms[0])
+        self._terminated |= term
         if self.render_mode == "human":
             self.render()
-        return self.core.observe()[0], rewards[0], terms[0], False, infos[0]
+        return self.core.observe()[0], float(rewards[0]), term, False, self.core.info(0, events)
 
     def render(self) -> np.ndarray | None:
         """``rgb_array``: an [H, W, 3] uint8 frame; ``human``: draw into a pygame window."""

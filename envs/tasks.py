@@ -1,6 +1,8 @@
 """Reward functions of the environment's tasks, as pure functions of one step's outcome.
 
-Both tasks charge ``time_cost`` per step, so finishing sooner pays. Rewards are Python floats.
+Both tasks charge ``time_cost`` per step, so finishing sooner pays. The functions take Python
+numbers (and return Python floats and bools) or arrays [k] of a batch of sub-hoppers (and work
+elementwise).
 
 ``discharge``: empty the hopper fast, but tilting costs. Per step
 
@@ -26,12 +28,16 @@ valve that stops the dose.
 
 from __future__ import annotations
 
+from typing import Any
+
+Num = Any  # a Python number, or an array [k] of them
+
 TASKS = ("discharge", "dose")
 
 
 def discharge_reward(
-    n_out: int, n_total: int, g_frac: float, time_cost: float, tilt_cost: float
-) -> float:
+    n_out: Num, n_total: int, g_frac: Num, time_cost: float, tilt_cost: float
+) -> Num:
     """Reward of one ``discharge`` step: ``n_out / n_total - time_cost (1 + tilt_cost g_frac^2)``.
 
     Args:
@@ -41,15 +47,15 @@ def discharge_reward(
         time_cost: cost per step [-].
         tilt_cost: weight of the tilt in the per-step cost [-].
     """
-    return float(n_out) / float(n_total) - time_cost * (1.0 + tilt_cost * g_frac * g_frac)
+    return n_out / n_total - time_cost * (1.0 + tilt_cost * g_frac * g_frac)
 
 
-def discharge_done(n_exited: int, n_total: int, clogged: bool, target: int) -> bool:
+def discharge_done(n_exited: Num, n_total: int, clogged: Num, target: int) -> Num:
     """``discharge`` terminates when every droplet has been discharged."""
     return n_exited >= n_total
 
 
-def dose_reward(n_before: int, n_after: int, target: int, time_cost: float) -> float:
+def dose_reward(n_before: Num, n_after: Num, target: int, time_cost: float) -> Num:
     """Reward of one ``dose`` step: ``(|target - n_before| - |target - n_after|) / target -
     time_cost``.
 
@@ -61,6 +67,6 @@ def dose_reward(n_before: int, n_after: int, target: int, time_cost: float) -> f
     return (abs(target - n_before) - abs(target - n_after)) / float(target) - time_cost
 
 
-def dose_done(n_exited: int, n_total: int, clogged: bool, target: int) -> bool:
+def dose_done(n_exited: Num, n_total: int, clogged: Num, target: int) -> Num:
     """``dose`` terminates when the outflow has stopped with the target reached, or when empty."""
-    return (clogged and n_exited >= target) or n_exited >= n_total
+    return (clogged & (n_exited >= target)) | (n_exited >= n_total)

@@ -31,9 +31,10 @@ class CohesiveHopperVectorEnv(VectorEnv):
     sub-hopper terminates or truncates resets it; that step returns its first observation, reward
     0, terminated and truncated False and the reset info, and ignores its action.
 
-    Infos are batched as Gymnasium's ``VectorEnv._add_info`` batches them in ``SyncVectorEnv``:
-    dicts of arrays with boolean masks ``"_key"`` (which sub-hoppers carry the key); the
-    variable-length entries (``exit_times``, ``avalanches``) are object arrays of tuples.
+    Infos are batched as Gymnasium's ``VectorEnv._add_info`` batches them in ``SyncVectorEnv``
+    (:meth:`HopperCore.batch_info`): dicts of arrays with boolean masks ``"_key"`` (which
+    sub-hoppers carry the key); the variable-length entries (``exit_times``, ``avalanches``) are
+    object arrays of tuples; ``trial_seed`` is carried by the sub-hoppers that reset.
 
     Args:
         num_envs: number of sub-hoppers.
@@ -127,10 +128,10 @@ class CohesiveHopperVectorEnv(VectorEnv):
         self._elapsed[:] = 0
         self._autoreset[:] = False
         self._ready = True
-        ds = [self.core.info(e) for e in idx]
-        for d, trial in zip(ds, trials, strict=True):
-            d["trial_seed"] = trial
-        return self.core.observe(), self._batch_infos(ds)
+        infos = self.core.batch_info()
+        infos["trial_seed"] = np.array(trials, np.int64)
+        infos["_trial_seed"] = np.ones(self.num_envs, np.bool_)
+        return self.core.observe(), infos
 
     # -- step -------------------------------------------------------------------------------
     def step(
@@ -142,53 +143,26 @@ class CohesiveHopperVectorEnv(VectorEnv):
         a = check_actions(actions, self.num_envs)
         resetting = self._autoreset.copy()
         active = ~resetting
-        rewards_l, terms_l, infos_l = self.core.step(a, active)
-        infos: dict[str, Any] = {}
+        rewards, terminated, events = self.core.step(a, active)
         reset_idx = np.flatnonzero(resetting)
         trials: list[int] = []
         if reset_idx.size:
             trials = self._trial_seeds(reset_idx)
             self.core.reset(reset_idx, trials)
             self._elapsed[reset_idx] = 0
-        rewards = np.asarray(rewards_l, np.float64)
-        terminated = np.asarray(terms_l, bool)
         self._elapsed[active] += 1
         truncated = np.zeros(self.num_envs, bool)
         if self.max_episode_steps is not None:
             truncated = active & (self._elapsed >= self.max_episode_steps)
-        rewards[resetting] = 0.0
-        terminated[resetting] = False
-        ds = list(infos_l)
-        for e, trial in zip(reset_idx, trials, strict=True):
-            ds[e] = self.core.info(e)
-            ds[e]["trial_seed"] = trial
-        infos = self._batch_infos(ds)
+        # the sub-hoppers reset in this step carry their reset info (inactive in the step,
+        # they have no events), and the trial seed they started from
+        infos = self.core.batch_info(events)
+        if reset_idx.size:
+            seeds = np.zeros(self.num_envs, np.int64)
+            seeds[reset_idx] = trials
+            infos["trial_seed"], infos["_trial_seed"] = seeds, resetting.copy()
         self._autoreset = terminated | truncated
         return self.core.observe(), rewards, terminated, truncated, infos
-
-    def _batch_infos(self, ds: list[dict[str, Any]]) -> dict[str, Any]:
-        """The vector info of the sub-hoppers' infos ``ds``, exactly as Gymnasium's
-        ``VectorEnv._add_info`` builds it env by env (an array per key, of the type of the first
-        value given, zeros or None where a sub-hopper has no such key, and a ``_key`` mask; the
-        tuples ``exit_times`` and ``avalanches`` in object arrays), one key at a time: the
-        native, sync and async vector envs return the same infos."""
-        n = self.num_envs
-        keys: dict[str, None] = {}
-        for d in ds:
-            keys.update(dict.fromkeys(d))
-        out: dict[str, Any] = {}
-        for key in keys:
-            mask = np.array([key in d for d in ds], np.bool_)
-            first = next(d[key] for d in ds if key in d)
-            if type(first) in (int, float, bool) or issubclass(type(first), np.number):
-                arr = np.zeros(n, dtype=type(first))
-                arr[mask] = [d[key] for d in ds if key in d]
-            else:
-                arr = np.full(n, None, dtype=object)
-                for e in np.flatnonzero(mask):
-                    arr[e] = ds[e][key]
-            out[key], out[f"_{key}"] = arr, mask
-        return out
 
     # -- rendering --------------------------------------------------------------------------
     def render(self) -> tuple[np.ndarray, ...] | None:

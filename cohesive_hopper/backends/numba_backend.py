@@ -282,13 +282,36 @@ def _needs_rebuild(x, alive, ref, skin):  # pragma: no cover - compiled
 
 @njit
 def _forces(
-    x, rad, alive, floor, weight, pi, pj, npairs, wa, wb, wn, prm, cfg, F, diag, drag, w, acc
+    x,
+    rad,
+    alive,
+    floor,
+    weight,
+    pi,
+    pj,
+    npairs,
+    wa,
+    wb,
+    wn,
+    prm,
+    cfg,
+    F,
+    diag,
+    drag,
+    ci,
+    cj,
+    w,
+    acc,
 ):  # pragma: no cover - compiled
-    """Conservative forces F [n, 2], the diagonal of the viscous matrix [n] and the coupling
-    weight b of each pair [P], at positions x (reference: ``SimulatorBase.forces``).
+    """Conservative forces F [n, 2] and the diagonal of the viscous matrix [n] at positions x
+    (reference: ``SimulatorBase.forces``); the viscously coupled pairs go to ``ci``, ``cj`` with
+    their weight b in ``w``, in list order, and their number is returned.
 
-    ``wn`` [5, 3] holds each segment's line (unit normal, offset): a wall object whose lines
-    are both farther than every wall law's reach contributes exact zeros and is skipped."""
+    Exact skips. A listed pair farther than the reach of every pair law (depletion range and
+    viscous range) adds exact zeros to every sum (a sum that starts at +0.0 never becomes -0.0,
+    and x + 0.0 = x), so it is skipped; so is an uncoupled pair in the velocity solve (its weight
+    is 0). ``wn`` [5, 3] holds each segment's line (unit normal, offset): a wall object whose
+    lines are both farther than every wall law's reach is skipped likewise."""
     n = x.shape[0]
     f0 = prm[P_F0]
     b = prm[P_B]
@@ -299,15 +322,21 @@ def _forces(
     linear_wall = cfg[C_WALL_LAW] == 1
     wall_attr = cfg[C_WALL_ATTR] != 0
     acc[:, :] = 0.0
+    nc = 0
     for p in range(npairs):
         i = pi[p]
         j = pj[p]
         dx = x[i, 0] - x[j, 0]
         dy = x[i, 1] - x[j, 1]
-        r = math.sqrt(dx * dx + dy * dy)
+        r2 = dx * dx + dy * dy
         ri = rad[i]
         rj = rad[j]
-        # beyond its range the law is exactly zero: skip evaluating it (most listed pairs)
+        reach = max(_pair_range(ri, rj, a), visc * (ri + rj))
+        # beyond every pair law's reach, with a margin for the rounding of r^2 (NaN is kept)
+        if r2 > reach * reach * (1.0 + 1e-9):
+            continue
+        r = math.sqrt(r2)
+        # beyond its range the law is exactly zero: skip evaluating it
         f = _pair_force(r, ri, rj, f0, a, pressure) if r < _pair_range(ri, rj, a) else 0.0
         wv = _viscous_weight(r, ri + rj, visc)
         scale = f / max(r, 1e-12)
@@ -320,7 +349,11 @@ def _forces(
         acc[j, 3] += fy
         acc[i, 4] += wv
         acc[j, 5] += wv
-        w[p] = b * wv
+        if wv != 0.0:
+            ci[nc] = i
+            cj[nc] = j
+            w[nc] = b * wv
+            nc += 1
     for q in range(n):
         fxq = acc[q, 0] - acc[q, 2]
         fyq = acc[q, 1] - acc[q, 3]
@@ -383,6 +416,7 @@ def _forces(
             F[q, 1] = 0.0
             drag[q] = prm[P_C] * (rq * rq)
             diag[q] = drag[q]  # (no pairs: a removed droplet is in no list)
+    return nc
 
 
 @njit
@@ -406,7 +440,7 @@ def _neighbour_sum(v, pi, pj, npairs, w, out, acc):  # pragma: no cover - compil
 def _solve(F, diag, drag, pi, pj, npairs, w, v, prm, cfg, work, acc):  # pragma: no cover
     """Overdamped velocities in place of the warm start v (reference: :mod:`velocity`).
 
-    ``work`` [5, n, 2] holds the neighbour sum and the CG vectors r, z, p, Ap."""
+    ``work`` [6, n, 2] holds the neighbour sum, the CG vectors r, z, p, Ap and 1 / diag."""
     n = F.shape[0]
     solver = cfg[C_SOLVER]
     ns = work[0]
@@ -417,7 +451,7 @@ def _solve(F, diag, drag, pi, pj, npairs, w, v, prm, cfg, work, acc):  # pragma:
         return 0
     if solver == 1 or solver == 2:  # lagged = jacobi with one sweep
         nsw = 1 if solver == 1 else cfg[C_SWEEPS]
-        inv = np.empty(n)
+        inv = work[5, :, 0]
         for q in range(n):
             inv[q] = 1.0 / diag[q]
         for _ in range(nsw):
@@ -508,8 +542,10 @@ def _advance_trial(
     diag = np.empty(n)
     drag = np.empty(n)
     w = np.empty(pi.shape[0])
+    ci = np.empty(pi.shape[0], pi.dtype)
+    cj = np.empty(pi.shape[0], pi.dtype)
     acc = np.empty((n, 6))
-    work = np.empty((5, n, 2))
+    work = np.empty((6, n, 2))
     ks = np.empty((S, n, 2))
     xs = np.empty((n, 2))
     xn = np.empty((n, 2))
@@ -534,16 +570,19 @@ def _advance_trial(
             ref[:, :] = x
         # stages: xs = x + sum_l (h a_sl) k_l, then k_s = v(xs) warm-started from the last v
         for st in range(S):
-            xs[:, :] = x
-            for l in range(st):
-                coef = ta[st, l]
-                if coef != 0.0:
-                    hc = h * coef
-                    for q in range(n):
-                        xs[q, 0] = xs[q, 0] + hc * ks[l, q, 0]
-                        xs[q, 1] = xs[q, 1] + hc * ks[l, q, 1]
-            _forces(
-                xs,
+            xst = x  # the first stage is at x itself
+            if st > 0:
+                xs[:, :] = x
+                for l in range(st):
+                    coef = ta[st, l]
+                    if coef != 0.0:
+                        hc = h * coef
+                        for q in range(n):
+                            xs[q, 0] = xs[q, 0] + hc * ks[l, q, 0]
+                            xs[q, 1] = xs[q, 1] + hc * ks[l, q, 1]
+                xst = xs
+            nc = _forces(
+                xst,
                 rad,
                 alive,
                 floor,
@@ -559,10 +598,12 @@ def _advance_trial(
                 F,
                 diag,
                 drag,
+                ci,
+                cj,
                 w,
                 acc,
             )
-            iters += _solve(F, diag, drag, pi, pj, npairs, w, v, prm, cfg, work, acc)
+            iters += _solve(F, diag, drag, ci, cj, nc, w, v, prm, cfg, work, acc)
             ks[st] = v
         for q in range(n):
             for cc in range(2):
@@ -724,6 +765,66 @@ def _batch_loop(
         )
 
 
+@njit
+def _motion(old_pos, old_vel, old_alive, pos, vel, alive, path, out):  # pragma: no cover
+    """:func:`cohesive_hopper.diagnostics.hopper_motion` and the largest |velocity component|
+    of every trial, in one pass: ``out`` [k, 6] gets (paths, net, v_start, v_end, counted,
+    vmax), vmax NaN if a position or velocity is not finite. Sums run in droplet order (the
+    reference's NumPy sums agree to rounding)."""
+    n = pos.shape[1]
+    for k in range(pos.shape[0]):
+        paths = 0.0
+        net = 0.0
+        v_start = 0.0
+        v_end = 0.0
+        counted = 0
+        vmax = 0.0
+        finite = True
+        for q in range(n):
+            if old_alive[k, q] and old_pos[k, q, 1] > 0.0:
+                sp = math.sqrt(old_vel[k, q, 0] ** 2 + old_vel[k, q, 1] ** 2)
+                if sp > v_start:
+                    v_start = sp
+            vx = vel[k, q, 0]
+            vy = vel[k, q, 1]
+            if not (
+                math.isfinite(vx)
+                and math.isfinite(vy)
+                and math.isfinite(pos[k, q, 0])
+                and math.isfinite(pos[k, q, 1])
+            ):
+                finite = False
+            vmax = max(vmax, abs(vx), abs(vy))
+            if alive[k, q] and pos[k, q, 1] > 0.0:  # alive now implies alive before
+                sp = math.sqrt(vx**2 + vy**2)
+                if sp > v_end:
+                    v_end = sp
+                dx = pos[k, q, 0] - old_pos[k, q, 0]
+                dy = pos[k, q, 1] - old_pos[k, q, 1]
+                paths += path[k, q]
+                net += math.sqrt(dx**2 + dy**2)
+                counted += 1
+        out[k, 0] = paths
+        out[k, 1] = net
+        out[k, 2] = v_start
+        out[k, 3] = v_end
+        out[k, 4] = counted
+        out[k, 5] = vmax if finite else math.nan
+
+
+@njit
+def _speed_in_hopper(pos, vel, alive, out):  # pragma: no cover - compiled
+    """:func:`cohesive_hopper.protocol.max_speed_in_hopper` into ``out`` [k]."""
+    for k in range(pos.shape[0]):
+        v = 0.0
+        for q in range(pos.shape[1]):
+            if alive[k, q] and pos[k, q, 1] > 0.0:
+                sp = math.sqrt(vel[k, q, 0] ** 2 + vel[k, q, 1] ** 2)
+                if not sp <= v:  # NaN propagates, as in np.max
+                    v = sp
+        out[k] = v
+
+
 # the same loop twice: spread over threads, and serial (a batch of one, or one thread, would
 # only pay the threads' start-up and barrier, which on a loaded machine costs milliseconds)
 _advance_batch = pnjit(_batch_loop)
@@ -861,7 +962,20 @@ class NumbaSimulator(SimulatorBase):
             # a trial's list outgrew its capacity: redo the call with twice the room
             pairs = self._new_pairs(state, 2 * pairs.i.shape[1])
         self.solve_iterations += int(out_i[:, O_ITERS].sum())
-        diagnostics.check_finite(self, pos, vel, float(h_trial.max(initial=h)))
+        motion = np.empty((state.k, 6))
+        _motion(
+            np.ascontiguousarray(state.pos, float),
+            np.ascontiguousarray(state.vel, float),
+            np.ascontiguousarray(state.alive, bool),
+            pos,
+            vel,
+            alive,
+            path,
+            motion,
+        )
+        diagnostics.check_finite(
+            self, pos, vel, float(h_trial.max(initial=h)), vmax=float(motion[:, 5].max())
+        )
         step_size = None
         if self.tableau.adaptive:
             prev = state.step_size if state.step_size is not None else np.full(state.k, h)
@@ -887,4 +1001,16 @@ class NumbaSimulator(SimulatorBase):
             out_f[:, O_JUMP].copy(),
             int(n_steps),
             h_trial,
+            motion=tuple(motion[:, c].copy() for c in range(5)),
         )
+
+    def max_speed_in_hopper(self, state: State) -> np.ndarray:
+        """:func:`cohesive_hopper.protocol.max_speed_in_hopper`, compiled."""
+        out = np.empty(state.k)
+        _speed_in_hopper(
+            np.ascontiguousarray(state.pos, float),
+            np.ascontiguousarray(state.vel, float),
+            np.ascontiguousarray(state.alive, bool),
+            out,
+        )
+        return out
