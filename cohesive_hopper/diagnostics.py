@@ -13,7 +13,6 @@ The functions take the simulator (any backend) for its parameters, tableau and t
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Any
 
 import numpy as np
@@ -136,7 +135,7 @@ def check_chatter(
     bad = moving & ((P > CHATTER_PATH_RATIO * Nt) | (v_end > CHATTER_STAGE_RATIO * last_speed))
     prev = old.chatter if old.chatter is not None else np.zeros(old.k, np.int64)
     count = np.where(bad, prev + 1, 0)
-    new = dataclasses.replace(new, chatter=count)
+    new = new.replace(chatter=count)
     if not (count >= CHATTER_WINDOWS).any():
         return new
     t = int(np.flatnonzero(count >= CHATTER_WINDOWS)[0])

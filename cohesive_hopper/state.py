@@ -100,8 +100,40 @@ class State:
         return State(**kw, pairs=None)
 
     def replace(self, **kw: Any) -> State:
-        """Copy with fields replaced (e.g. ``state.replace(g=new_g)`` to tilt)."""
-        return dataclasses.replace(self, **kw)
+        """Copy with fields replaced (e.g. ``state.replace(g=new_g)`` to tilt).
+
+        As :func:`dataclasses.replace` (a shallow copy: arrays are shared, not copied), without
+        its per-field ``__init__`` (State has no ``__post_init__``), which the stepping loops
+        of the backends and the environment call every step."""
+        unknown = kw.keys() - _STATE_FIELDS
+        if unknown:
+            raise TypeError(f"State has no field(s) {', '.join(sorted(unknown))}")
+        new = object.__new__(State)
+        new.__dict__.update(self.__dict__)
+        new.__dict__.update(kw)
+        return new
+
+
+_STATE_FIELDS = frozenset(f.name for f in dataclasses.fields(State))
+
+
+def band_profile(state: State, edges: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The living droplets of every trial in horizontal bands: band b holds those with
+    ``edges[b] <= y < edges[b + 1]`` (edges increasing, [nb + 1] [length]).
+
+    Returns:
+        (count, area, vy): droplets [k, nb], their summed area pi R^2 [k, nb] [length^2] and
+        summed vertical velocity [k, nb] [length / time], summed in droplet order.
+    """
+    k = state.k
+    nb = len(edges) - 1
+    band = np.searchsorted(edges, state.pos[..., 1], side="right") - 1
+    m = state.alive & (band >= 0) & (band < nb)
+    cell = (np.arange(k)[:, None] * nb + band)[m]
+    count = np.bincount(cell, minlength=k * nb).reshape(k, nb)
+    area = np.bincount(cell, (np.pi * state.radius**2)[m], k * nb).reshape(k, nb)
+    vy = np.bincount(cell, state.vel[..., 1][m], k * nb).reshape(k, nb)
+    return count, area, vy
 
 
 @dataclass(frozen=True)

@@ -93,7 +93,7 @@ def _splice(big: State, idx: np.ndarray, small: State) -> State:
             kw[f.name] = a
         elif f.default is not dataclasses.MISSING:
             kw[f.name] = f.default  # batch caches (the pair list) are rebuilt on demand
-    return dataclasses.replace(big, **kw)
+    return big.replace(**kw)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -420,12 +420,8 @@ class HopperCore:
         obs[:, 4] = self.clogged
         obs[:, 5] = np.clip((self.target - n_ex) / n, -1.0, 1.0)
         # band b holds the living droplets with edges[b] <= y < edges[b + 1]
-        band = np.searchsorted(self._band_edges, st.pos[..., 1], side="right") - 1
-        m = st.alive & (band >= 0) & (band < nb)
-        cell = (np.arange(k)[:, None] * nb + band)[m]
-        cnt = np.bincount(cell, minlength=k * nb).reshape(k, nb)
-        area = np.bincount(cell, (np.pi * st.radius**2)[m], k * nb).reshape(k, nb)
-        down = -np.bincount(cell, st.vel[..., 1][m], k * nb).reshape(k, nb)
+        cnt, area, vy = self.sim.band_profile(st, self._band_edges)
+        down = -vy
         obs[:, N_FIXED_OBS : N_FIXED_OBS + nb] = np.clip(area / self._band_area, 0.0, 1.0)
         obs[:, N_FIXED_OBS + nb :] = np.clip(down / np.maximum(cnt, 1) / self.g_max, -1.0, 1.0)
         return obs.astype(np.float32)

@@ -20,7 +20,7 @@ import numpy as np
 
 from .. import diagnostics, forces, geometry, integrators, neighbors, protocol
 from ..params import Params
-from ..state import State, TrialResult, initial_state
+from ..state import State, TrialResult, band_profile, initial_state
 from ..velocity import Coupling, make_solver
 
 
@@ -58,6 +58,12 @@ class ProtocolMethods:
     def max_speed_in_hopper(self, state: State) -> np.ndarray:
         """:func:`cohesive_hopper.protocol.max_speed_in_hopper`."""
         return protocol.max_speed_in_hopper(state)
+
+    def band_profile(
+        self, state: State, edges: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:func:`cohesive_hopper.state.band_profile` (count, area, vertical velocity)."""
+        return band_profile(state, edges)
 
     def open_exit(self, state: State, which: np.ndarray) -> State:
         """:func:`cohesive_hopper.protocol.open_exit`."""

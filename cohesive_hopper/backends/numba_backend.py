@@ -298,6 +298,7 @@ def _forces(
     F,
     diag,
     drag,
+    reach_w,
     ci,
     cj,
     w,
@@ -305,13 +306,16 @@ def _forces(
 ):  # pragma: no cover - compiled
     """Conservative forces F [n, 2] and the diagonal of the viscous matrix [n] at positions x
     (reference: ``SimulatorBase.forces``); the viscously coupled pairs go to ``ci``, ``cj`` with
-    their weight b in ``w``, in list order, and their number is returned.
+    their weight b in ``w``, in list order, and their number is returned. ``drag`` [n] is the
+    drag c R^2 of each droplet and ``reach_w`` [n] the distance from a wall beyond which every
+    wall law is zero (:func:`_wall_reach`), both fixed per trial.
 
     Exact skips. A listed pair farther than the reach of every pair law (depletion range and
     viscous range) adds exact zeros to every sum (a sum that starts at +0.0 never becomes -0.0,
     and x + 0.0 = x), so it is skipped; so is an uncoupled pair in the velocity solve (its weight
-    is 0). ``wn`` [5, 3] holds each segment's line (unit normal, offset): a wall object whose
-    lines are both farther than every wall law's reach is skipped likewise."""
+    is 0). ``wn`` [5, 7] holds each segment's line (unit normal, offset) and extent (unit
+    direction, offset, length): a segment farther than every wall law's reach is skipped
+    likewise (the object's closest point within reach, if any, is on another segment)."""
     n = x.shape[0]
     f0 = prm[P_F0]
     b = prm[P_B]
@@ -323,9 +327,24 @@ def _forces(
     wall_attr = cfg[C_WALL_ATTR] != 0
     acc[:, :] = 0.0
     nc = 0
+    # the pairs are sorted by i, so each droplet's i-side sums (bincount over pi) run over one
+    # block of consecutive pairs: they are summed in registers, in the same order
+    cur = -1
+    s0 = 0.0
+    s1 = 0.0
+    s4 = 0.0
     for p in range(npairs):
         i = pi[p]
         j = pj[p]
+        if i != cur:
+            if cur >= 0:
+                acc[cur, 0] += s0
+                acc[cur, 1] += s1
+                acc[cur, 4] += s4
+            cur = i
+            s0 = 0.0
+            s1 = 0.0
+            s4 = 0.0
         dx = x[i, 0] - x[j, 0]
         dy = x[i, 1] - x[j, 1]
         r2 = dx * dx + dy * dy
@@ -343,17 +362,21 @@ def _forces(
         fx = scale * dx
         fy = scale * dy
         # bincount(i, .) and bincount(j, .) accumulate separately, in pair order
-        acc[i, 0] += fx
-        acc[i, 1] += fy
+        s0 += fx
+        s1 += fy
         acc[j, 2] += fx
         acc[j, 3] += fy
-        acc[i, 4] += wv
+        s4 += wv
         acc[j, 5] += wv
         if wv != 0.0:
             ci[nc] = i
             cj[nc] = j
             w[nc] = b * wv
             nc += 1
+    if cur >= 0:
+        acc[cur, 0] += s0
+        acc[cur, 1] += s1
+        acc[cur, 4] += s4
     for q in range(n):
         fxq = acc[q, 0] - acc[q, 2]
         fyq = acc[q, 1] - acc[q, 3]
@@ -363,29 +386,36 @@ def _forces(
             wx = 0.0
             wy = 0.0
             wnb = 0.0
-            # no wall law reaches beyond this (the margin covers the rounding of line distances)
-            reach = max(max(rq, visc * rq), _wall_depletion_range(rq, a)) * (1.0 + 1e-9)
+            reach = reach_w[q]
             for obj in range(3 if floor else 2):  # an open floor adds exact zeros: skip it
                 # the object's closest point: segments (0, 1), (2, 3) or (4,)
                 s0 = 2 * obj
                 s1 = 2 * obj + 1 if obj < 2 else 2 * obj
-                near = False
-                for sg in range(s0, s1 + 1):  # a segment is no nearer than its line
-                    if abs(wn[sg, 0] * x[q, 0] + wn[sg, 1] * x[q, 1] - wn[sg, 2]) < reach:
-                        near = True
-                if not near:
-                    continue
+                # a segment is no nearer than its line, nor than the distance beyond its ends
+                # along it: a segment farther than every wall law's reach cannot hold the
+                # object's closest point within reach, so only the others are evaluated
                 bsx = 0.0
                 bsy = 0.0
                 bd2 = 0.0
+                near = False
                 for sg in range(s0, s1 + 1):
-                    sx, sy, d2 = _segment_offset(
-                        x[q, 0], x[q, 1], wa[sg, 0], wa[sg, 1], wb[sg, 0], wb[sg, 1]
+                    px = x[q, 0]
+                    py = x[q, 1]
+                    along = wn[sg, 3] * px + wn[sg, 4] * py - wn[sg, 5]
+                    lb = max(
+                        abs(wn[sg, 0] * px + wn[sg, 1] * py - wn[sg, 2]),
+                        max(-along, along - wn[sg, 6]),
                     )
-                    if sg == s0 or d2 < bd2:
+                    if not lb < reach:
+                        continue
+                    sx, sy, d2 = _segment_offset(px, py, wa[sg, 0], wa[sg, 1], wb[sg, 0], wb[sg, 1])
+                    if not near or d2 < bd2:
                         bd2 = d2
                         bsx = sx
                         bsy = sy
+                    near = True
+                if not near:
+                    continue
                 dist = math.sqrt(bd2)
                 # each law is exactly zero beyond its range: evaluate it only within
                 fw = 0.0
@@ -409,38 +439,83 @@ def _forces(
             F[q, 0] = fxq + wx
             F[q, 1] = (fyq + wy) - weight[q]
             nb = nb + wnb
-            drag[q] = prm[P_C] * (rq * rq)
             diag[q] = drag[q] + b * nb
         else:
             F[q, 0] = 0.0
             F[q, 1] = 0.0
-            drag[q] = prm[P_C] * (rq * rq)
             diag[q] = drag[q]  # (no pairs: a removed droplet is in no list)
     return nc
 
 
 @njit
-def _neighbour_sum(v, pi, pj, npairs, w, out, acc):  # pragma: no cover - compiled
-    """out = sum_j b_ij v_j (reference: ``Coupling.neighbour_sum``)."""
-    acc[:, :4] = 0.0
-    for p in range(npairs):
-        i = pi[p]
-        j = pj[p]
-        wi = w[p]
-        acc[i, 0] += wi * v[j, 0]
-        acc[i, 1] += wi * v[j, 1]
-        acc[j, 2] += wi * v[i, 0]
-        acc[j, 3] += wi * v[i, 1]
-    for q in range(v.shape[0]):
-        out[q, 0] = acc[q, 0] + acc[q, 2]
-        out[q, 1] = acc[q, 1] + acc[q, 3]
+def _coupling_lists(ci, cj, w, nc, istart, jstart, jo, jw, fill):  # pragma: no cover
+    """The coupled pairs (ci, cj, w) [nc], sorted by i, in gather form for the solve.
+
+    Droplet q's i-side pairs are the block istart[q] .. istart[q + 1] of (cj, w); its j-side
+    pairs, in pair order, are jo (the other droplet) and jw (the weight) at
+    jstart[q] .. jstart[q + 1] (a stable counting sort by j). ``fill`` [n] is scratch."""
+    n = fill.shape[0]
+    for q in range(n + 1):
+        istart[q] = 0
+        jstart[q] = 0
+    for p in range(nc):
+        istart[ci[p] + 1] += 1
+        jstart[cj[p] + 1] += 1
+    for q in range(n):
+        istart[q + 1] += istart[q]
+        jstart[q + 1] += jstart[q]
+        fill[q] = jstart[q]
+    for p in range(nc):
+        m = fill[cj[p]]
+        jo[m] = ci[p]
+        jw[m] = w[p]
+        fill[cj[p]] = m + 1
 
 
 @njit
-def _solve(F, diag, drag, pi, pj, npairs, w, v, prm, cfg, work, acc):  # pragma: no cover
+def _wall_reach(rad, prm, drag, reach_w):  # pragma: no cover - compiled
+    """Per droplet: the drag c R^2 and the wall distance beyond which no wall law acts
+    (repulsion R, viscous coupling visc_range R, depletion R + 2a), with a margin that covers the
+    rounding of the distances it is compared with."""
+    for q in range(rad.shape[0]):
+        rq = rad[q]
+        drag[q] = prm[P_C] * (rq * rq)
+        reach_w[q] = max(max(rq, prm[P_VISC] * rq), _wall_depletion_range(rq, prm[P_A])) * (
+            1.0 + 1e-9
+        )
+
+
+@njit
+def _neighbour_sum(v, cj, w, istart, jstart, jo, jw, out):  # pragma: no cover - compiled
+    """out = sum_j b_ij v_j (reference: ``Coupling.neighbour_sum``), gathered per droplet.
+
+    The reference sums b v_j over the pairs (q, j) and, separately, over the pairs (i, q), each
+    in pair order (two bincounts), then adds the two: so does this, in registers."""
+    for q in range(v.shape[0]):
+        s0 = 0.0
+        s1 = 0.0
+        for p in range(istart[q], istart[q + 1]):
+            j = cj[p]
+            wi = w[p]
+            s0 += wi * v[j, 0]
+            s1 += wi * v[j, 1]
+        t0 = 0.0
+        t1 = 0.0
+        for m in range(jstart[q], jstart[q + 1]):
+            i = jo[m]
+            wi = jw[m]
+            t0 += wi * v[i, 0]
+            t1 += wi * v[i, 1]
+        out[q, 0] = s0 + t0
+        out[q, 1] = s1 + t1
+
+
+@njit
+def _solve(F, diag, drag, cj, w, istart, jstart, jo, jw, v, prm, cfg, work):  # pragma: no cover
     """Overdamped velocities in place of the warm start v (reference: :mod:`velocity`).
 
-    ``work`` [6, n, 2] holds the neighbour sum, the CG vectors r, z, p, Ap and 1 / diag."""
+    ``work`` [6, n, 2] holds the neighbour sum, the CG vectors r, z, p, Ap (the Jacobi sweeps'
+    second buffer is r) and 1 / diag."""
     n = F.shape[0]
     solver = cfg[C_SOLVER]
     ns = work[0]
@@ -454,18 +529,38 @@ def _solve(F, diag, drag, pi, pj, npairs, w, v, prm, cfg, work, acc):  # pragma:
         inv = work[5, :, 0]
         for q in range(n):
             inv[q] = 1.0 / diag[q]
+        # each sweep reads the last one's velocities (src) and writes the next (dst): the
+        # neighbour sum and the update in one pass, with the reference's arithmetic
+        src = v
+        dst = work[1]
         for _ in range(nsw):
-            _neighbour_sum(v, pi, pj, npairs, w, ns, acc)
             for q in range(n):
-                v[q, 0] = (F[q, 0] + ns[q, 0]) * inv[q]
-                v[q, 1] = (F[q, 1] + ns[q, 1]) * inv[q]
+                s0 = 0.0
+                s1 = 0.0
+                for p in range(istart[q], istart[q + 1]):
+                    j = cj[p]
+                    wi = w[p]
+                    s0 += wi * src[j, 0]
+                    s1 += wi * src[j, 1]
+                t0 = 0.0
+                t1 = 0.0
+                for m in range(jstart[q], jstart[q + 1]):
+                    i = jo[m]
+                    wi = jw[m]
+                    t0 += wi * src[i, 0]
+                    t1 += wi * src[i, 1]
+                dst[q, 0] = (F[q, 0] + (s0 + t0)) * inv[q]
+                dst[q, 1] = (F[q, 1] + (s1 + t1)) * inv[q]
+            src, dst = dst, src
+        if nsw % 2 == 1:  # the last sweep wrote into the scratch
+            v[:, :] = src
         return nsw
     # exact: Jacobi-preconditioned conjugate gradients to |r| <= cg_tol |F|
     r = work[1]
     z = work[2]
     pv = work[3]
     ap = work[4]
-    _neighbour_sum(v, pi, pj, npairs, w, ns, acc)
+    _neighbour_sum(v, cj, w, istart, jstart, jo, jw, ns)
     for q in range(n):
         inv = 1.0 / diag[q]
         for cc in range(2):
@@ -477,7 +572,7 @@ def _solve(F, diag, drag, pi, pj, npairs, w, v, prm, cfg, work, acc):  # pragma:
     active = _dot(r, r) > target
     it = 0
     while active and it < cfg[C_CG_MAX]:
-        _neighbour_sum(pv, pi, pj, npairs, w, ns, acc)
+        _neighbour_sum(pv, cj, w, istart, jstart, jo, jw, ns)
         for q in range(n):
             ap[q, 0] = diag[q] * pv[q, 0] - ns[q, 0]
             ap[q, 1] = diag[q] * pv[q, 1] - ns[q, 1]
@@ -541,9 +636,16 @@ def _advance_trial(
     F = np.empty((n, 2))
     diag = np.empty(n)
     drag = np.empty(n)
+    reach_w = np.empty(n)
+    _wall_reach(rad, prm, drag, reach_w)
     w = np.empty(pi.shape[0])
     ci = np.empty(pi.shape[0], pi.dtype)
     cj = np.empty(pi.shape[0], pi.dtype)
+    jo = np.empty(pi.shape[0], pi.dtype)
+    jw = np.empty(pi.shape[0])
+    istart = np.empty(n + 1, np.int64)
+    jstart = np.empty(n + 1, np.int64)
+    fill = np.empty(n, np.int64)
     acc = np.empty((n, 6))
     work = np.empty((6, n, 2))
     ks = np.empty((S, n, 2))
@@ -561,8 +663,14 @@ def _advance_trial(
     iters = 0
     last_speed = 0.0
     jump = 0.0
+    # explicit Euler (one stage, fixed step) needs no stage copies: its update, paths, exits and
+    # the next step's list check run in one pass over the droplets, with the same arithmetic
+    fused = S == 1 and not adaptive
+    b0 = tb[0]
+    lim = 0.25 * skin * skin
+    stale = npairs >= 0 and _needs_rebuild(x, alive, ref, skin)
     for _ in range(n_steps):
-        if npairs < 0 or _needs_rebuild(x, alive, ref, skin):
+        if npairs < 0 or stale:
             npairs = _build_pairs(x, alive, cutoff, pi, pj)
             if npairs < 0:
                 out_i[O_STATUS] = _OVERFLOW
@@ -598,19 +706,24 @@ def _advance_trial(
                 F,
                 diag,
                 drag,
+                reach_w,
                 ci,
                 cj,
                 w,
                 acc,
             )
-            iters += _solve(F, diag, drag, ci, cj, nc, w, v, prm, cfg, work, acc)
-            ks[st] = v
-        for q in range(n):
-            for cc in range(2):
-                incr = ks[0, q, cc] * tb[0]
-                for l in range(1, S):
-                    incr = incr + tb[l] * ks[l, q, cc]
-                xn[q, cc] = x[q, cc] + h * incr
+            if cfg[C_SOLVER] != 3:  # (the solver "none" couples nothing)
+                _coupling_lists(ci, cj, w, nc, istart, jstart, jo, jw, fill)
+            iters += _solve(F, diag, drag, cj, w, istart, jstart, jo, jw, v, prm, cfg, work)
+            if not fused:
+                ks[st] = v
+        if not fused:
+            for q in range(n):
+                for cc in range(2):
+                    incr = ks[0, q, cc] * tb[0]
+                    for l in range(1, S):
+                        incr = incr + tb[l] * ks[l, q, cc]
+                    xn[q, cc] = x[q, cc] + h * incr
         h_used = h
         h_next = h
         if adaptive:
@@ -646,11 +759,18 @@ def _advance_trial(
                 v[:, :] = vel  # a rejected attempt keeps the previous warm start
         gone = False
         big = 0.0
+        far = 0.0
         for q in range(n):
             if not alive[q]:
                 continue
-            ddx = xn[q, 0] - x[q, 0]
-            ddy = xn[q, 1] - x[q, 1]
+            if fused:  # x + h k_0 b_0 with k_0 = v, as the general update
+                xn0 = x[q, 0] + h * (v[q, 0] * b0)
+                xn1 = x[q, 1] + h * (v[q, 1] * b0)
+            else:
+                xn0 = xn[q, 0]
+                xn1 = xn[q, 1]
+            ddx = xn0 - x[q, 0]
+            ddy = xn1 - x[q, 1]
             dl = math.sqrt(ddx * ddx + ddy * ddy)
             path[q] += dl
             if dl > big:
@@ -660,17 +780,25 @@ def _advance_trial(
             if not cm <= jump:
                 jump = cm if math.isfinite(cm) else math.inf
             y0 = x[q, 1]
-            y1 = xn[q, 1]
+            y1 = xn1
             if (not exited[q]) and y1 < 0.0 and (not floor) and run:
                 frac = y0 / (y0 - y1)
                 exit_time[q] = tk + min(max(frac, 0.0), 1.0) * h_used
                 exited[q] = True
-            x[q, 0] = xn[q, 0]
-            x[q, 1] = xn[q, 1]
+            x[q, 0] = xn0
+            x[q, 1] = xn1
             if y1 < -L:
                 alive[q] = False
                 gone = True
-        vel[:, :] = v
+            else:  # the list check of the next step (_needs_rebuild), on the way
+                ex = xn0 - ref[q, 0]
+                ey = xn1 - ref[q, 1]
+                d2 = ex * ex + ey * ey
+                if d2 > far:
+                    far = d2
+        stale = far > lim
+        if adaptive:  # (a rejected attempt restarts from the last accepted velocities)
+            vel[:, :] = v
         last_speed = big / h_used if h_used > 0 else 0.0
         tk = tk + h_used
         if run:
@@ -684,6 +812,8 @@ def _advance_trial(
                     v[q, 0] = 0.0
                     v[q, 1] = 0.0
             npairs = -1  # rebuild at the next step (removed droplets leave the list)
+    if not adaptive:
+        vel[:, :] = v
     if npairs < 0:
         npairs = _build_pairs(x, alive, cutoff, pi, pj)
         if npairs < 0:
@@ -825,6 +955,23 @@ def _speed_in_hopper(pos, vel, alive, out):  # pragma: no cover - compiled
         out[k] = v
 
 
+@njit
+def _band_profile(pos, vel, rad, alive, edges, count, area, vy):  # pragma: no cover
+    """:func:`cohesive_hopper.state.band_profile` into count, area, vy [k, nb] (zeroed)."""
+    nb = edges.shape[0] - 1
+    for k in range(pos.shape[0]):
+        for q in range(pos.shape[1]):
+            y = pos[k, q, 1]
+            if not alive[k, q] or not (y >= edges[0] and y < edges[nb]):
+                continue
+            b = 0
+            while y >= edges[b + 1]:  # edges[b] <= y < edges[b + 1], as searchsorted
+                b += 1
+            count[k, b] += 1
+            area[k, b] += math.pi * rad[k, q] ** 2
+            vy[k, b] += vel[k, q, 1]
+
+
 # the same loop twice: spread over threads, and serial (a batch of one, or one thread, would
 # only pay the threads' start-up and barrier, which on a loaded machine costs milliseconds)
 _advance_batch = pnjit(_batch_loop)
@@ -876,11 +1023,24 @@ class NumbaSimulator(SimulatorBase):
         cfg[C_ADAPTIVE] = int(tab.adaptive)
         cfg[C_CG_MAX] = CG_MAX_ITER
         self._prm, self._cfg = prm, cfg
-        # each wall segment's line: unit normal (nx, ny) and offset c, |n . x - c| its distance
+        # each wall segment's line: unit normal (nx, ny) and offset c, |n . x - c| its
+        # distance; unit direction (ux, uy), offset u . a and length L, u . x - u . a the
+        # position along it (beyond [0, L]: off its ends)
         d = self.walls.b - self.walls.a
-        nrm = np.stack([-d[:, 1], d[:, 0]], axis=1) / np.hypot(d[:, 0], d[:, 1])[:, None]
+        length = np.hypot(d[:, 0], d[:, 1])
+        u = d / length[:, None]
+        nrm = np.stack([-u[:, 1], u[:, 0]], axis=1)
         self._wn = np.ascontiguousarray(
-            np.concatenate([nrm, np.sum(nrm * self.walls.a, axis=1)[:, None]], axis=1)
+            np.concatenate(
+                [
+                    nrm,
+                    np.sum(nrm * self.walls.a, axis=1)[:, None],
+                    u,
+                    np.sum(u * self.walls.a, axis=1)[:, None],
+                    length[:, None],
+                ],
+                axis=1,
+            )
         )
 
     def _new_pairs(self, state: State, cap: int | None = None) -> TrialPairs:
@@ -980,8 +1140,7 @@ class NumbaSimulator(SimulatorBase):
         if self.tableau.adaptive:
             prev = state.step_size if state.step_size is not None else np.full(state.k, h)
             step_size = np.where(run, out_f[:, O_H_NEXT], prev)
-        new = dataclasses.replace(
-            state,
+        new = state.replace(
             pos=pos,
             vel=vel,
             alive=alive,
@@ -1003,6 +1162,27 @@ class NumbaSimulator(SimulatorBase):
             h_trial,
             motion=tuple(motion[:, c].copy() for c in range(5)),
         )
+
+    def band_profile(
+        self, state: State, edges: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:func:`cohesive_hopper.state.band_profile`, compiled (the same sums, in the same
+        order)."""
+        nb = len(edges) - 1
+        count = np.zeros((state.k, nb), np.int64)
+        area = np.zeros((state.k, nb))
+        vy = np.zeros((state.k, nb))
+        _band_profile(
+            np.ascontiguousarray(state.pos, float),
+            np.ascontiguousarray(state.vel, float),
+            np.ascontiguousarray(state.radius, float),
+            np.ascontiguousarray(state.alive, bool),
+            np.ascontiguousarray(edges, float),
+            count,
+            area,
+            vy,
+        )
+        return count, area, vy
 
     def max_speed_in_hopper(self, state: State) -> np.ndarray:
         """:func:`cohesive_hopper.protocol.max_speed_in_hopper`, compiled."""
