@@ -257,6 +257,11 @@ class HopperCore:
         lo, hi = self._band_edges[:-1], self._band_edges[1:]
         self._band_area = params.opening * (hi - lo) + self._cot * (hi**2 - lo**2)
         self.time_ref = 20.0 * self.step_time
+        # the range of each observation entry (see state_obs and the observation space)
+        self.obs_low = np.array(
+            [-1, 0, 0, 0, 0, -1] + [0] * self.n_bands + [-1] * self.n_bands, float
+        )
+        self.obs_high = np.ones(N_FIXED_OBS + 2 * self.n_bands)
 
         k = self.num
         self.state: State | None = None
@@ -413,17 +418,18 @@ class HopperCore:
         k, n, nb = self.num, st.n, self.n_bands
         n_ex = st.n_exited
         obs = np.empty((k, N_FIXED_OBS + 2 * nb), np.float64)
-        obs[:, 0] = np.clip(self.tilt_to_action(self.tilt), -1.0, 1.0)
+        obs[:, 0] = self.tilt_to_action(self.tilt)
         obs[:, 1] = 1.0 - n_ex / n
         obs[:, 2] = self.last_out / n
-        obs[:, 3] = np.clip((st.time - self.last_exit) / self.time_ref, 0.0, 1.0)
+        obs[:, 3] = (st.time - self.last_exit) / self.time_ref
         obs[:, 4] = self.clogged
-        obs[:, 5] = np.clip((self.target - n_ex) / n, -1.0, 1.0)
+        obs[:, 5] = (self.target - n_ex) / n
         # band b holds the living droplets with edges[b] <= y < edges[b + 1]
         cnt, area, vy = self.sim.band_profile(st, self._band_edges)
-        down = -vy
-        obs[:, N_FIXED_OBS : N_FIXED_OBS + nb] = np.clip(area / self._band_area, 0.0, 1.0)
-        obs[:, N_FIXED_OBS + nb :] = np.clip(down / np.maximum(cnt, 1) / self.g_max, -1.0, 1.0)
+        obs[:, N_FIXED_OBS : N_FIXED_OBS + nb] = area / self._band_area
+        obs[:, N_FIXED_OBS + nb :] = -vy / np.maximum(cnt, 1) / self.g_max
+        # every entry onto its range (the observation space's bounds), in one pass
+        np.minimum(np.maximum(obs, self.obs_low, out=obs), self.obs_high, out=obs)
         return obs.astype(np.float32)
 
     def image_obs(self) -> np.ndarray:

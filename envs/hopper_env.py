@@ -11,7 +11,7 @@ from gymnasium import spaces
 from cohesive_hopper import Params
 from cohesive_hopper.checks import check_seed
 
-from .core import N_FIXED_OBS, HopperCore, default_backend
+from .core import HopperCore, default_backend
 from .scene import default_params
 
 RENDER_MODES = ["human", "rgb_array"]
@@ -23,9 +23,7 @@ def observation_space(core: HopperCore) -> spaces.Space:
     if core.obs_type == "rgb":
         h, w = core.image_size
         return spaces.Box(0, 255, (h, w, 3), np.uint8)
-    nb = core.n_bands
-    low = np.array([-1, 0, 0, 0, 0, -1] + [0] * nb + [-1] * nb, np.float32)
-    high = np.ones(N_FIXED_OBS + 2 * nb, np.float32)
+    low, high = core.obs_low.astype(np.float32), core.obs_high.astype(np.float32)
     return spaces.Box(low, high, dtype=np.float32)
 
 
