@@ -143,3 +143,47 @@ def test_missing_numba_gives_install_hint(monkeypatch):
 def test_unknown_backend():
     with pytest.raises(ValueError, match="backend must be one of"):
         make_simulator(presets.paper(n=5), "fortran")
+
+
+def test_band_profile_compiled_equals_reference_and_brute_force(discharging_state):
+    """Droplets, area and vertical velocity per band: the compiled sums equal NumPy's bit for
+    bit, and both equal a droplet-by-droplet count (edges included: a droplet exactly on an
+    edge belongs to the band above it)."""
+    st = discharging_state
+    p = _scene(solver="jacobi", integrator="rk4")
+    edges = np.array([-4.0, -1.0, 0.0, 1.5, 3.0, 7.0])
+    # put one living droplet exactly on an inner edge
+    pos = st.pos.copy()
+    q = int(np.flatnonzero(st.alive[0])[0])
+    pos[0, q, 1] = 1.5
+    st = st.replace(pos=pos)
+    ref = make_simulator(p, "numpy").band_profile(st, edges)
+    fast = make_simulator(p, "numba").band_profile(st, edges)
+    for a, b in zip(ref, fast, strict=True):
+        assert np.array_equal(a, b)
+    count = np.zeros((st.k, 5), np.int64)
+    area = np.zeros((st.k, 5))
+    vy = np.zeros((st.k, 5))
+    for k in range(st.k):
+        for i in range(st.n):
+            y = st.pos[k, i, 1]
+            for b in range(5):
+                if st.alive[k, i] and edges[b] <= y < edges[b + 1]:
+                    count[k, b] += 1
+                    area[k, b] += math.pi * st.radius[k, i] ** 2
+                    vy[k, b] += st.vel[k, i, 1]
+    assert np.array_equal(ref[0], count) and count[0, 3] >= 1
+    np.testing.assert_allclose(ref[1], area, rtol=1e-14)
+    np.testing.assert_allclose(ref[2], vy, rtol=1e-12, atol=1e-300)
+
+
+def test_state_replace_is_a_shallow_copy_that_refuses_unknown_fields(discharging_state):
+    st = discharging_state
+    g = np.full(st.k, 0.5)
+    new = st.replace(g=g)
+    assert new is not st and new.g is g and new.pos is st.pos and st.g is not g
+    assert type(new) is type(st) and new.k == st.k
+    with pytest.raises(TypeError, match="no field"):
+        st.replace(gravity=g)
+    with pytest.raises(AttributeError):
+        new.g = g  # still frozen

@@ -13,8 +13,10 @@ results are bit for bit the same on any number of threads and in any batch.
 
 Agreement with the reference. Every sum is taken in the reference's order: pair forces accumulated
 in the (i, j)-sorted pair order exactly as :func:`numpy.bincount` does (the cell list emits the
-pairs of each droplet sorted), the three wall objects summed left to right, the conjugate-gradient
-dot products sequentially. Pairs beyond the interaction range contribute an exact zero, so a
+pairs of each droplet sorted; each droplet's i-side sum runs over one block of pairs and is kept
+in registers), the viscous neighbour sums gathered per droplet over the same pairs in the same
+order, the three wall objects summed left to right, the conjugate-gradient dot products
+sequentially. Pairs beyond the interaction range contribute an exact zero, so a
 per-trial list that differs from the reference's batch list by such pairs gives the same sums.
 Short trajectories therefore agree with the reference to rounding (tested to 1e-9 relative over
 100 steps for every integrator and solver); over whole trials the flow is chaotic and the two
