@@ -31,20 +31,31 @@ from .state import DISCHARGING, DONE, SETTLING, State, TrialResult, drop_removed
 DROP_FRACTION = 0.8
 
 
+#: the residual speed of a settled packing under ``bs32`` is about this many times
+#: rtol * g_s (measured in docs/speed.md: its step locks onto the stability limit)
+BS32_RESIDUAL = 260.0
+
+
 def check_runnable(params: Params) -> None:
     """Raise ValueError, before any work, for numerics the whole protocol cannot run soundly.
 
-    An adaptive integrator (``bs32``) cannot: near rest its error control grows the step until
-    it locks onto the stability limit of the packing (``tests/test_stability.py``), where the
-    stiffest mode keeps a residual oscillation; the fastest droplet then never falls below the
-    clog threshold, and a clog would end as a ``"timeout"`` instead. ``bs32`` stays available for
-    ``advance`` (trajectories, stability studies).
+    An adaptive integrator (``bs32``) can run trials only with a tight tolerance: near rest its
+    error control grows the step until it locks onto the stability limit of the packing
+    (``tests/test_stability.py``), where the stiffest mode keeps a residual oscillation of about
+    ``BS32_RESIDUAL * rtol * g_s``; unless that is below the clog threshold
+    ``clog_speed * g_s`` the fastest droplet never falls below it and a clog would end as a
+    ``"timeout"``. So ``bs32`` needs rtol < clog_speed / BS32_RESIDUAL (3.8e-9 at the
+    ``fast`` threshold 1e-6; the speed-accuracy atlas runs it at 1e-9). It stays available for
+    ``advance`` at any rtol (trajectories, stability studies).
     """
-    if params.numerics.integrator == "bs32":
+    num, pr = params.numerics, params.protocol
+    if num.integrator == "bs32" and not BS32_RESIDUAL * num.rtol < pr.clog_speed:
         raise ValueError(
-            "integrator must be one of euler, heun, rk4 to run trials, got 'bs32': its error "
-            "control locks the step onto the packing's stability limit, where the residual "
-            "oscillation keeps every clog above clog_speed (it would end as a timeout)"
+            f"numerics.rtol must be < protocol.clog_speed / {BS32_RESIDUAL:g} = "
+            f"{pr.clog_speed / BS32_RESIDUAL:.3g} to run trials with the integrator 'bs32', got "
+            f"{num.rtol:g}: its error control locks the step onto the packing's stability "
+            f"limit, where a residual oscillation of about {BS32_RESIDUAL:g} rtol g_s would keep "
+            "every clog above clog_speed (it would end as a timeout); or use euler, heun, rk4"
         )
 
 

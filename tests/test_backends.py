@@ -84,4 +84,4 @@ def test_the_cli_refuses_bs32_trials_before_printing_anything(capsys):
     rc = main(["trial", "--integrator", "bs32", "--n", "4", "--trials", "1"])
     out, err = capsys.readouterr()
     assert rc == 2 and out == ""
-    assert err.count("\n") == 1 and "integrator must be one of euler, heun, rk4" in err
+    assert err.count("\n") == 1 and "to run trials with the integrator 'bs32'" in err

@@ -154,11 +154,20 @@ def test_bad_run_arguments():
 
 
 def test_adaptive_integrator_is_refused_by_the_protocol_before_any_work():
-    """bs32's error control locks onto the stability limit near rest, so a clog could never be
-    declared: the runner refuses it, naming the integrator and the allowed ones."""
+    """bs32's error control locks onto the stability limit near rest, where a residual speed of
+    ~260 rtol g_s remains: unless that is below the clog threshold a clog could never be
+    declared, so the runner refuses it, naming rtol, its bound and the other integrators."""
+    from cohesive_hopper.protocol import BS32_RESIDUAL, check_runnable
+
     p = tiny(integrator="bs32")
-    with pytest.raises(ValueError, match="integrator must be one of euler, heun, rk4"):
+    bound = p.protocol.clog_speed / BS32_RESIDUAL
+    with pytest.raises(ValueError, match=r"numerics.rtol must be < protocol.clog_speed / 260") as e:
         run_trials(p, [1, 2])
+    assert f"{bound:.3g}" in str(e.value) and "euler, heun, rk4" in str(e.value)
+    # a tolerance tight enough for the clog threshold is accepted (the atlas runs such trials)
+    check_runnable(p.updated(rtol=0.5e-6 / BS32_RESIDUAL, clog_speed=1e-6))
+    with pytest.raises(ValueError, match="numerics.rtol"):
+        check_runnable(p.updated(rtol=1.01e-6 / BS32_RESIDUAL, clog_speed=1e-6))
     # the integrator itself still steps (stability studies, trajectories)
     sim = Simulator(p)
     st = sim.advance(sim.init([1]), 30)
