@@ -57,6 +57,10 @@ _CELL_MIN = 64
 # division by zero gives inf, as in NumPy (the laws mask such lanes with np.where)
 njit = numba.njit(cache=True, nogil=True, error_model="numpy")
 pnjit = numba.njit(cache=True, nogil=True, error_model="numpy", parallel=True)
+# inlined where it is called, in numba's IR: a small helper called per droplet in the inner loops
+# (measured: as an ordinary call, passing its arrays made an engine step of the env scene 35 %
+# dearer)
+inline_njit = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 
 
 # scalar forms of the elementwise operations of the laws (NaN propagates as in NumPy)
@@ -487,29 +491,34 @@ def _wall_reach(rad, prm, drag, reach_w):  # pragma: no cover - compiled
         )
 
 
-@njit
-def _neighbour_sum(v, cj, w, istart, jstart, jo, jw, out):  # pragma: no cover - compiled
-    """out = sum_j b_ij v_j (reference: ``Coupling.neighbour_sum``), gathered per droplet.
+@inline_njit
+def _gather(q, v, cj, w, istart, jstart, jo, jw):  # pragma: no cover - compiled
+    """(sum_j b_qj v_j) of droplet q, both components (reference: ``Coupling.neighbour_sum``).
 
     The reference sums b v_j over the pairs (q, j) and, separately, over the pairs (i, q), each
     in pair order (two bincounts), then adds the two: so does this, in registers."""
+    s0 = 0.0
+    s1 = 0.0
+    for p in range(istart[q], istart[q + 1]):
+        j = cj[p]
+        wi = w[p]
+        s0 += wi * v[j, 0]
+        s1 += wi * v[j, 1]
+    t0 = 0.0
+    t1 = 0.0
+    for m in range(jstart[q], jstart[q + 1]):
+        i = jo[m]
+        wi = jw[m]
+        t0 += wi * v[i, 0]
+        t1 += wi * v[i, 1]
+    return s0 + t0, s1 + t1
+
+
+@njit
+def _neighbour_sum(v, cj, w, istart, jstart, jo, jw, out):  # pragma: no cover - compiled
+    """out = sum_j b_ij v_j for every droplet (:func:`_gather`)."""
     for q in range(v.shape[0]):
-        s0 = 0.0
-        s1 = 0.0
-        for p in range(istart[q], istart[q + 1]):
-            j = cj[p]
-            wi = w[p]
-            s0 += wi * v[j, 0]
-            s1 += wi * v[j, 1]
-        t0 = 0.0
-        t1 = 0.0
-        for m in range(jstart[q], jstart[q + 1]):
-            i = jo[m]
-            wi = jw[m]
-            t0 += wi * v[i, 0]
-            t1 += wi * v[i, 1]
-        out[q, 0] = s0 + t0
-        out[q, 1] = s1 + t1
+        out[q, 0], out[q, 1] = _gather(q, v, cj, w, istart, jstart, jo, jw)
 
 
 @njit
@@ -537,22 +546,9 @@ def _solve(F, diag, drag, cj, w, istart, jstart, jo, jw, v, prm, cfg, work):  # 
         dst = work[1]
         for _ in range(nsw):
             for q in range(n):
-                s0 = 0.0
-                s1 = 0.0
-                for p in range(istart[q], istart[q + 1]):
-                    j = cj[p]
-                    wi = w[p]
-                    s0 += wi * src[j, 0]
-                    s1 += wi * src[j, 1]
-                t0 = 0.0
-                t1 = 0.0
-                for m in range(jstart[q], jstart[q + 1]):
-                    i = jo[m]
-                    wi = jw[m]
-                    t0 += wi * src[i, 0]
-                    t1 += wi * src[i, 1]
-                dst[q, 0] = (F[q, 0] + (s0 + t0)) * inv[q]
-                dst[q, 1] = (F[q, 1] + (s1 + t1)) * inv[q]
+                n0, n1 = _gather(q, src, cj, w, istart, jstart, jo, jw)
+                dst[q, 0] = (F[q, 0] + n0) * inv[q]
+                dst[q, 1] = (F[q, 1] + n1) * inv[q]
             src, dst = dst, src
         if nsw % 2 == 1:  # the last sweep wrote into the scratch
             v[:, :] = src
