@@ -23,6 +23,20 @@ def tiny(**over) -> Params:
     return presets.paper(**base)
 
 
+def tiny_env(**kw) -> dict:
+    """Keyword arguments of a tiny, fast environment: 10 droplets, short steps, settling cut
+    short, the NumPy backend (API tests only)."""
+    from cohesive_hopper_envs import default_params
+
+    return {
+        "params": default_params(n=10),
+        "backend": "numpy",
+        "step_time": 5.0,
+        "settle_max_time": 60.0,
+        **kw,
+    }
+
+
 @pytest.fixture
 def tiny_params() -> Params:
     return tiny()

@@ -11,21 +11,11 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from cohesive_hopper_envs import CohesiveHopperEnv, default_params, tasks
+from conftest import tiny_env as tiny
 from gymnasium.utils.env_checker import check_env, data_equivalence
 
 ENV_ID = "cohesive_hopper_envs:CohesiveHopper-v0"
 DOSE_ID = "cohesive_hopper_envs:CohesiveHopperDose-v0"
-
-
-def tiny(**kw):
-    """A tiny, fast scene: 10 droplets, short steps, settling cut short (API tests only)."""
-    return {
-        "params": default_params(n=10),
-        "backend": "numpy",
-        "step_time": 5.0,
-        "settle_max_time": 60.0,
-        **kw,
-    }
 
 
 def test_registered_with_limits_and_vector_entry_point() -> None:

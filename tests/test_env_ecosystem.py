@@ -11,22 +11,12 @@ import cohesive_hopper_envs  # noqa: F401  (registers the environments)
 import gymnasium as gym
 import numpy as np
 import pytest
-from cohesive_hopper_envs import CohesiveHopperEnv, default_params
+from cohesive_hopper_envs import CohesiveHopperEnv
 from cohesive_hopper_envs.hopper_env import ACTION_TOL
+from conftest import tiny_env as tiny
 from gymnasium.utils.env_checker import data_equivalence
 
 ENV_ID = "cohesive_hopper_envs:CohesiveHopper-v0"
-
-
-def tiny(**kw):
-    """10 droplets, short steps, settling cut short: a few ms per step (API tests only)."""
-    return {
-        "params": default_params(n=10),
-        "backend": "numpy",
-        "step_time": 5.0,
-        "settle_max_time": 60.0,
-        **kw,
-    }
 
 
 def rollout(envs, actions: np.ndarray, seed: int) -> list:

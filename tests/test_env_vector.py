@@ -6,20 +6,11 @@ import cohesive_hopper_envs  # noqa: F401
 import gymnasium as gym
 import numpy as np
 import pytest
-from cohesive_hopper_envs import CohesiveHopperVectorEnv, default_params
+from cohesive_hopper_envs import CohesiveHopperVectorEnv
+from conftest import tiny_env as tiny
 from gymnasium.vector import AutoresetMode
 
 ENV_ID = "cohesive_hopper_envs:CohesiveHopper-v0"
-
-
-def tiny(**kw):
-    return {
-        "params": default_params(n=10),
-        "backend": "numpy",
-        "step_time": 5.0,
-        "settle_max_time": 60.0,
-        **kw,
-    }
 
 
 def assert_info_row(vinfo: dict, i: int, info: dict) -> None:
