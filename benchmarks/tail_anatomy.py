@@ -27,7 +27,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from cohesive_hopper import geometry, make_simulator, presets, trial_seed
-from cohesive_hopper.analysis import wilson_interval
+from cohesive_hopper.analysis import paired_binary, wilson_interval
 from cohesive_hopper.analysis.arches import bond_gap, clusters, find_arch
 from cohesive_hopper.laws import segment_offset
 from cohesive_hopper.protocol import check_runnable, result, update
@@ -121,16 +121,12 @@ def run_chunk(job: tuple[float, str, list[int]]) -> list[dict]:
 
 def _paired(recs: list[dict], base: list[dict]) -> str:
     """Outcome changes against the default scene on the same seeds, with the exact McNemar
-    test (two-sided binomial test on the discordant trials)."""
-    from scipy.stats import binomtest
-
+    test (:func:`cohesive_hopper.analysis.paired_binary`)."""
     ref = {r["seed"]: r["status"] == "clogged" for r in base if r["status"] != "timeout"}
     now = {r["seed"]: r["status"] == "clogged" for r in recs if r["status"] != "timeout"}
-    both = ref.keys() & now.keys()
-    lost = sum(ref[s] and not now[s] for s in both)
-    new = sum(now[s] and not ref[s] for s in both)
-    p = binomtest(lost, lost + new).pvalue if lost + new else 1.0
-    return f"{lost} / {new} | {p:.2g}"
+    both = sorted(ref.keys() & now.keys())
+    pb = paired_binary([ref[s] for s in both], [now[s] for s in both])
+    return f"{pb.n10} / {pb.n01} | {pb.p_value:.2g}"
 
 
 def _summary(name: str, recs: list[dict]) -> str:
