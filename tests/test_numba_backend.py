@@ -65,6 +65,34 @@ def test_trajectory_matches_reference(discharging_state, integrator, solver):
         assert (~a.alive).sum() > (~s0.alive).sum()
 
 
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+def test_wall_segments_skipped_between_list_builds(integrator):
+    """The kernel looks only at the wall segments each droplet could reach since the last list
+    build. With a 1.5 R skin the list is rarely rebuilt and droplets travel up to 0.75 R between
+    builds, so droplets that start beyond the reach of every wall come into contact with one
+    in between (here: the fill, droplets falling from their random places onto the walls and
+    the floor): the trajectory must still match the reference (which evaluates every wall for
+    every droplet at every stage) to rounding."""
+    from cohesive_hopper import geometry
+
+    p = _scene(solver="jacobi", integrator=integrator, skin=1.5)
+    ref, fast = make_simulator(p, "numpy"), make_simulator(p, "numba")
+    s0 = ref.init([trial_seed(12, 0), trial_seed(12, 1)])
+    a = ref.advance(s0, 100)
+    b = fast.advance(s0, 100)
+    scale = np.max(np.abs(a.pos))
+    assert np.max(np.abs(a.pos - b.pos)) <= 1e-9 * scale
+    assert np.max(np.abs(a.vel - b.vel)) <= 1e-9 * np.max(np.abs(a.vel))
+    np.testing.assert_array_equal(a.alive, b.alive)
+    # guards the scene: some droplet starts out of every wall's reach (1.1 R: the viscous
+    # coupling) and ends within it, while staying alive
+    walls = ref.walls
+    d0 = geometry.closest_points(s0.pos, walls, floor=True)[1].min(axis=-1)
+    d1 = geometry.closest_points(b.pos, walls, floor=True)[1].min(axis=-1)
+    came = s0.alive & b.alive & (d0 > 1.1 * p.droplets.radius) & (d1 < 1.0 * p.droplets.radius)
+    assert came.sum() >= 2
+
+
 def test_batch_independence_bitwise():
     """k trials batched give bit-for-bit the results of the same trials one by one."""
     p = presets.paper(n=12, w_over_d=3, phi_c=1e-4, g_s=0.03).updated(

@@ -13,14 +13,14 @@ results are bit for bit the same on any number of threads and in any batch.
 
 Agreement with the reference. Every sum is taken in the reference's order: pair forces accumulated
 in the (i, j)-sorted pair order exactly as :func:`numpy.bincount` does (the cell list emits the
-pairs of each droplet sorted; each droplet's i-side sum runs over one block of pairs and is kept
-in registers), the viscous neighbour sums gathered per droplet over the same pairs in the same
-order, the three wall objects summed left to right, the conjugate-gradient dot products
-sequentially. Pairs beyond the interaction range contribute an exact zero, so a
-per-trial list that differs from the reference's batch list by such pairs gives the same sums.
-Short trajectories therefore agree with the reference to rounding (tested to 1e-9 relative over
-100 steps for every integrator and solver); over whole trials the flow is chaotic and the two
-agree in distribution.
+pairs of each droplet sorted; each droplet's i-side sum runs over one block of pairs and is kept in
+registers), the viscous neighbour sums over the same pairs in the same order (each droplet's i-side
+and j-side sums apart, then added), the three wall objects summed left to right, the
+conjugate-gradient dot products sequentially. Pairs beyond the interaction range contribute an
+exact zero, so a per-trial list that differs from the reference's batch list by such pairs gives
+the same sums. Short trajectories therefore agree with the reference to rounding (tested to 1e-9
+relative over 100 steps for every integrator and solver); over whole trials the flow is chaotic and
+the two agree in distribution.
 
 What the kernel writes itself, and why: the velocity solvers (Jacobi sweeps, conjugate gradients)
 and the Runge-Kutta stage loop are the algorithms of :mod:`cohesive_hopper.velocity` and
@@ -57,10 +57,6 @@ _CELL_MIN = 64
 # division by zero gives inf, as in NumPy (the laws mask such lanes with np.where)
 njit = numba.njit(cache=True, nogil=True, error_model="numpy")
 pnjit = numba.njit(cache=True, nogil=True, error_model="numpy", parallel=True)
-# inlined where it is called, in numba's IR: a small helper called per droplet in the inner loops
-# (measured: as an ordinary call, passing its arrays made an engine step of the env scene 35 %
-# dearer)
-inline_njit = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 
 
 # scalar forms of the elementwise operations of the laws (NaN propagates as in NumPy)
@@ -305,6 +301,8 @@ def _forces(
     diag,
     drag,
     reach_w,
+    wmask,
+    use_mask,
     ci,
     cj,
     w,
@@ -321,7 +319,10 @@ def _forces(
     and x + 0.0 = x), so it is skipped; so is an uncoupled pair in the velocity solve (its weight
     is 0). ``wn`` [5, 7] holds each segment's line (unit normal, offset) and extent (unit
     direction, offset, length): a segment farther than every wall law's reach is skipped
-    likewise (the object's closest point within reach, if any, is on another segment)."""
+    likewise (the object's closest point within reach, if any, is on another segment). With
+    ``use_mask``, only the segments whose bit is set in the droplet's ``wmask`` [n] are looked
+    at: the others are beyond that reach (:func:`_wall_mask`), so the skip above would drop them
+    too, and a droplet with no bit set (most of them) costs nothing here."""
     n = x.shape[0]
     f0 = prm[P_F0]
     b = prm[P_B]
@@ -393,7 +394,9 @@ def _forces(
             wy = 0.0
             wnb = 0.0
             reach = reach_w[q]
-            for obj in range(3 if floor else 2):  # an open floor adds exact zeros: skip it
+            m = wmask[q]
+            for obj in range(0 if use_mask and m == 0 else (3 if floor else 2)):
+                # (an open floor adds exact zeros: skip it)
                 # the object's closest point: segments (0, 1), (2, 3) or (4,)
                 s0 = 2 * obj
                 s1 = 2 * obj + 1 if obj < 2 else 2 * obj
@@ -405,6 +408,8 @@ def _forces(
                 bd2 = 0.0
                 near = False
                 for sg in range(s0, s1 + 1):
+                    if use_mask and (m >> sg) & 1 == 0:
+                        continue
                     px = x[q, 0]
                     py = x[q, 1]
                     along = wn[sg, 3] * px + wn[sg, 4] * py - wn[sg, 5]
@@ -454,31 +459,6 @@ def _forces(
 
 
 @njit
-def _coupling_lists(ci, cj, w, nc, istart, jstart, jo, jw, fill):  # pragma: no cover
-    """The coupled pairs (ci, cj, w) [nc], sorted by i, in gather form for the solve.
-
-    Droplet q's i-side pairs are the block istart[q] .. istart[q + 1] of (cj, w); its j-side
-    pairs, in pair order, are jo (the other droplet) and jw (the weight) at
-    jstart[q] .. jstart[q + 1] (a stable counting sort by j). ``fill`` [n] is scratch."""
-    n = fill.shape[0]
-    for q in range(n + 1):
-        istart[q] = 0
-        jstart[q] = 0
-    for p in range(nc):
-        istart[ci[p] + 1] += 1
-        jstart[cj[p] + 1] += 1
-    for q in range(n):
-        istart[q + 1] += istart[q]
-        jstart[q + 1] += jstart[q]
-        fill[q] = jstart[q]
-    for p in range(nc):
-        m = fill[cj[p]]
-        jo[m] = ci[p]
-        jw[m] = w[p]
-        fill[cj[p]] = m + 1
-
-
-@njit
 def _wall_reach(rad, prm, drag, reach_w):  # pragma: no cover - compiled
     """Per droplet: the drag c R^2 and the wall distance beyond which no wall law acts
     (repulsion R, viscous coupling visc_range R, depletion R + 2a), with a margin that covers the
@@ -491,45 +471,88 @@ def _wall_reach(rad, prm, drag, reach_w):  # pragma: no cover - compiled
         )
 
 
-@inline_njit
-def _gather(q, v, cj, w, istart, jstart, jo, jw):  # pragma: no cover - compiled
-    """(sum_j b_qj v_j) of droplet q, both components (reference: ``Coupling.neighbour_sum``).
+@njit
+def _wall_mask(ref, alive, wn, reach_w, bound, wmask):  # pragma: no cover - compiled
+    """Per droplet, the wall segments it may reach while it stays within ``bound`` of ``ref``:
+    bit sg of ``wmask`` [n] is set unless the segment's distance bound (the larger of the
+    distance to its line and the distance beyond its ends along it, as in :func:`_forces`) is
+    at least ``reach_w + bound`` at ``ref``. That bound is 1-Lipschitz in the position, so at
+    any point within ``bound`` of ``ref`` a segment without its bit is farther than ``reach_w``
+    (``bound`` is a full skin where the list keeps every droplet within half of one of ``ref``:
+    the other half covers rounding many times over)."""
+    for q in range(ref.shape[0]):
+        m = 0
+        if alive[q]:
+            px = ref[q, 0]
+            py = ref[q, 1]
+            lim = reach_w[q] + bound
+            for sg in range(wn.shape[0]):
+                along = wn[sg, 3] * px + wn[sg, 4] * py - wn[sg, 5]
+                lb = max(
+                    abs(wn[sg, 0] * px + wn[sg, 1] * py - wn[sg, 2]),
+                    max(-along, along - wn[sg, 6]),
+                )
+                if not lb >= lim:  # (NaN sets every bit)
+                    m |= 1 << sg
+        wmask[q] = m
 
-    The reference sums b v_j over the pairs (q, j) and, separately, over the pairs (i, q), each
-    in pair order (two bincounts), then adds the two: so does this, in registers."""
+
+@njit
+def _neighbour_sum(v, ci, cj, w, nc, out, isum):  # pragma: no cover - compiled
+    """out = sum_j b_ij v_j for every droplet (reference: ``Coupling.neighbour_sum``), from the
+    coupled pairs (ci, cj, w) [nc] in list order (sorted by i).
+
+    The reference sums b v_j over the pairs (q, j) and, separately, b v_i over the pairs (i, q),
+    each in pair order (two bincounts), then adds the two. One pass over the pairs in their order
+    does both: droplet q's i-side pairs are one block of consecutive pairs (summed in registers),
+    its j-side terms are scattered into ``out`` as the pairs come. A scatter over the pairs has a
+    fixed trip count, where a gather per droplet runs two short loops of varying length. ``isum``
+    [n, 2] is scratch."""
+    n = out.shape[0]
+    for q in range(n):
+        out[q, 0] = 0.0
+        out[q, 1] = 0.0
+    cur = -1
     s0 = 0.0
     s1 = 0.0
-    for p in range(istart[q], istart[q + 1]):
+    # out holds the j-side sums until the end; the i-side sums of each block are kept apart
+    for q in range(n):
+        isum[q, 0] = 0.0
+        isum[q, 1] = 0.0
+    for p in range(nc):
+        i = ci[p]
         j = cj[p]
-        wi = w[p]
-        s0 += wi * v[j, 0]
-        s1 += wi * v[j, 1]
-    t0 = 0.0
-    t1 = 0.0
-    for m in range(jstart[q], jstart[q + 1]):
-        i = jo[m]
-        wi = jw[m]
-        t0 += wi * v[i, 0]
-        t1 += wi * v[i, 1]
-    return s0 + t0, s1 + t1
+        wp = w[p]
+        if i != cur:
+            if cur >= 0:
+                isum[cur, 0] = s0
+                isum[cur, 1] = s1
+            cur = i
+            s0 = 0.0
+            s1 = 0.0
+        s0 += wp * v[j, 0]
+        s1 += wp * v[j, 1]
+        out[j, 0] += wp * v[i, 0]
+        out[j, 1] += wp * v[i, 1]
+    if cur >= 0:
+        isum[cur, 0] = s0
+        isum[cur, 1] = s1
+    for q in range(n):
+        out[q, 0] = isum[q, 0] + out[q, 0]
+        out[q, 1] = isum[q, 1] + out[q, 1]
 
 
 @njit
-def _neighbour_sum(v, cj, w, istart, jstart, jo, jw, out):  # pragma: no cover - compiled
-    """out = sum_j b_ij v_j for every droplet (:func:`_gather`)."""
-    for q in range(v.shape[0]):
-        out[q, 0], out[q, 1] = _gather(q, v, cj, w, istart, jstart, jo, jw)
+def _solve(F, diag, drag, ci, cj, w, nc, v, prm, cfg, work):  # pragma: no cover
+    """Overdamped velocities in place of the warm start v (reference: :mod:`velocity`), with the
+    coupled pairs (ci, cj, w) [nc] of :func:`_forces`.
 
-
-@njit
-def _solve(F, diag, drag, cj, w, istart, jstart, jo, jw, v, prm, cfg, work):  # pragma: no cover
-    """Overdamped velocities in place of the warm start v (reference: :mod:`velocity`).
-
-    ``work`` [6, n, 2] holds the neighbour sum, the CG vectors r, z, p, Ap (the Jacobi sweeps'
-    second buffer is r) and 1 / diag."""
+    ``work`` [7, n, 2] holds the neighbour sum, the CG vectors r, z, p, Ap (the Jacobi sweeps'
+    second buffer is r), 1 / diag and the scratch of :func:`_neighbour_sum`."""
     n = F.shape[0]
     solver = cfg[C_SOLVER]
     ns = work[0]
+    isum = work[6]
     if solver == 3:  # none
         for q in range(n):
             v[q, 0] = F[q, 0] / drag[q]
@@ -540,15 +563,15 @@ def _solve(F, diag, drag, cj, w, istart, jstart, jo, jw, v, prm, cfg, work):  # 
         inv = work[5, :, 0]
         for q in range(n):
             inv[q] = 1.0 / diag[q]
-        # each sweep reads the last one's velocities (src) and writes the next (dst): the
-        # neighbour sum and the update in one pass, with the reference's arithmetic
+        # each sweep reads the last one's velocities (src) and writes the next (dst), with the
+        # reference's arithmetic: v' = (F + sum_j b_ij v_j) / diag
         src = v
         dst = work[1]
         for _ in range(nsw):
+            _neighbour_sum(src, ci, cj, w, nc, ns, isum)
             for q in range(n):
-                n0, n1 = _gather(q, src, cj, w, istart, jstart, jo, jw)
-                dst[q, 0] = (F[q, 0] + n0) * inv[q]
-                dst[q, 1] = (F[q, 1] + n1) * inv[q]
+                dst[q, 0] = (F[q, 0] + ns[q, 0]) * inv[q]
+                dst[q, 1] = (F[q, 1] + ns[q, 1]) * inv[q]
             src, dst = dst, src
         if nsw % 2 == 1:  # the last sweep wrote into the scratch
             v[:, :] = src
@@ -558,7 +581,7 @@ def _solve(F, diag, drag, cj, w, istart, jstart, jo, jw, v, prm, cfg, work):  # 
     z = work[2]
     pv = work[3]
     ap = work[4]
-    _neighbour_sum(v, cj, w, istart, jstart, jo, jw, ns)
+    _neighbour_sum(v, ci, cj, w, nc, ns, isum)
     for q in range(n):
         inv = 1.0 / diag[q]
         for cc in range(2):
@@ -570,7 +593,7 @@ def _solve(F, diag, drag, cj, w, istart, jstart, jo, jw, v, prm, cfg, work):  # 
     active = _dot(r, r) > target
     it = 0
     while active and it < cfg[C_CG_MAX]:
-        _neighbour_sum(pv, cj, w, istart, jstart, jo, jw, ns)
+        _neighbour_sum(pv, ci, cj, w, nc, ns, isum)
         for q in range(n):
             ap[q, 0] = diag[q] * pv[q, 0] - ns[q, 0]
             ap[q, 1] = diag[q] * pv[q, 1] - ns[q, 1]
@@ -639,13 +662,8 @@ def _advance_trial(
     w = np.empty(pi.shape[0])
     ci = np.empty(pi.shape[0], pi.dtype)
     cj = np.empty(pi.shape[0], pi.dtype)
-    jo = np.empty(pi.shape[0], pi.dtype)
-    jw = np.empty(pi.shape[0])
-    istart = np.empty(n + 1, np.int64)
-    jstart = np.empty(n + 1, np.int64)
-    fill = np.empty(n, np.int64)
     acc = np.empty((n, 6))
-    work = np.empty((6, n, 2))
+    work = np.empty((7, n, 2))
     ks = np.empty((S, n, 2))
     xs = np.empty((n, 2))
     xn = np.empty((n, 2))
@@ -667,6 +685,12 @@ def _advance_trial(
     b0 = tb[0]
     lim = 0.25 * skin * skin
     stale = npairs >= 0 and _needs_rebuild(x, alive, ref, skin)
+    # the wall segments near each droplet, refreshed with the list: between two builds every
+    # droplet stays within skin / 2 of ref at the start of a step; a later stage that strays
+    # further than a skin looks at every segment
+    wmask = np.empty(n, np.int64)
+    if npairs >= 0:
+        _wall_mask(ref, alive, wn, reach_w, skin, wmask)
     for _ in range(n_steps):
         if npairs < 0 or stale:
             npairs = _build_pairs(x, alive, cutoff, pi, pj)
@@ -674,9 +698,11 @@ def _advance_trial(
                 out_i[O_STATUS] = _OVERFLOW
                 return
             ref[:, :] = x
+            _wall_mask(ref, alive, wn, reach_w, skin, wmask)
         # stages: xs = x + sum_l (h a_sl) k_l, then k_s = v(xs) warm-started from the last v
         for st in range(S):
             xst = x  # the first stage is at x itself
+            use_mask = True
             if st > 0:
                 xs[:, :] = x
                 for l in range(st):
@@ -687,6 +713,13 @@ def _advance_trial(
                             xs[q, 0] = xs[q, 0] + hc * ks[l, q, 0]
                             xs[q, 1] = xs[q, 1] + hc * ks[l, q, 1]
                 xst = xs
+                far2 = 0.0
+                for q in range(n):
+                    if alive[q]:
+                        ex = xs[q, 0] - ref[q, 0]
+                        ey = xs[q, 1] - ref[q, 1]
+                        far2 = max(far2, ex * ex + ey * ey)
+                use_mask = far2 <= skin * skin  # (NaN: every segment)
             nc = _forces(
                 xst,
                 rad,
@@ -705,14 +738,14 @@ def _advance_trial(
                 diag,
                 drag,
                 reach_w,
+                wmask,
+                use_mask,
                 ci,
                 cj,
                 w,
                 acc,
             )
-            if cfg[C_SOLVER] != 3:  # (the solver "none" couples nothing)
-                _coupling_lists(ci, cj, w, nc, istart, jstart, jo, jw, fill)
-            iters += _solve(F, diag, drag, cj, w, istart, jstart, jo, jw, v, prm, cfg, work)
+            iters += _solve(F, diag, drag, ci, cj, w, nc, v, prm, cfg, work)
             if not fused:
                 ks[st] = v
         if not fused:
