@@ -5,12 +5,20 @@
 
 The scene is the ``rl`` preset (N = 40, w/d = 3, phi_c = 1e-4, g_max = 0.04) driven through
 ``CohesiveHopperEnv(params=..., backend="numba")`` with fixed action schedules (no agent), so
-what is compared is what an agent sees. Four numerical settings (only the numerics differ):
+what is compared is what an agent sees. Five settings (only the numerics and the removal depth
+differ; each is written out in full in ``SETTINGS``):
 
-* ``paper``: classical RK4 at 0.1 t0 with the lagged solve (the published integration);
-* ``rl``: today's environment numerics, RK4 at 2 t0 with 3 warm-started Jacobi sweeps;
+* ``paper``: classical RK4 at 0.1 t0 with the lagged solve (the published integration), droplets
+  removed 10 R below the exit (the original code's channel);
+* ``rk4_2.0``: the environment's first numerics, RK4 at 2 t0 with 3 warm-started Jacobi sweeps;
 * ``euler3.5``: explicit Euler at 3.5 t0, 3 Jacobi sweeps, settling at 3 t0 (``fast``);
-* ``euler4.0``: the same at 4.0 t0.
+* ``euler4.0``: the same at 4.0 t0;
+* ``euler3.5_L3``: ``euler3.5`` with droplets removed 3 R below the exit instead of 10 R. A
+  droplet 3 R below the exit is out of reach of every droplet still in the hopper (the pair
+  range is 2 R + 2a = 2.09 R), so only the chain of droplets falling in the channel is shorter;
+  it halves the droplets the engine carries on this scene, where a third of them are in the
+  channel. The settled packings are the same as ``euler3.5``'s (the channel plays no part while
+  the exit is closed), so the paired outflow difference against it isolates the channel.
 
 Schedules (env steps of 25 time units, at most 200 steps as the registered env):
 
@@ -22,7 +30,8 @@ placement (the trial seed is drawn from the reset seed); the settled packings th
 numerics, so episodes are paired only through their start. Per episode the script records the
 droplets out per step, the exit times and the clog indicator's events.
 
-Statistics, each candidate against ``paper`` (and against ``rl``, today's setting):
+Statistics, each candidate against ``paper`` (and against ``euler3.5``, the env's numerics before
+``euler3.5_L3``):
 
 * clog probability: fraction of episodes whose clog indicator came on at least once before the
   hopper emptied, pooled two-proportion z; the number of clogs per episode, Welch z;
@@ -39,7 +48,8 @@ Holm correction over its tests (the raw p-values are printed beside); the detect
 difference of each design (80 % power, two-sided 5 %) is printed with it. The paper's numerics
 cost about 20x more per env step, so it runs fewer episodes (``--paper-episodes``, one count
 per schedule). Measured CPU cost per episode (numba, one core): paper 4.7 s (const30), 2.5 s
-(const60), 2.5 s (square); rl 0.37 / 0.13 / 0.20 s; either Euler setting 0.10 / 0.03 / 0.05 s.
+(const60), 2.5 s (square); rk4_2.0 0.37 / 0.13 / 0.20 s; either Euler setting 0.10 / 0.03 /
+0.05 s.
 The defaults (100 paper episodes per schedule, 400 of each other setting) thus cost about
 970 + 420 = 1,390 CPU seconds (23 minutes of one core). Raw episodes go to a JSON-lines file,
 appended episode by episode, in 16 interleaved rounds over every (setting, schedule); a new call
@@ -62,24 +72,31 @@ from scipy import stats
 from cohesive_hopper import NumericalInstabilityError, Params, presets
 from cohesive_hopper.analysis.observables import two_proportion_p, two_proportion_z
 
+#: every setting in full (not relative to ``presets.rl``, which follows the chosen one), so the
+#: stored episodes of a setting stay what its name says
+_EULER = {"integrator": "euler", "solver": "jacobi", "sweeps": 3, "settle_dt": 3.0}
 SETTINGS: dict[str, dict] = {
-    "paper": {"integrator": "rk4", "numerics.dt": 0.1, "solver": "lagged"},
-    "rl": {},
-    "euler3.5": {
-        "integrator": "euler",
-        "numerics.dt": 3.5,
+    "paper": {
+        "integrator": "rk4",
+        "numerics.dt": 0.1,
+        "solver": "lagged",
+        "settle_dt": None,
+        "channel_length": 10.0,
+    },
+    "rk4_2.0": {
+        "integrator": "rk4",
+        "numerics.dt": 2.0,
         "solver": "jacobi",
         "sweeps": 3,
-        "settle_dt": 3.0,
+        "settle_dt": None,
+        "channel_length": 10.0,
     },
-    "euler4.0": {
-        "integrator": "euler",
-        "numerics.dt": 4.0,
-        "solver": "jacobi",
-        "sweeps": 3,
-        "settle_dt": 3.0,
-    },
+    "euler3.5": {**_EULER, "numerics.dt": 3.5, "channel_length": 10.0},
+    "euler4.0": {**_EULER, "numerics.dt": 4.0, "channel_length": 10.0},
+    "euler3.5_L3": {**_EULER, "numerics.dt": 3.5, "channel_length": 3.0},
 }
+#: the reference of the second comparison: the env's numerics before ``euler3.5_L3``
+CURRENT = "euler3.5"
 SCHEDULES = ("const30", "const60", "square")
 HORIZON = 200  # env steps, as max_episode_steps of the registered env
 WINDOW = 40  # env steps over which the mean outflow per step is taken
@@ -99,7 +116,7 @@ def schedule_tilt(name: str, step: int) -> float:
 
 
 def setting_params(name: str) -> Params:
-    """The ``rl`` scene with the numerics of setting ``name``."""
+    """The ``rl`` scene with the numerics (and removal depth) of setting ``name``."""
     return presets.rl(**SETTINGS[name])
 
 
@@ -141,8 +158,10 @@ def run_task(task: tuple[str, str, int]) -> dict:
     setting, schedule, seed = task
     env = _WORKER_ENVS.get(setting)
     if env is None:
+        # every episode settles its own seed's placement (no packing pool), as when the stored
+        # episodes of the first settings were run: episode e starts alike in every setting
         env = _WORKER_ENVS[setting] = CohesiveHopperEnv(
-            params=setting_params(setting), backend="numba"
+            params=setting_params(setting), backend="numba", packing_pool=None
         )
     rec = {"setting": setting, "schedule": schedule}
     try:
@@ -308,7 +327,7 @@ def compare(
 
 
 def analyse(records: list[dict], emit: Callable[[str], None]) -> None:
-    """The report: per schedule, every candidate against ``paper`` and ``rl``; verdicts."""
+    """The report: per schedule, every candidate against ``paper`` and ``CURRENT``; verdicts."""
     step_time = 25.0
     errors = [r for r in records if "error" in r]
     ok = [r for r in records if "error" not in r]
@@ -331,9 +350,9 @@ def analyse(records: list[dict], emit: Callable[[str], None]) -> None:
     for r in errors:
         emit(f"  ERROR {r['setting']} {r['schedule']} seed {r['seed']}: {r['error']}")
     verdict: dict[str, list[tuple[str, float]]] = {}
-    for ref_name in ("paper", "rl"):
+    for ref_name in ("paper", CURRENT):
         for cand_name in SETTINGS:
-            if cand_name == ref_name or (ref_name == "rl" and cand_name == "paper"):
+            if cand_name == ref_name or (ref_name == CURRENT and cand_name == "paper"):
                 continue
             for schedule in SCHEDULES:
                 cand, ref = by.get((cand_name, schedule)), by.get((ref_name, schedule))
