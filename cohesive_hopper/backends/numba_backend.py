@@ -57,6 +57,10 @@ _CELL_MIN = 64
 # division by zero gives inf, as in NumPy (the laws mask such lanes with np.where)
 njit = numba.njit(cache=True, nogil=True, error_model="numpy")
 pnjit = numba.njit(cache=True, nogil=True, error_model="numpy", parallel=True)
+# inlined where it is called, in numba's IR: the helpers called once or more per engine step. An
+# ordinary call passes each array as a reference-counted struct, a fixed cost per call that on the
+# env scene (40 droplets) was about half of an engine step
+inline_njit = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 
 
 # scalar forms of the elementwise operations of the laws (NaN propagates as in NumPy)
@@ -282,7 +286,7 @@ def _needs_rebuild(x, alive, ref, skin):  # pragma: no cover - compiled
     return m > lim
 
 
-@njit
+@inline_njit
 def _forces(
     x,
     rad,
@@ -471,7 +475,7 @@ def _wall_reach(rad, prm, drag, reach_w):  # pragma: no cover - compiled
         )
 
 
-@njit
+@inline_njit
 def _wall_mask(ref, alive, wn, reach_w, bound, wmask):  # pragma: no cover - compiled
     """Per droplet, the wall segments it may reach while it stays within ``bound`` of ``ref``:
     bit sg of ``wmask`` [n] is set unless the segment's distance bound (the larger of the
@@ -497,7 +501,7 @@ def _wall_mask(ref, alive, wn, reach_w, bound, wmask):  # pragma: no cover - com
         wmask[q] = m
 
 
-@njit
+@inline_njit
 def _neighbour_sum(v, ci, cj, w, nc, out, isum):  # pragma: no cover - compiled
     """out = sum_j b_ij v_j for every droplet (reference: ``Coupling.neighbour_sum``), from the
     coupled pairs (ci, cj, w) [nc] in list order (sorted by i).
@@ -542,7 +546,7 @@ def _neighbour_sum(v, ci, cj, w, nc, out, isum):  # pragma: no cover - compiled
         out[q, 1] = isum[q, 1] + out[q, 1]
 
 
-@njit
+@inline_njit
 def _solve(F, diag, drag, ci, cj, w, nc, v, prm, cfg, work):  # pragma: no cover
     """Overdamped velocities in place of the warm start v (reference: :mod:`velocity`), with the
     coupled pairs (ci, cj, w) [nc] of :func:`_forces`.
@@ -1113,41 +1117,48 @@ class NumbaSimulator(SimulatorBase):
             path = np.zeros(state.alive.shape)
             out_f = np.zeros((state.k, 4))
             out_i = np.zeros((state.k, 4), np.int64)
-            kernel = (
-                _advance_batch
-                if state.k > 1 and numba.get_num_threads() > 1
-                else (_advance_batch_serial)
-            )
-            kernel(
-                pos,
-                vel,
-                np.ascontiguousarray(state.radius, float),
-                alive,
-                exited,
-                exit_time,
-                np.ascontiguousarray(state.floor, bool),
-                np.ascontiguousarray(run, bool),
-                hvec,
-                weight,
-                ref,
-                pi,
-                pj,
-                pairs.count,
-                self.walls.a,
-                self.walls.b,
-                self._wn,
-                self._ta,
-                self._tb,
-                self._te,
-                self._prm,
-                self._cfg,
-                int(n_steps),
-                state.time.astype(float),
-                state.steps.astype(np.int64),
-                path,
-                out_f,
-                out_i,
-            )
+            threads = numba.get_num_threads()
+            parallel = state.k > 1 and threads > 1
+            kernel = _advance_batch if parallel else _advance_batch_serial
+            # the trials go out in chunks of about a quarter of a thread's share, each to the next
+            # thread that comes free (instead of one fixed share per thread): a thread that
+            # wakes late, as after the caller's own work between two env steps, then takes fewer
+            # trials. Measured on the env's vector scene with work between the steps: 7 % more
+            # steps per second. The results do not depend on it (each trial is integrated alone).
+            prev_chunk = numba.set_parallel_chunksize(max(1, state.k // (4 * threads)))
+            try:
+                kernel(
+                    pos,
+                    vel,
+                    np.ascontiguousarray(state.radius, float),
+                    alive,
+                    exited,
+                    exit_time,
+                    np.ascontiguousarray(state.floor, bool),
+                    np.ascontiguousarray(run, bool),
+                    hvec,
+                    weight,
+                    ref,
+                    pi,
+                    pj,
+                    pairs.count,
+                    self.walls.a,
+                    self.walls.b,
+                    self._wn,
+                    self._ta,
+                    self._tb,
+                    self._te,
+                    self._prm,
+                    self._cfg,
+                    int(n_steps),
+                    state.time.astype(float),
+                    state.steps.astype(np.int64),
+                    path,
+                    out_f,
+                    out_i,
+                )
+            finally:
+                numba.set_parallel_chunksize(prev_chunk)
             if not (out_i[:, O_STATUS] == _OVERFLOW).any():
                 break
             # a trial's list outgrew its capacity: redo the call with twice the room
