@@ -65,6 +65,38 @@ def test_trajectory_matches_reference(discharging_state, integrator, solver):
         assert (~a.alive).sum() > (~s0.alive).sum()
 
 
+def test_trials_with_removed_droplets_match_reference(discharging_state):
+    """A call that starts with droplets already removed packs the living ones (and renumbers
+    their pair list) before stepping: from such a state, with the compiled backend's own list
+    carried over, 100 steps match the reference to rounding, and the state unpacks back into
+    its droplet slots (removed ones untouched)."""
+    p = _scene(solver="jacobi", integrator="rk4")
+    ref, fast = make_simulator(p, "numpy"), make_simulator(p, "numba")
+    s1 = fast.advance(discharging_state, 100)
+    assert (~s1.alive).sum() >= 2 and s1.pairs is not None
+    a = ref.advance(s1.replace(pairs=None), 100)
+    b = fast.advance(s1, 100)
+    scale = np.max(np.abs(a.pos))
+    assert np.max(np.abs(a.pos - b.pos)) <= 1e-9 * scale
+    assert np.max(np.abs(a.vel - b.vel)) <= 1e-9 * np.max(np.abs(a.vel))
+    np.testing.assert_array_equal(a.alive, b.alive)
+    np.testing.assert_array_equal(a.exited, b.exited)
+    np.testing.assert_allclose(a.exit_time, b.exit_time, rtol=1e-9, equal_nan=True)
+    gone = ~s1.alive
+    np.testing.assert_array_equal(b.pos[gone], s1.pos[gone])
+    # the list handed back is in droplet numbers: the pairs a build at its reference positions
+    # gives
+    from cohesive_hopper.backends import numba_backend as nbb
+
+    for k in range(b.k):
+        cap = b.pairs.i.shape[1]
+        pi, pj = np.zeros(cap, np.int32), np.zeros(cap, np.int32)
+        cnt = nbb._build_pairs(b.pairs.ref_pos[k], b.alive[k], fast._prm[nbb.P_CUTOFF], pi, pj)
+        assert cnt == b.pairs.count[k] > 0
+        np.testing.assert_array_equal(b.pairs.i[k, :cnt], pi[:cnt])
+        np.testing.assert_array_equal(b.pairs.j[k, :cnt], pj[:cnt])
+
+
 @pytest.mark.parametrize("integrator", ["euler", "rk4"])
 def test_wall_segments_skipped_between_list_builds(integrator):
     """The kernel looks only at the wall segments each droplet could reach since the last list
