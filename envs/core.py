@@ -378,8 +378,9 @@ class HopperCore:
         if got.any():
             rows = np.flatnonzero(got)
             self.last_exit[rows] = times[rows, counts[rows] - 1]
-        rel = (times - st.settle_time[:, None]).tolist()
-        exit_times = [tuple(rel[e][: counts[e]]) if counts[e] else () for e in range(k)]
+        exit_times: list[tuple[float, ...]] = [()] * k
+        for e in np.flatnonzero(got).tolist():
+            exit_times[e] = tuple((times[e, : counts[e]] - st.settle_time[e]).tolist())
 
         # clog indicator transitions and avalanches (droplets out between two clogs)
         was = self.clogged

@@ -1191,7 +1191,11 @@ class NumbaSimulator(SimulatorBase):
     def _new_pairs(self, state: State, cap: int | None = None) -> TrialPairs:
         n = state.n
         if cap is None:
-            cap = max(1, min(n * (n - 1) // 2, 16 * n))
+            # a disc has at most 7 neighbours within the default cutoff (1.2 diameters) in 2D, so
+            # 4 pairs per droplet hold any packing; a list that outgrows its room (a larger
+            # skin) makes the call run again with twice the room, kept for later calls. The
+            # lists are copied at every call: room to spare costs time.
+            cap = max(1, min(n * (n - 1) // 2, 4 * n))
         return TrialPairs(
             i=np.zeros((state.k, cap), np.int32),
             j=np.zeros((state.k, cap), np.int32),
