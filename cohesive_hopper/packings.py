@@ -80,13 +80,13 @@ def concat(parts: Sequence[State]) -> State:
             kw[f.name] = np.concatenate([getattr(p, f.name) for p in parts])
         elif f.default is not dataclasses.MISSING:
             kw[f.name] = f.default
-    return dataclasses.replace(first, **kw)
+    return first.replace(**kw)
 
 
 def mirrored(state: State) -> State:
     """The left-right mirror image (x -> -x) of every trial of ``state``."""
     flip = np.array([-1.0, 1.0])
-    return dataclasses.replace(state, pos=state.pos * flip, vel=state.vel * flip, pairs=None)
+    return state.replace(pos=state.pos * flip, vel=state.vel * flip, pairs=None)
 
 
 def _index(seed: int, size: int) -> tuple[int, bool]:
@@ -189,5 +189,5 @@ class PackingPool:
         for s in seeds:
             i, m = _index(s, self.size)
             one = self.packing(i, m)
-            parts.append(dataclasses.replace(one, seed=np.array([int(s)], np.int64)))
+            parts.append(one.replace(seed=np.array([int(s)], np.int64)))
         return concat(parts)
