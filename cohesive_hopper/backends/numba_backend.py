@@ -621,7 +621,7 @@ def _solve(F, diag, drag, ci, cj, w, nc, v, prm, cfg, work):  # pragma: no cover
 
 
 @njit
-def _advance_alive(
+def _advance_trial(
     x,
     vel,
     rad,
@@ -651,12 +651,63 @@ def _advance_alive(
     out_f,
     out_i,
 ):  # pragma: no cover - compiled
-    """``n_steps`` steps of one trial, in place; ``path`` [n] accumulates each droplet's path
-    (the loop of :func:`_advance_trial`, on whatever droplets it is given).
+    """``n_steps`` steps of one trial, in place; ``path`` [n] accumulates each droplet's path.
 
     Writes into ``out_f`` (time, next step size, largest displacement speed of the last step,
     largest coordinate change of any step) and ``out_i`` (status, pair count, steps, solve
-    iterations)."""
+    iterations).
+
+    Droplets removed in earlier calls take no part in any force, solve or update, but each loop
+    over droplets would still pass them; so when some are gone the living ones are packed, in
+    their order, into arrays of their own for the steps, and unpacked after. Their order is kept,
+    so the pair list (sorted by (i, j), renumbered) and every sum run in the same order: the
+    results are the same, bit for bit."""
+    n_all = x.shape[0]
+    m = 0
+    for q in range(n_all):
+        if alive[q]:
+            m += 1
+    packed = m < n_all
+    # the caller's arrays; with ``packed`` the steps run on packed copies
+    x_all, vel_all, alive_all, exited_all, time_all, ref_all, path_all = (
+        x, vel, alive, exited, exit_time, ref, path,
+    )  # fmt: skip
+    idx = np.empty(m, np.int64)
+    if packed:
+        new = np.full(n_all, -1, np.int64)
+        c = 0
+        for q in range(n_all):
+            if alive[q]:
+                idx[c] = q
+                new[q] = c
+                c += 1
+        x = np.empty((m, 2))
+        vel = np.empty((m, 2))
+        rad_p = np.empty(m)
+        alive = np.ones(m, np.bool_)
+        exited = np.empty(m, np.bool_)
+        exit_time = np.empty(m)
+        weight_p = np.empty(m)
+        ref = np.empty((m, 2))
+        path = np.zeros(m)
+        for c in range(m):
+            q = idx[c]
+            x[c, 0] = x_all[q, 0]
+            x[c, 1] = x_all[q, 1]
+            vel[c, 0] = vel_all[q, 0]
+            vel[c, 1] = vel_all[q, 1]
+            rad_p[c] = rad[q]
+            exited[c] = exited_all[q]
+            exit_time[c] = time_all[q]
+            weight_p[c] = weight[q]
+            ref[c, 0] = ref_all[q, 0]
+            ref[c, 1] = ref_all[q, 1]
+        rad = rad_p
+        weight = weight_p
+        # a list holds living droplets only (it is rebuilt after every removal)
+        for p in range(max(npairs0, 0)):
+            pi[p] = new[pi[p]]
+            pj[p] = new[pj[p]]
     n = x.shape[0]
     S = tb.shape[0]
     F = np.empty((n, 2))
@@ -864,113 +915,20 @@ def _advance_alive(
     out_i[O_NPAIRS] = npairs
     out_i[O_STEPS] = steps
     out_i[O_ITERS] = iters
-
-
-@njit
-def _advance_trial(
-    x,
-    vel,
-    rad,
-    alive,
-    exited,
-    exit_time,
-    floor,
-    run,
-    h0,
-    weight,
-    ref,
-    pi,
-    pj,
-    npairs0,
-    wa,
-    wb,
-    wn,
-    ta,
-    tb,
-    te,
-    prm,
-    cfg,
-    n_steps,
-    t_start,
-    steps0,
-    path,
-    out_f,
-    out_i,
-):  # pragma: no cover - compiled
-    """``n_steps`` steps of one trial, in place; ``path`` [n] accumulates each droplet's path.
-
-    Writes into ``out_f`` (time, next step size, largest displacement speed of the last step,
-    largest coordinate change of any step) and ``out_i`` (status, pair count, steps, solve
-    iterations).
-
-    Droplets removed in earlier calls take no part in any force, solve or update, but each loop
-    over droplets would still pass them; so when some are gone the living ones are packed, in
-    their order, into arrays of their own for :func:`_advance_alive`, and unpacked after. Their
-    order is kept, so the pair list (sorted by (i, j), renumbered) and every sum run in the same
-    order: the results are the same, bit for bit."""
-    n = x.shape[0]
-    m = 0
-    for q in range(n):
-        if alive[q]:
-            m += 1
-    if m == n:
-        _advance_alive(
-            x, vel, rad, alive, exited, exit_time, floor, run, h0, weight, ref, pi, pj,
-            npairs0, wa, wb, wn, ta, tb, te, prm, cfg, n_steps, t_start, steps0, path, out_f,
-            out_i,
-        )  # fmt: skip
-        return
-    idx = np.empty(m, np.int64)
-    new = np.full(n, -1, np.int64)
-    c = 0
-    for q in range(n):
-        if alive[q]:
-            idx[c] = q
-            new[q] = c
-            c += 1
-    xc = np.empty((m, 2))
-    vc = np.empty((m, 2))
-    rc = np.empty(m)
-    ac = np.ones(m, np.bool_)
-    ec = np.empty(m, np.bool_)
-    tc = np.empty(m)
-    wc = np.empty(m)
-    refc = np.empty((m, 2))
-    pc = np.zeros(m)
-    for c in range(m):
-        q = idx[c]
-        xc[c, 0] = x[q, 0]
-        xc[c, 1] = x[q, 1]
-        vc[c, 0] = vel[q, 0]
-        vc[c, 1] = vel[q, 1]
-        rc[c] = rad[q]
-        ec[c] = exited[q]
-        tc[c] = exit_time[q]
-        wc[c] = weight[q]
-        refc[c, 0] = ref[q, 0]
-        refc[c, 1] = ref[q, 1]
-    # a list holds living droplets only (it is rebuilt after every removal)
-    for p in range(max(npairs0, 0)):
-        pi[p] = new[pi[p]]
-        pj[p] = new[pj[p]]
-    _advance_alive(
-        xc, vc, rc, ac, ec, tc, floor, run, h0, wc, refc, pi, pj, npairs0, wa, wb, wn, ta, tb,
-        te, prm, cfg, n_steps, t_start, steps0, pc, out_f, out_i,
-    )  # fmt: skip
-    for c in range(m):
-        q = idx[c]
-        x[q, 0] = xc[c, 0]
-        x[q, 1] = xc[c, 1]
-        vel[q, 0] = vc[c, 0]
-        vel[q, 1] = vc[c, 1]
-        alive[q] = ac[c]
-        exited[q] = ec[c]
-        exit_time[q] = tc[c]
-        ref[q, 0] = refc[c, 0]
-        ref[q, 1] = refc[c, 1]
-        path[q] += pc[c]
-    if out_i[O_STATUS] == _OK:
-        for p in range(out_i[O_NPAIRS]):
+    if packed:
+        for c in range(m):
+            q = idx[c]
+            x_all[q, 0] = x[c, 0]
+            x_all[q, 1] = x[c, 1]
+            vel_all[q, 0] = vel[c, 0]
+            vel_all[q, 1] = vel[c, 1]
+            alive_all[q] = alive[c]
+            exited_all[q] = exited[c]
+            time_all[q] = exit_time[c]
+            ref_all[q, 0] = ref[c, 0]
+            ref_all[q, 1] = ref[c, 1]
+            path_all[q] += path[c]
+        for p in range(npairs):
             pi[p] = idx[pi[p]]
             pj[p] = idx[pj[p]]
 
