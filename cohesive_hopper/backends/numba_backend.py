@@ -58,8 +58,8 @@ _CELL_MIN = 64
 njit = numba.njit(cache=True, nogil=True, error_model="numpy")
 pnjit = numba.njit(cache=True, nogil=True, error_model="numpy", parallel=True)
 # inlined where it is called, in numba's IR: the helpers called once or more per engine step. An
-# ordinary call passes each array as a reference-counted struct, a fixed cost per call that on the
-# env scene (40 droplets) was about half of an engine step
+# ordinary call passes each array as a reference-counted struct, a fixed cost per call: inlining
+# them took 7.6 % off an env step (40 droplets, one thread, bit for bit the same results)
 inline_njit = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 
 
