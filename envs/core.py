@@ -375,12 +375,12 @@ class HopperCore:
         counts = new.sum(axis=1)
         times = np.sort(np.where(new, st.exit_time, np.inf), axis=1)
         got = counts > 0
+        exit_times: list[tuple[float, ...]] = [()] * k
         if got.any():
             rows = np.flatnonzero(got)
             self.last_exit[rows] = times[rows, counts[rows] - 1]
-        exit_times: list[tuple[float, ...]] = [()] * k
-        for e in np.flatnonzero(got).tolist():
-            exit_times[e] = tuple((times[e, : counts[e]] - st.settle_time[e]).tolist())
+            for e in rows.tolist():
+                exit_times[e] = tuple((times[e, : counts[e]] - st.settle_time[e]).tolist())
 
         # clog indicator transitions and avalanches (droplets out between two clogs)
         was = self.clogged
