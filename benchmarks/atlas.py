@@ -65,6 +65,7 @@ from cohesive_hopper.analysis import (  # noqa: E402
     detectable_difference_independent,
     detectable_difference_paired,
     detectable_mean_difference,
+    independent_difference,
     paired_binary,
     paired_real,
 )
@@ -637,6 +638,8 @@ def reduced(args) -> None:
 
 #: the tail of Fig. 2 (phi_c = 1e-4, g_s = 0.015) at full size
 TAIL = {"n": 190, "w_over_d": 3.0, "phi_c": 1e-4, "g_s": 0.015}
+#: equivalence margin of the tail comparison: |dP_c| below it counts as indistinguishable
+TAIL_MARGIN = 0.1
 
 
 def tail_settings() -> list[Setting]:
@@ -658,6 +661,8 @@ def tail(args) -> None:
     sets = tail_settings()
     store = Path(args.store)
     trials = {"reference": args.ref_trials, "scene": args.trials}
+    if args.e1_trials is not None:
+        trials["euler/jacobi/1t0"] = args.e1_trials
     if not args.report_only:
         run_settings(sets, trials, store, workers=args.workers, chunk=1)
     data = load(sets, store)
@@ -699,6 +704,26 @@ def tail(args) -> None:
                 f"{_ci(r['bin'].discordant)}, dP_c {_ci(r['bin'].difference)}, McNemar p = "
                 f"{r['bin'].p_value:.2f}, mean |ds| {_ci(r['s'].abs_difference, '.1f')}"
             )
+    # the deciding comparison: independent samples (outcomes of two numerics on one seed are
+    # uncorrelated at this size), every trial of each setting, a 90 % interval against the
+    # equivalence margin (two one-sided tests at 5 %), looked at after each block of trials
+    ref = [v for v in data["paper_early"].values() if isinstance(v, TrialResult)]
+    for name in ("fast", "euler/jacobi/1t0"):
+        d = [v for v in data[name].values() if isinstance(v, TrialResult)]
+        if len(d) >= 2 and len(ref) >= 2:
+            kr, kd = sum(r.clogged for r in ref), sum(r.clogged for r in d)
+            iv = independent_difference(kr, len(ref), kd, len(d), level=0.90)
+            m = TAIL_MARGIN
+            verdict = (
+                "equivalent"
+                if -m < iv.lo and iv.hi < m
+                else ("different" if iv.lo > m or iv.hi < -m else "undecided")
+            )
+            lines.append(
+                f"{name} against paper_early, independent ({len(d)} and {len(ref)} trials): "
+                f"dP_c {iv.value:+.3f} [{iv.lo:+.3f}, {iv.hi:+.3f}] (90 %, Newcombe); margin "
+                f"+-{m}: {verdict}"
+            )
     if fa:
         p = float(np.mean([r.clogged for r in fa]))
         for d in (0.06, 0.1):
@@ -732,6 +757,9 @@ def main() -> None:
     )
     ap.add_argument("--out", default=str(RESULTS))
     ap.add_argument("--ref-trials", type=int, default=4, help="tail: paper_early seeds")
+    ap.add_argument(
+        "--e1-trials", type=int, default=None, help="tail: euler/jacobi/1t0 seeds (def. --trials)"
+    )
     ap.add_argument("--tail-report", action="store_true", help="tail: tables from the store only")
     ap.add_argument("--recost", action="store_true", help="measure the costs again")
     a = ap.parse_args()

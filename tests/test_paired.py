@@ -12,6 +12,7 @@ from cohesive_hopper.analysis import (
     detectable_difference_independent,
     detectable_difference_paired,
     detectable_mean_difference,
+    independent_difference,
     observed_order,
     paired_binary,
     paired_real,
@@ -137,3 +138,19 @@ def test_observed_order_recovers_power_law():
     assert abs(f.order - 2.0) < 4 * f.stderr
     with pytest.raises(ValueError, match="distinct"):
         observed_order([0.1, 0.1], [1.0, 2.0])
+
+
+def test_independent_difference_matches_newcombes_published_intervals():
+    """Newcombe, Stat. Med. 17, 873 (1998), Table II, method 10 (hybrid score), 95 %:
+    56/70 - 48/80 gives 0.0524 to 0.3339, 9/10 - 3/10 gives 0.1705 to 0.8090."""
+    a = independent_difference(48, 80, 56, 70)
+    assert a.value == pytest.approx(0.2)
+    assert (round(a.lo, 4), round(a.hi, 4)) == (0.0524, 0.3339)
+    b = independent_difference(3, 10, 9, 10)
+    assert (round(b.lo, 4), round(b.hi, 4)) == (0.1705, 0.8090)
+    assert b.n == 20 and b.level == 0.95
+    # the interval of the reversed difference is the mirror image
+    c = independent_difference(9, 10, 3, 10)
+    assert (c.lo, c.hi) == pytest.approx((-b.hi, -b.lo))
+    with pytest.raises(ValueError, match="k"):
+        independent_difference(11, 10, 3, 10)

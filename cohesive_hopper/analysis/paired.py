@@ -133,6 +133,27 @@ def wilson(k: int, n: int, level: float = 0.95) -> Interval:
     return Interval(p, min(mid - half, p), max(mid + half, p), level, n)
 
 
+def independent_difference(k1: int, n1: int, k2: int, n2: int, level: float = 0.95) -> Interval:
+    """Difference p2 - p1 of two independent proportions (k1 / n1, k2 / n2) with Newcombe's
+    hybrid score interval (his method 10): from the Wilson intervals (l_i, u_i) of each,
+
+        p2 - p1 - sqrt((p2 - l2)^2 + (u1 - p1)^2),  p2 - p1 + sqrt((u2 - p2)^2 + (p1 - l1)^2).
+
+    The interval of two settings whose outcomes on the same seeds are uncorrelated (as at full
+    size, where the flow forgets its start), with each sample used whole. ``n`` of the result is
+    n1 + n2; ``level`` is the result's.
+
+    Newcombe, Stat. Med. 17, 873 (1998), "Interval estimation for the difference between
+    independent proportions: comparison of eleven methods".
+    """
+    a = wilson(k1, n1, level)
+    b = wilson(k2, n2, level)
+    d = b.value - a.value
+    lo = d - float(np.hypot(b.value - b.lo, a.hi - a.value))
+    hi = d + float(np.hypot(b.hi - b.value, a.value - a.lo))
+    return Interval(d, lo, hi, a.level, n1 + n2)
+
+
 def paired_binary(a: np.ndarray, b: np.ndarray, level: float = 0.95) -> PairedBinary:
     """Compare two binary outcomes on the same seeds (e.g. clogged under two numerics).
 
