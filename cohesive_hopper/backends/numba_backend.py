@@ -745,7 +745,7 @@ def _advance_trial(
     # droplet stays within skin / 2 of ref at the start of a step; a later stage that strays
     # further than a skin looks at every segment
     wmask = np.empty(n, np.int64)
-    if npairs >= 0:
+    if npairs >= 0 and not stale:  # (a stale or missing list is rebuilt, with the mask, first)
         _wall_mask(ref, alive, wn, reach_w, skin, wmask)
     for _ in range(n_steps):
         if npairs < 0 or stale:
