@@ -769,6 +769,10 @@ def main() -> None:
         ap.error(f"--trials must be >= 2; got {a.trials}")
     if a.workers < 1:
         ap.error(f"--workers must be >= 1; got {a.workers}")
+    if a.ref_trials < 1:
+        ap.error(f"--ref-trials must be >= 1; got {a.ref_trials}")
+    if a.e1_trials is not None and a.e1_trials < 2:
+        ap.error(f"--e1-trials must be >= 2; got {a.e1_trials}")
     if a.store is None:
         a.store = str(Path(a.out) / "atlas.sqlite")
     a.report_only = a.part == "report"
