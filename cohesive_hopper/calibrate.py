@@ -47,7 +47,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy import optimize
+from scipy import optimize, stats
 
 from . import data
 from .analysis import FitError, fit_sigmoid
@@ -268,6 +268,89 @@ def profile_minimum(x: Sequence[float], chi2: Sequence[float]) -> ProfileEstimat
     return ProfileEstimate(x0, x0 - math.exp(u0 - s), math.exp(u0 + s) - x0, float(c0), True)
 
 
+def table2_profile(
+    a: float, reading: str = "equilibrium", base: Interactions | None = None
+) -> float:
+    """chi2_T2 at micelle radius ``a`` [R] with kT set by Table 2 (:func:`kT_from_table2`)."""
+    return kT_from_table2(a, reading, base)[1]
+
+
+def combined_minimum(
+    a: Sequence[float],
+    chi2_t1: Sequence[float],
+    t2_weight: float = 1.0,
+    reading: str = "equilibrium",
+    base: Interactions | None = None,
+) -> ProfileEstimate:
+    """Minimum over a of chi2(a) = chi2_T1(a) + t2_weight * chi2_T2(a), kT set by Table 2.
+
+    Only chi2_T1 needs trials; it is known at the grid points ``a`` and interpolated between
+    them by a not-a-knot cubic spline in u = log a (:class:`scipy.interpolate.CubicSpline`:
+    exact for a polynomial of degree <= 3; with three points, the parabola through them).
+    chi2_T2 is evaluated exactly wherever the search asks for it (:func:`table2_profile`).
+    Table 2 is far sharper than Table 1 here (Delta chi2_T2 = 1 at about +-1 % in a), so a
+    parabola through grid points of the total would not locate its minimum; this does.
+
+    The minimum is searched over the grid's span by :func:`scipy.optimize.minimize_scalar`
+    (bounded), started from the best of 64 log-spaced probes; the one-sigma interval is where
+    chi2 rises by 1 (:func:`scipy.optimize.brentq`). The spline's own uncertainty (the
+    sampling error of chi2_T1) is not propagated. A minimum at a grid end is not bracketed.
+    """
+    from scipy.interpolate import CubicSpline
+
+    xs = np.asarray(a, float)
+    cs = np.asarray(chi2_t1, float)
+    ok = np.isfinite(cs)
+    xs, cs = xs[ok], cs[ok]
+    order = np.argsort(xs)
+    xs, cs = xs[order], cs[order]
+    if xs.size < 3:
+        i = int(np.argmin(cs)) if cs.size else 0
+        v = float(xs[i]) if cs.size else math.nan
+        c = float(cs[i] + t2_weight * table2_profile(v, reading, base)) if cs.size else math.nan
+        return ProfileEstimate(v, math.nan, math.nan, c, False, "fewer than 3 grid points")
+    u = np.log(xs)
+    spline = CubicSpline(u, cs)
+
+    @functools.lru_cache(maxsize=512)
+    def total(uu: float) -> float:
+        return float(spline(uu)) + t2_weight * table2_profile(math.exp(uu), reading, base)
+
+    probes = np.linspace(u[0], u[-1], 64)
+    vals = [total(float(p)) for p in probes]
+    k = int(np.argmin(vals))
+    lo, hi = probes[max(0, k - 1)], probes[min(probes.size - 1, k + 1)]
+    res = optimize.minimize_scalar(
+        lambda uu: total(float(uu)), bounds=(lo, hi), method="bounded", options={"xatol": 1e-7}
+    )
+    u0, c0 = float(res.x), float(res.fun)
+    x0 = math.exp(u0)
+    edge = 1e-6 * (u[-1] - u[0])
+    if u0 - u[0] < edge or u[-1] - u0 < edge:
+        side = "lower" if u0 - u[0] < edge else "upper"
+        return ProfileEstimate(
+            x0, math.nan, math.nan, c0, False, f"minimum at the {side} grid edge"
+        )
+
+    def bound(end: float) -> float:
+        if total(end) < c0 + 1.0:
+            return math.nan
+        return optimize.brentq(lambda uu: total(float(uu)) - c0 - 1.0, u0, end, xtol=1e-9)
+
+    ul, uh = bound(float(u[0])), bound(float(u[-1]))
+    note = "" if np.isfinite(ul) and np.isfinite(uh) else "Delta chi2 = 1 not reached in the grid"
+    return ProfileEstimate(x0, x0 - math.exp(ul), math.exp(uh) - x0, c0, True, note)
+
+
+def table1_estimate(results: Sequence[CandidateResult]) -> ProfileEstimate:
+    """Minimum over a of the Table 1 part alone (kT set by Table 2; F_c factor 1).
+
+    A parabola in log a through the lowest grid points (:func:`profile_minimum`): what Table 1
+    alone says of a, to set beside Table 2's own minimum (:func:`table2_minimum`)."""
+    rs = sorted((r for r in results if r.candidate.factor == 1.0), key=lambda r: r.candidate.a)
+    return profile_minimum([r.candidate.a for r in rs], [r.chi2_t1 for r in rs])
+
+
 # -- plan and analysis -----------------------------------------------------------------------
 @dataclass(frozen=True)
 class Candidate:
@@ -398,6 +481,8 @@ def analyse(
     outcomes: Mapping[Candidate, Mapping[tuple[float, float], tuple[int, int]]],
     scale: float = 1.0,
     t2_weight: float = 1.0,
+    reading: str = "equilibrium",
+    base: Interactions | None = None,
 ) -> tuple[list[CandidateResult], ProfileEstimate, ProfileEstimate | None]:
     """Fit every candidate and profile chi2 over a (and over F_c when several factors ran).
 
@@ -406,9 +491,13 @@ def analyse(
         scale: the g scale of the run (quick mode), applied to Table 1.
         t2_weight: factor on chi2_T2: 1 / Birge ratio^2 (:func:`birge_ratio`) to inflate
             Table 2's rounding errors to the model's reach, 0 for the Table 1 part alone.
+        reading, base: the F_c reading and base interactions of chi2_T2 (as in :func:`plan`).
 
     Returns:
         (per-candidate results, estimate of a, estimate of the F_c factor or None).
+        With kT set by Table 2 (one factor, 1, per a) and ``t2_weight`` > 0, the estimate of a
+        is :func:`combined_minimum` (chi2_T2 exact between the grid points); otherwise a
+        parabola through the lowest grid points of the profile (:func:`profile_minimum`).
         A failed Eq. 1 fit makes that candidate's chi2 infinite (reported, not hidden).
     """
     paper = table1(scale)
@@ -439,7 +528,12 @@ def analyse(
         else:
             prof_c.append(min(r.chi2 for r in rs))
         prof_a.append(a)
-    a_est = profile_minimum(prof_a, prof_c)
+    table_kt = all(len(rs) == 1 and rs[0].candidate.factor == 1.0 for rs in by_a.values())
+    if table_kt and t2_weight > 0:
+        t1 = [by_a[a][0].chi2_t1 for a in prof_a]
+        a_est = combined_minimum(prof_a, t1, t2_weight, reading, base)
+    else:
+        a_est = profile_minimum(prof_a, prof_c)
     if any(len(rs) >= 3 for rs in by_a.values()):
         best_a = min(by_a, key=lambda a: min(r.chi2 for r in by_a[a]))
         rs = by_a[best_a]
@@ -555,7 +649,13 @@ def calibrate(
     with ResultStore(db_path) as db:
         outcomes = collect(db, pl, backend)
     # the store holds scaled g_s; Table 1 is scaled the same way
-    results, a_est, f_est = analyse(outcomes, pl.scale, 1.0 / birge_ratio(pl.reading) ** 2)
+    results, a_est, f_est = analyse(
+        outcomes,
+        pl.scale,
+        1.0 / birge_ratio(pl.reading) ** 2,
+        pl.reading,
+        pl.base.interactions,
+    )
     rows = profile_table(results)
     table = outp / "calibration.csv"
     with open(table, "w", newline="") as fh:
@@ -602,8 +702,19 @@ def plot(results: Sequence[CandidateResult], pl: CalibrationPlan, path: Path) ->
         ax.plot(a, [r.chi2_t1 for r in rs], "s:", label=f"Table 1 part, F_c x {fac:g}")
     rs = sorted((r for r in results if r.candidate.factor == 1.0), key=lambda r: r.candidate.a)
     ax.plot(
-        [r.candidate.a for r in rs], [r.candidate.chi2_t2 for r in rs], "k^--", label="Table 2 part"
+        [r.candidate.a for r in rs], [r.candidate.chi2_t2 for r in rs], "k^", label="Table 2 part"
     )
+    if len(rs) >= 2:
+        # Table 2's part is exact between the grid points; the total uses the Table 1 spline
+        from scipy.interpolate import CubicSpline
+
+        av = np.geomspace(rs[0].candidate.a, rs[-1].candidate.a, 80)
+        t2 = np.array([table2_profile(x, pl.reading, pl.base.interactions) for x in av])
+        ax.plot(av, t2, "k--", lw=0.8)
+        t1 = [r.chi2_t1 for r in rs]
+        if len(rs) >= 3 and all(np.isfinite(t1)):
+            sp = CubicSpline(np.log([r.candidate.a for r in rs]), t1)
+            ax.plot(av, np.maximum(sp(np.log(av)), 1e-1) + t2, "-", color="0.4", lw=0.8)
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("micelle radius a [R]")
@@ -688,6 +799,20 @@ def _report(
         "",
         "- " + _fmt_est(a_est, "a [R]"),
     ]
+    if pl.kt == "table":
+        t1 = table1_estimate(results)
+        a2, k2, c2, d2 = table2_minimum(pl.reading)
+        txt += [
+            "- Table 1 alone (kT set by Table 2 at each a): " + _fmt_est(t1, "a [R]"),
+            f"- Table 2 alone: a [R] = {a2:.4g}, kT = {k2:.4g}, chi2_T2 = {c2:.1f} / {d2} dof",
+        ]
+        best = min(results, key=lambda r: r.chi2)
+        if np.isfinite(best.chi2_t1):
+            p_t1 = float(stats.chi2.sf(best.chi2_t1, best.dof_t1))
+            txt.append(
+                f"- at the best candidate (a = {best.candidate.a:.4g}): chi2_T1 = "
+                f"{best.chi2_t1:.1f} for {best.dof_t1} numbers of Table 1, p = {p_t1:.2g}"
+            )
     if f_est is not None:
         txt.append("- at the best a: " + _fmt_est(f_est, "F_c / F_c(Table 2)"))
     txt += [

@@ -163,6 +163,11 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             f"{t}: {s.points} points, ran {s.ran} trials ({s.skipped} stored), "
             f"{out.timeouts} timeouts, {s.wall_time:.0f} s; report {out.report}"
         )
+    if args.target == "all" and not args.quick:
+        from .reproduce import write_goals
+
+        path, met = write_goals(args.out)
+        print(f"goals of the reproduction {'met' if met else 'not met'}: {path}")
     return 0
 
 
@@ -245,14 +250,14 @@ def cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
-def _executor_args(p: argparse.ArgumentParser) -> None:
+def _executor_args(p: argparse.ArgumentParser, preset: str = "paper") -> None:
     p.add_argument(
         "--backend",
         default="auto",
         choices=BACKEND_NAMES,
         help="engine backend: auto (numba if installed; default), " + ", ".join(BACKEND_NAMES[1:]),
     )
-    p.add_argument("--preset", default="paper", help="parameter preset (default: paper)")
+    p.add_argument("--preset", default=preset, help=f"parameter preset (default: {preset})")
     p.add_argument(
         "--scheduler",
         default=None,
@@ -526,8 +531,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--reading", default="equilibrium", choices=("equilibrium", "pulloff"), help="F_c reading"
     )
     c.add_argument("--set", action="append", default=[], help="NAME=VALUE on the preset")
-    _executor_args(c)
-    c.set_defaults(func=cmd_calibrate, preset="fast")
+    _executor_args(c, preset="fast")
+    c.set_defaults(func=cmd_calibrate)
 
     for sp in sub.choices.values():  # --debug after the command as well as before it
         sp.add_argument(

@@ -31,7 +31,7 @@ import csv
 import math
 import os
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -288,6 +288,140 @@ def published_check() -> list[str]:
             f"{float(master_pc(2 * x, PAPER_C_SIM[0])):.1e} |"
         )
     return out
+
+
+def master_curve_sigmoid(
+    delta2g: float, C: float = PAPER_C_SIM[0], w_over_d: float = 3.0, N: float = 190.0
+) -> tuple[float, float]:
+    """(g0, b) of Eq. 1 that the master curve (Eq. 6 with Eq. 5) implies at a fixed opening.
+
+    With cohesion delta^2 g = ``delta2g`` constant (Supplemental Table 2, delta in units of d),
+    x = w/delta = (w/d) sqrt(g / delta2g), and Eq. 6 reads P_c(g) = 1 - exp(-N / s(x)),
+    s = exp(C (x^2 - 1)) - 1. P_c = 1/2 at s0 = N / ln 2, so x0^2 = 1 + ln(1 + s0) / C and
+    g0 = delta2g x0^2 / (w/d)^2. Eq. 1's slope at g0 is -1 / (4 b); matching it gives
+    b / g0 = s0^2 / (2 N C x0^2 (1 + s0)), the same at every cohesion strength (0.114 for
+    C = 0.690, N = 190): a master curve in w/delta fixes the relative width of Fig. 2's sigmoids.
+    """
+    s0 = N / math.log(2.0)
+    x02 = 1.0 + math.log1p(s0) / C
+    g0 = delta2g * x02 / w_over_d**2
+    return g0, g0 * s0**2 / (2.0 * N * C * x02 * (1.0 + s0))
+
+
+def master_curve_table1(C: float = PAPER_C_SIM[0], w_over_d: float = 3.0) -> list[str]:
+    """Report lines: Supplemental Table 1 beside the g0 and b its own master curve implies.
+
+    delta^2 g per phi_c is the mean over Supplemental Table 2's entries (constant within 1.5 %);
+    (g0, b) from :func:`master_curve_sigmoid`; the differences are in Table 1's errors."""
+    t1, t2 = data.load("table1_simulation"), data.load("table2_simulation")
+    out = [
+        f"| phi_c | g0, Table 1 | g0, Eq. 6 (C = {C:g}) | difference [s.e.] | b, Table 1 | "
+        "b, Eq. 6 | difference [s.e.] | b/g0, Table 1 | b/g0, Eq. 6 |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for phi, g0, ge, b, be in zip(
+        t1["phi_c"], t1["g0"], t1["g0_err"], t1["b"], t1["b_err"], strict=True
+    ):
+        sel = np.isclose(t2["phi_c"], phi)
+        g0m, bm = master_curve_sigmoid(
+            float(np.mean(t2["delta"][sel] ** 2 * t2["g_s"][sel])), C, w_over_d
+        )
+        out.append(
+            f"| {phi:g} | {g0:.4g} +- {ge:.1g} | {g0m:.4g} | {(g0m - g0) / ge:+.1f} | "
+            f"{b:.2g} +- {be:.1g} | {bm:.3g} | {(bm - b) / be:+.1f} | {b / g0:.3f} | "
+            f"{bm / g0m:.3f} |"
+        )
+    return out
+
+
+# -- the goals of a reproduction -----------------------------------------------------------------
+def goal_check(
+    fig2_fits: Sequence[Mapping[str, Any]], fig3_fits: Sequence[Mapping[str, Any]], k: float = 2.0
+) -> tuple[list[str], bool]:
+    """The goals of a calibration's out-of-sample check, as report lines, and whether all hold.
+
+    Goals: g0 and b of Eq. 1 within ``k`` combined standard errors of Supplemental Table 1 at
+    every phi_c (fig2's fits, rows as in ``fig2_fits.csv``); C of Eq. 6 from P_c(w/delta)
+    within ``k`` combined errors of the paper's 0.690 +- 0.004; and Eq. 5 for <s> with the same
+    C: the <s> fit's C within ``k`` combined errors of the P_c fit's (fig3's fits, rows as in
+    ``fig3_fits.csv``, delta in units of d). Combined error: sqrt(err_model^2 + err_paper^2).
+    """
+
+    def f(row: Mapping[str, Any], key: str) -> float:
+        return float(row[key])
+
+    lines = [
+        "| quantity | phi_c | this run | paper | difference [combined s.e.] | within |",
+        "|---|---|---|---|---|---|",
+    ]
+
+    def add(name: str, phi: str, v: float, e: float, p: float, pe: float) -> bool:
+        z = (v - p) / math.hypot(e, pe) if math.isfinite(v) and math.isfinite(e) else math.nan
+        ok = bool(abs(z) <= k)  # a failed fit (NaN) is not within
+        lines.append(
+            f"| {name} | {phi} | {v:.4g} +- {e:.2g} | {p:.4g} +- {pe:.2g} | {z:+.1f} | "
+            f"{'yes' if ok else 'no'} |"
+        )
+        return ok
+
+    n = {}
+    for name in ("g0", "b"):
+        n[name] = sum(
+            add(
+                name,
+                f"{f(row, 'phi_c_paper'):g}",
+                f(row, name),
+                f(row, name + "_err"),
+                f(row, "paper_" + name),
+                f(row, "paper_" + name + "_err"),
+            )
+            for row in sorted(fig2_fits, key=lambda r: f(r, "phi_c_paper"))
+        )
+    d_rows = [r for r in fig3_fits if "units of d" in str(r["x"])]
+    pc = next(r for r in d_rows if r["fit"] == "P_c")
+    sm = next(r for r in d_rows if r["fit"] == "s")
+    ok_c = add("C from P_c (Eq. 6)", "all", f(pc, "C"), f(pc, "C_err"), *PAPER_C_SIM)
+    ok_s = add(
+        "C from <s> (Eq. 5), against C from P_c",
+        "all",
+        f(sm, "C"),
+        f(sm, "C_err"),
+        f(pc, "C"),
+        f(pc, "C_err"),
+    )
+    ng = len(fig2_fits)
+    ok_all = n["g0"] == ng and n["b"] == ng and ok_c and ok_s
+    lines += [
+        "",
+        f"g0 within {k:g} s.e.: {n['g0']} of {ng}; b: {n['b']} of {ng}; "
+        f"<s> fit chi2/dof = {f(sm, 'statistic'):.0f} / {int(f(sm, 'dof'))}; "
+        f"all goals {'met' if ok_all else 'not met'}",
+    ]
+    return lines, ok_all
+
+
+def write_goals(out: str | os.PathLike[str], k: float = 2.0) -> tuple[Path, bool]:
+    """Write ``goals.md`` into a reproduction folder holding fig2's and fig3's fits CSVs.
+
+    The table of :func:`goal_check` (Eq. 1's g0 and b per phi_c, C of Eq. 6 and Eq. 5 against
+    the paper); returns (path, whether all goals are met)."""
+    outp = Path(out)
+    rows = {}
+    for t in ("fig2", "fig3"):
+        with open(outp / f"{t}_fits.csv", newline="") as fh:
+            rows[t] = list(csv.DictReader(fh))
+    lines, ok = goal_check(rows["fig2"], rows["fig3"], k)
+    path = outp / "goals.md"
+    head = [
+        "# The reproduction against the paper's numbers",
+        "",
+        f"Goal: every number within {k:g} combined standard errors of the paper's "
+        "(Supplemental Table 1; Fig. 3b's C = 0.690 +- 0.004; Eq. 5 with the C of Eq. 6).",
+        "",
+    ]
+    text = "\n".join(head + lines) + "\n"
+    atomic_write(path, lambda fh: fh.write(text))
+    return path, ok
 
 
 def analyse_fig2(rows: list[dict[str, Any]], pl: Plan) -> tuple[list[dict], list[str], dict]:
@@ -781,6 +915,13 @@ def _write_report(
             "",
         ]
         txt += published_check()
+        txt += [
+            "",
+            "Over Fig. 2's sigmoids (w/d = 3) the same master curve implies an Eq. 1 of its own "
+            "at each phi_c; set beside Supplemental Table 1:",
+            "",
+        ]
+        txt += master_curve_table1()
     txt += [
         "",
         "## Points",

@@ -192,3 +192,59 @@ def test_table2_fit_calibration_is_the_table2_minimum():
     # printed digits are reproduced to their rounding (chi2 ~ dof)
     assert cal.table2_chi2(named.a, named.kT) < chi2 + 0.5
     assert chi2 < dof + 3 * math.sqrt(2 * dof)
+
+
+def test_combined_minimum_of_two_parabolas_is_their_weighted_mean(monkeypatch):
+    # chi2_T1 = A1 (u - u1)^2 on the grid, chi2_T2 = A2 (u - u2)^2 + c2 wherever asked:
+    # the sum has its minimum at (A1 u1 + A2 u2) / (A1 + A2), curvature A1 + A2, and value
+    # c2 + A1 A2 / (A1 + A2) (u1 - u2)^2
+    A1, u1, A2, u2, c2 = 40.0, math.log(0.03), 900.0, math.log(0.05), 14.0
+    monkeypatch.setattr(
+        cal,
+        "table2_profile",
+        lambda a, reading="equilibrium", base=None: A2 * (math.log(a) - u2) ** 2 + c2,
+    )
+    a = np.array([0.01, 0.02, 0.046, 0.1, 0.2])
+    t1 = A1 * (np.log(a) - u1) ** 2
+    est = cal.combined_minimum(a, t1)
+    u0 = (A1 * u1 + A2 * u2) / (A1 + A2)
+    assert est.bracketed and est.note == ""
+    assert est.value == pytest.approx(math.exp(u0), rel=1e-6)
+    assert est.chi2_min == pytest.approx(c2 + A1 * A2 / (A1 + A2) * (u1 - u2) ** 2, rel=1e-6)
+    s = 1.0 / math.sqrt(A1 + A2)
+    assert est.err_lo == pytest.approx(math.exp(u0) - math.exp(u0 - s), rel=1e-5)
+    assert est.err_hi == pytest.approx(math.exp(u0 + s) - math.exp(u0), rel=1e-5)
+    # Table 1 alone: the parabola through its lowest grid points finds u1
+    res = [
+        cal.CandidateResult(cal.Candidate(x, 1.0, 1.0, 0.0), [], float(c), float(c), 8)
+        for x, c in zip(a, t1, strict=True)
+    ]
+    assert cal.table1_estimate(res).value == pytest.approx(0.03, rel=1e-6)
+    # a Table 1 part falling steeply to the upper end drags the minimum to the grid's edge
+    edge = cal.combined_minimum(a, -1e6 * np.log(a / a[0]))
+    assert not edge.bracketed and "upper grid edge" in edge.note
+
+
+def test_combined_minimum_with_a_flat_table1_part_is_table2s_own_minimum():
+    a_t2, _, c_t2, _ = cal.table2_minimum()
+    a = np.array([0.02, 0.046, 0.1])
+    est = cal.combined_minimum(a, np.full(3, 5.0))
+    assert est.bracketed
+    assert est.value == pytest.approx(a_t2, rel=1e-4)
+    assert est.chi2_min == pytest.approx(5.0 + c_t2, abs=1e-3)
+    # at the ends of the interval Table 2 alone rises by 1 from its minimum
+    for x in (est.value - est.err_lo, est.value + est.err_hi):
+        assert cal.table2_profile(x) - c_t2 == pytest.approx(1.0, abs=1e-3)
+    # and the interval is narrow: Table 2 pins a to about a per cent
+    assert 0.002 < est.err_lo / est.value < 0.03
+
+
+def test_cli_calibrate_runs_the_fast_preset_by_default_and_says_so(capsys):
+    from cohesive_hopper import cli
+
+    ap = cli.build_parser()
+    assert ap.parse_args(["calibrate"]).preset == "fast"
+    assert ap.parse_args(["reproduce", "fig2"]).preset == "paper"
+    with pytest.raises(SystemExit):
+        ap.parse_args(["calibrate", "--help"])
+    assert "parameter preset (default: fast)" in capsys.readouterr().out

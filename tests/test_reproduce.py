@@ -210,3 +210,109 @@ def test_timeouts_are_reported_beside_p_c_never_dropped(tmp_path):
     assert "| trials | clogs | timeouts | P_c |" in rep
     table = [ln for ln in rep.splitlines() if ln.startswith("| 3 |")]
     assert len(table) == 19 and all(ln.split("|")[8].strip() == "3" for ln in table)
+
+
+@pytest.mark.parametrize("C,w", [(0.69, 3.0), (0.752, 3.0), (0.5, 4.5)])
+def test_master_curve_sigmoid_is_eq6_at_its_midpoint_and_slope(C, w):
+    # independent path: solve Eq. 6 for P_c = 1/2 numerically and take its slope by differences
+    from scipy import optimize
+
+    from cohesive_hopper.analysis.fits import master_pc
+    from cohesive_hopper.reproduce import master_curve_sigmoid
+
+    d2g = 0.0108
+
+    def pc(g: float) -> float:
+        return float(master_pc(w * math.sqrt(g / d2g), C))
+
+    g_half = optimize.brentq(lambda g: pc(g) - 0.5, 1e-4, 1.0, xtol=1e-14)
+    h = 1e-6 * g_half
+    slope = (pc(g_half + h) - pc(g_half - h)) / (2 * h)
+    g0, b = master_curve_sigmoid(d2g, C, w)
+    assert g0 == pytest.approx(g_half, rel=1e-9)
+    assert b == pytest.approx(-1 / (4 * slope), rel=1e-6)
+    # g0 scales with delta^2 g, b / g0 does not depend on it
+    g0b, bb = master_curve_sigmoid(2 * d2g, C, w)
+    assert g0b == pytest.approx(2 * g0) and bb / g0b == pytest.approx(b / g0)
+
+
+def test_master_curve_table1_sets_table1_beside_the_master_curve():
+    from cohesive_hopper.reproduce import master_curve_table1
+
+    rows = [r.split("|") for r in master_curve_table1()[2:]]
+    assert len(rows) == 4
+    # phi_c = 2e-4: delta^2 g from Table 2 is about 1.08^2 * 0.02 = 0.0233 (by hand), so
+    # g0 = 0.0233 * (1 + ln(1 + 190 / ln 2) / 0.69) / 9, far above the printed 0.019
+    row = rows[3]
+    assert float(row[1]) == pytest.approx(2e-4)
+    g0m = float(row[3])
+    assert g0m == pytest.approx(
+        1.08**2 * 0.02 * (1 + math.log1p(190 / math.log(2)) / 0.69) / 9, rel=0.02
+    )
+    assert float(row[4]) > 8  # standard errors of Table 1
+    assert float(row[9]) == pytest.approx(0.114, abs=0.001)
+
+
+def _fits_rows(shift_g0: float = 0.0, nan_b: bool = False):
+    from cohesive_hopper import data
+
+    t1 = data.load("table1_simulation")
+    f2 = []
+    for p, g0, ge, b, be in zip(
+        t1["phi_c"], t1["g0"], t1["g0_err"], t1["b"], t1["b_err"], strict=True
+    ):
+        f2.append(
+            {
+                "phi_c_paper": p,
+                "g0": g0 + shift_g0 * math.hypot(ge, ge),
+                "g0_err": ge,
+                "b": math.nan if nan_b else b,
+                "b_err": be,
+                "paper_g0": g0,
+                "paper_g0_err": ge,
+                "paper_b": b,
+                "paper_b_err": be,
+            }
+        )
+    d = "w/delta, delta in units of d (the same unit as w)"
+    f3 = [
+        {"fit": "P_c", "x": d, "C": 0.690, "C_err": 0.004, "statistic": 40, "dof": 47},
+        {"fit": "s", "x": d, "C": 0.700, "C_err": 0.004, "statistic": 20, "dof": 19},
+        {"fit": "P_c", "x": "literal reading, units of R", "C": 5.7, "C_err": 0.06},
+    ]
+    return f2, f3
+
+
+def test_goal_check_counts_numbers_within_two_combined_errors():
+    from cohesive_hopper.reproduce import goal_check
+
+    lines, ok = goal_check(*_fits_rows())
+    assert ok and "g0 within 2 s.e.: 4 of 4; b: 4 of 4" in lines[-1]
+    # the <s> fit's C is 0.010 from the P_c fit's, combined error 0.004 sqrt(2): 1.8 s.e.
+    assert "| +1.8 | yes |" in lines[-3]
+    lines, ok = goal_check(*_fits_rows(shift_g0=2.1))
+    assert not ok and "g0 within 2 s.e.: 0 of 4; b: 4 of 4" in lines[-1]
+    assert goal_check(*_fits_rows(shift_g0=1.9))[1]
+    lines, ok = goal_check(*_fits_rows(nan_b=True))  # a failed fit is never within
+    assert not ok and "b: 0 of 4" in lines[-1]
+    f2, f3 = _fits_rows()
+    f3[0]["C"] = 0.752  # the model's C: +12 combined s.e. from the paper's
+    lines, ok = goal_check(f2, f3)
+    assert not ok and "| C from P_c (Eq. 6) | all |" in lines[-4] and "| no |" in lines[-4]
+
+
+def test_write_goals_reads_the_fits_csvs_of_a_reproduction_folder(tmp_path):
+    import csv
+
+    from cohesive_hopper.reproduce import write_goals
+
+    f2, f3 = _fits_rows(shift_g0=3.0)
+    for name, rows in (("fig2", f2), ("fig3", f3)):
+        keys = sorted({k for r in rows for k in r})
+        with open(tmp_path / f"{name}_fits.csv", "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=keys, restval="")
+            w.writeheader()
+            w.writerows(rows)
+    path, met = write_goals(tmp_path)
+    assert not met and path == tmp_path / "goals.md"
+    assert "g0 within 2 s.e.: 0 of 4; b: 4 of 4" in path.read_text()
