@@ -16,6 +16,9 @@ to Table 2 *and* to Supplemental Table 1 (right: g0 and b of Eq. 1 at the four p
   (:func:`cohesive_hopper.analysis.fit_sigmoid`), and
   chi2_T1 = sum over phi_c of r^T (C_model + C_paper)^-1 r, r = (g0 - g0_paper, b - b_paper),
   with C_model the fit's covariance (g0 and b correlated) and C_paper the table's errors squared.
+* **Beside it**, the binomial deviance of each candidate's trial outcomes against Table 1's own
+  Eq. 1 (:func:`cohesive_hopper.analysis.binomial_deviance`, one degree of freedom per point):
+  the likelihood of the outcomes if P_c(g) were the paper's sigmoid, without a fit of their own.
 * **Profile.** chi2 = chi2_T1 + chi2_T2 is profiled over a on a grid: with ``kt="table"`` kT is
   Table 2's at each a; with ``kt="free"`` kT also runs over factors of F_c (``force_factors``) and
   is profiled out by a parabola in log F_c. The estimate of a (and its one-sigma error, from
@@ -50,7 +53,7 @@ import numpy as np
 from scipy import optimize, stats
 
 from . import data
-from .analysis import FitError, fit_sigmoid
+from .analysis import FitError, binomial_deviance, fit_sigmoid, sigmoid
 from .backends import resolve_backend
 from .checks import check_choice, check_int, check_real
 from .cohesion import READINGS, cohesion_force, delta_over_d, kT_for_force
@@ -475,6 +478,10 @@ class CandidateResult:
     chi2_t1: float
     chi2: float
     dof_t1: int
+    #: binomial deviance of the trial outcomes against Table 1's own Eq. 1 (all points)
+    deviance_t1: float = math.nan
+    #: points in that deviance
+    points: int = 0
 
 
 def analyse(
@@ -503,6 +510,13 @@ def analyse(
     paper = table1(scale)
     results: list[CandidateResult] = []
     for cand, pts in outcomes.items():
+        # the binomial likelihood of the outcomes under Table 1's sigmoids, against the
+        # saturated model: what the trials say of the paper's Eq. 1 without a fit of their own
+        keys = sorted(pts)
+        kk = np.array([pts[q][0] for q in keys], float)
+        nn = np.array([pts[q][1] for q in keys], float)
+        pp = np.array([sigmoid(np.array(g), paper[phi][0], paper[phi][2]) for phi, g in keys])
+        dev = binomial_deviance(kk, nn, np.clip(pp, 1e-300, 1.0 - 1e-16))
         fits = []
         for phi in sorted({p for p, _ in pts}):
             gs = sorted(g for p, g in pts if p == phi)
@@ -514,7 +528,7 @@ def analyse(
             float(sum(f.chi2 for f in fits)) if all(np.isfinite(f.chi2) for f in fits) else math.inf
         )
         total = c1 + t2_weight * cand.chi2_t2
-        results.append(CandidateResult(cand, fits, c1, total, 2 * len(fits)))
+        results.append(CandidateResult(cand, fits, c1, total, 2 * len(fits), dev, len(keys)))
     # profile over the force factor at each a, then over a
     by_a: dict[float, list[CandidateResult]] = {}
     for r in results:
@@ -553,6 +567,8 @@ def profile_table(results: Sequence[CandidateResult]) -> list[dict[str, Any]]:
             "chi2_T1": r.chi2_t1,
             "dof_T1": r.dof_t1,
             "chi2": r.chi2,
+            "deviance_T1": r.deviance_t1,
+            "points": r.points,
         }
         for f in r.fits:
             tag = f"{f.phi_c:g}"
@@ -819,14 +835,15 @@ def _report(
         "",
         "## Profile",
         "",
-        "| a | kT | F_c factor | chi2_T2 | chi2_T1 (dof) | chi2 |",
-        "|---|---|---|---|---|---|",
+        "| a | kT | F_c factor | chi2_T2 | chi2_T1 (dof) | chi2 | binomial deviance against "
+        "Table 1's Eq. 1 (points) |",
+        "|---|---|---|---|---|---|---|",
     ]
     for r in sorted(results, key=lambda r: (r.candidate.a, r.candidate.factor)):
         c = r.candidate
         txt.append(
             f"| {c.a:g} | {c.kT:.4g} | {c.factor:g} | {c.chi2_t2:.1f} | {r.chi2_t1:.1f} "
-            f"({r.dof_t1}) | {r.chi2:.1f} |"
+            f"({r.dof_t1}) | {r.chi2:.1f} | {r.deviance_t1:.0f} ({r.points}) |"
         )
     txt += [
         "",

@@ -248,3 +248,36 @@ def test_cli_calibrate_runs_the_fast_preset_by_default_and_says_so(capsys):
     with pytest.raises(SystemExit):
         ap.parse_args(["calibrate", "--help"])
     assert "parameter preset (default: fast)" in capsys.readouterr().out
+
+
+def test_binomial_deviance_is_twice_the_log_likelihood_ratio():
+    from scipy import stats
+
+    from cohesive_hopper.analysis import binomial_deviance
+
+    k, n, p = (
+        np.array([0, 3, 50, 100]),
+        np.array([100, 100, 100, 100]),
+        np.array([0.01, 0.05, 0.4, 0.99]),
+    )
+    sat = stats.binom.logpmf(k, n, k / n).sum()
+    assert binomial_deviance(k, n, p) == pytest.approx(
+        2 * (sat - stats.binom.logpmf(k, n, p).sum())
+    )
+
+
+def test_deviance_against_table1_tells_the_papers_world_from_a_shifted_one():
+    rng = np.random.default_rng(5)
+    paper = cal.table1()
+    same = _outcomes({p: paper[p][0] for p in PHI}, {p: paper[p][2] for p in PHI}, 100, rng)
+    shifted = _outcomes(
+        {p: 1.2 * paper[p][0] for p in PHI}, {p: paper[p][2] for p in PHI}, 100, rng
+    )
+    c = cal.Candidate(a=0.05, kT=0.5, factor=1.0, chi2_t2=0.0)
+    d = cal.Candidate(a=0.06, kT=0.5, factor=1.0, chi2_t2=0.0)
+    res, _, _ = cal.analyse({c: same, d: shifted}, t2_weight=0.0)
+    r_same, r_shift = sorted(res, key=lambda r: r.candidate.a)
+    assert r_same.points == r_shift.points == 19
+    # the paper's own world: chi2 with 19 dof; g0 20 % higher is far outside it
+    assert r_same.deviance_t1 < 43.8  # chi2(19) 99.9 % point
+    assert r_shift.deviance_t1 > 200

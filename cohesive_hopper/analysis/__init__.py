@@ -11,6 +11,7 @@ from .arches import Arch, bond_gap, bonds, clusters, find_arch
 from .fits import (
     FitError,
     FitResult,
+    binomial_deviance,
     fit_line_origin,
     fit_master_pc,
     fit_master_s,
@@ -100,6 +101,7 @@ __all__ = [
     "fit_master_pc",
     "fit_master_s",
     "fit_sigmoid",
+    "binomial_deviance",
     "find_arch",
     "line_origin",
     "master_pc",

@@ -185,12 +185,17 @@ def fit_sigmoid(g: np.ndarray, clogs: np.ndarray, trials: np.ndarray) -> FitResu
         value=np.array([g0, b]),
         covariance=cov,
         n_obs=g.size,
-        statistic=_deviance(k, n, p),
+        statistic=binomial_deviance(k, n, p),
         dof=g.size - 2,
     )
 
 
-def _deviance(k: np.ndarray, n: np.ndarray, p: np.ndarray) -> float:
+def binomial_deviance(k: np.ndarray, n: np.ndarray, p: np.ndarray) -> float:
+    """D = 2 sum [k ln(k / (n p)) + (n - k) ln((n - k) / (n (1 - p)))] of counts ``k`` of ``n``
+    against probabilities ``p`` (shapes [m]): -2 ln of the binomial likelihood ratio of ``p``
+    against the saturated model; chi2-distributed with m degrees of freedom for large n when
+    ``p`` is the truth."""
+    k, n, p = (np.asarray(v, float) for v in (k, n, p))
     with np.errstate(divide="ignore", invalid="ignore"):
         t1 = np.where(k > 0, k * np.log(k / (n * p)), 0.0)
         t2 = np.where(n - k > 0, (n - k) * np.log((n - k) / (n * (1 - p))), 0.0)
@@ -270,7 +275,7 @@ def fit_master_pc(
         value=np.array([C]),
         covariance=np.array([[1.0 / info]]),
         n_obs=x.size,
-        statistic=_deviance(k, n, np.clip(p, 1e-300, 1 - 1e-16)),
+        statistic=binomial_deviance(k, n, np.clip(p, 1e-300, 1 - 1e-16)),
         dof=x.size - 1,
         fixed={"N": float(N), "alpha": float(alpha)},
     )
