@@ -307,6 +307,8 @@ def combined_minimum(
     xs, cs = xs[ok], cs[ok]
     order = np.argsort(xs)
     xs, cs = xs[order], cs[order]
+    if xs.size == 0:
+        return ProfileEstimate(math.nan, math.nan, math.nan, math.nan, False, "no finite chi2")
     if xs.size < 3:
         i = int(np.argmin(cs)) if cs.size else 0
         v = float(xs[i]) if cs.size else math.nan

@@ -281,3 +281,27 @@ def test_deviance_against_table1_tells_the_papers_world_from_a_shifted_one():
     # the paper's own world: chi2 with 19 dof; g0 20 % higher is far outside it
     assert r_same.deviance_t1 < 43.8  # chi2(19) 99.9 % point
     assert r_shift.deviance_t1 > 200
+
+
+def test_calibrate_runs_on_a_dask_scheduler_and_resumes_locally(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    out = tmp_path / "cal"
+    kw = {"a_values": [0.046], "trials": 2, "quick": True, "backend": "numba", "progress": False}
+    with distributed.LocalCluster(
+        n_workers=1,
+        threads_per_worker=2,
+        processes=False,
+        protocol="tcp",
+        host="127.0.0.1",
+        dashboard_address=None,
+    ) as cluster:
+        first = cal.calibrate(out, scheduler=cluster.scheduler_address, **kw)
+    assert first.summary.ran == 38 and first.summary.skipped == 0
+    table = first.table.read_text()
+    # the same call on the local pool finds every trial stored and writes the same profile
+    again = cal.calibrate(out, max_workers=1, **kw)
+    assert again.summary.ran == 0 and again.summary.skipped == 38
+    assert again.table.read_text() == table
+    assert "NOT the calibration" in again.report.read_text()
+    # one candidate whose Eq. 1 fits fail at 2 trials: nothing to estimate, and it says so
+    assert not again.a.bracketed and again.a.note in ("no finite chi2", "fewer than 3 grid points")
