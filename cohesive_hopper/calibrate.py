@@ -713,26 +713,33 @@ def plot(results: Sequence[CandidateResult], pl: CalibrationPlan, path: Path) ->
     except ImportError as e:
         raise ImportError("figures need matplotlib: pip install cohesive-hopper[plot]") from e
     fig, (ax, bx, cx) = plt.subplots(1, 3, figsize=(14, 4))
+    table_kt = all(r.candidate.factor == 1.0 for r in results)
     for fac in sorted({r.candidate.factor for r in results}):
         rs = sorted((r for r in results if r.candidate.factor == fac), key=lambda r: r.candidate.a)
         a = [r.candidate.a for r in rs]
-        ax.plot(a, [r.chi2 for r in rs], "o-", label=f"total, F_c x {fac:g}")
-        ax.plot(a, [r.chi2_t1 for r in rs], "s:", label=f"Table 1 part, F_c x {fac:g}")
+        tag = "" if table_kt else f", F_c x {fac:g}"
+        # with kT set by Table 2 the curves between the points are drawn below, not lines
+        style = ("o", "s") if table_kt else ("o-", "s:")
+        ax.plot(a, [r.chi2 for r in rs], style[0], color="C0", label="total" + tag)
+        ax.plot(a, [r.chi2_t1 for r in rs], style[1], color="C1", label="Table 1 part" + tag)
     rs = sorted((r for r in results if r.candidate.factor == 1.0), key=lambda r: r.candidate.a)
     ax.plot(
         [r.candidate.a for r in rs], [r.candidate.chi2_t2 for r in rs], "k^", label="Table 2 part"
     )
     if len(rs) >= 2:
-        # Table 2's part is exact between the grid points; the total uses the Table 1 spline
+        # Table 2's part is exact between the grid points; Table 1's is the spline of the
+        # estimate (combined_minimum), the total their sum
         from scipy.interpolate import CubicSpline
 
-        av = np.geomspace(rs[0].candidate.a, rs[-1].candidate.a, 80)
+        av = np.geomspace(rs[0].candidate.a, rs[-1].candidate.a, 120)
         t2 = np.array([table2_profile(x, pl.reading, pl.base.interactions) for x in av])
-        ax.plot(av, t2, "k--", lw=0.8)
+        ax.plot(av, t2, "k--", lw=0.8, label="Table 2, exact")
         t1 = [r.chi2_t1 for r in rs]
-        if len(rs) >= 3 and all(np.isfinite(t1)):
+        if table_kt and len(rs) >= 3 and all(np.isfinite(t1)):
             sp = CubicSpline(np.log([r.candidate.a for r in rs]), t1)
-            ax.plot(av, np.maximum(sp(np.log(av)), 1e-1) + t2, "-", color="0.4", lw=0.8)
+            t1s = np.maximum(sp(np.log(av)), 1e-1)
+            ax.plot(av, t1s, ":", color="C1", lw=1.0, label="Table 1, spline")
+            ax.plot(av, t1s + t2, "-", color="C0", lw=1.0, label="total")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("micelle radius a [R]")
