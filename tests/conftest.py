@@ -40,3 +40,20 @@ def tiny_env(**kw) -> dict:
 @pytest.fixture
 def tiny_params() -> Params:
     return tiny()
+
+
+@pytest.fixture
+def dask_cluster():
+    """A real Dask scheduler and one worker talking TCP on loopback (worker threads in this
+    process); skipped without the ``distributed`` package."""
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(
+        n_workers=1,
+        threads_per_worker=2,
+        processes=False,
+        protocol="tcp",
+        host="127.0.0.1",
+        dashboard_address=None,
+    ) as cluster:
+        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+        yield cluster

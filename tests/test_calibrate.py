@@ -283,19 +283,10 @@ def test_deviance_against_table1_tells_the_papers_world_from_a_shifted_one():
     assert r_shift.deviance_t1 > 200
 
 
-def test_calibrate_runs_on_a_dask_scheduler_and_resumes_locally(tmp_path):
-    distributed = pytest.importorskip("distributed")
+def test_calibrate_runs_on_a_dask_scheduler_and_resumes_locally(tmp_path, dask_cluster):
     out = tmp_path / "cal"
     kw = {"a_values": [0.046], "trials": 2, "quick": True, "backend": "numba", "progress": False}
-    with distributed.LocalCluster(
-        n_workers=1,
-        threads_per_worker=2,
-        processes=False,
-        protocol="tcp",
-        host="127.0.0.1",
-        dashboard_address=None,
-    ) as cluster:
-        first = cal.calibrate(out, scheduler=cluster.scheduler_address, **kw)
+    first = cal.calibrate(out, scheduler=dask_cluster.scheduler_address, **kw)
     assert first.summary.ran == 38 and first.summary.skipped == 0
     table = first.table.read_text()
     # the same call on the local pool finds every trial stored and writes the same profile

@@ -172,21 +172,10 @@ def test_sigkill_mid_sweep_then_restart_gives_the_uninterrupted_table(tmp_path, 
         assert st.rows() == reference
 
 
-def test_dask_local_cluster_gives_the_same_table(tmp_path, reference):
-    distributed = pytest.importorskip("distributed")
-    # a real scheduler and worker talking TCP on loopback (worker threads in this process)
-    with (
-        distributed.LocalCluster(
-            n_workers=1,
-            threads_per_worker=2,
-            processes=False,
-            protocol="tcp",
-            host="127.0.0.1",
-            dashboard_address=None,
-        ) as cluster,
-        distributed.Client(cluster.scheduler_address) as client,
-    ):
-        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+def test_dask_local_cluster_gives_the_same_table(tmp_path, reference, dask_cluster):
+    import distributed
+
+    with distributed.Client(dask_cluster.scheduler_address) as client:
         db = tmp_path / "dask.sqlite"
         s = run_sweep(
             _base(),
