@@ -310,10 +310,14 @@ def combined_minimum(
     if xs.size == 0:
         return ProfileEstimate(math.nan, math.nan, math.nan, math.nan, False, "no finite chi2")
     if xs.size < 3:
-        i = int(np.argmin(cs)) if cs.size else 0
-        v = float(xs[i]) if cs.size else math.nan
-        c = float(cs[i] + t2_weight * table2_profile(v, reading, base)) if cs.size else math.nan
-        return ProfileEstimate(v, math.nan, math.nan, c, False, "fewer than 3 grid points")
+        tot = [
+            c + t2_weight * table2_profile(float(x), reading, base)
+            for x, c in zip(xs, cs, strict=True)
+        ]
+        i = int(np.argmin(tot))
+        return ProfileEstimate(
+            float(xs[i]), math.nan, math.nan, float(tot[i]), False, "fewer than 3 grid points"
+        )
     u = np.log(xs)
     spline = CubicSpline(u, cs)
 

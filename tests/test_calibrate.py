@@ -296,3 +296,13 @@ def test_calibrate_runs_on_a_dask_scheduler_and_resumes_locally(tmp_path, dask_c
     assert "NOT the calibration" in again.report.read_text()
     # one candidate whose Eq. 1 fits fail at 2 trials: nothing to estimate, and it says so
     assert not again.a.bracketed and again.a.note in ("no finite chi2", "fewer than 3 grid points")
+
+
+def test_combined_minimum_on_two_points_names_the_best_total(monkeypatch):
+    # Table 1 prefers 0.1, Table 2 far more strongly 0.046: the best grid point is the total's
+    monkeypatch.setattr(
+        cal, "table2_profile", lambda a, reading="equilibrium", base=None: 1e4 * abs(a - 0.046)
+    )
+    est = cal.combined_minimum([0.046, 0.1], [151.0, 71.0])
+    assert not est.bracketed and est.note == "fewer than 3 grid points"
+    assert est.value == 0.046 and est.chi2_min == pytest.approx(151.0)
