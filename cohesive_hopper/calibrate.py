@@ -291,7 +291,7 @@ def combined_minimum(
     them by a not-a-knot cubic spline in u = log a (:class:`scipy.interpolate.CubicSpline`:
     exact for a polynomial of degree <= 3; with three points, the parabola through them).
     chi2_T2 is evaluated exactly wherever the search asks for it (:func:`table2_profile`).
-    Table 2 is far sharper than Table 1 here (Delta chi2_T2 = 1 at about +-1 % in a), so a
+    Table 2 is far sharper than Table 1 here (Delta chi2_T2 = 1 at about +-0.6 % in a), so a
     parabola through grid points of the total would not locate its minimum; this does.
 
     The minimum is searched over the grid's span by :func:`scipy.optimize.minimize_scalar`

@@ -193,7 +193,7 @@ def fit_sigmoid(g: np.ndarray, clogs: np.ndarray, trials: np.ndarray) -> FitResu
 def binomial_deviance(k: np.ndarray, n: np.ndarray, p: np.ndarray) -> float:
     """D = 2 sum [k ln(k / (n p)) + (n - k) ln((n - k) / (n (1 - p)))] of counts ``k`` of ``n``
     against probabilities ``p`` (shapes [m]): -2 ln of the binomial likelihood ratio of ``p``
-    against the saturated model; chi2-distributed with m degrees of freedom for large n when
+    against the saturated model; approximately chi2 with m degrees of freedom for large n when
     ``p`` is the truth."""
     k, n, p = (np.asarray(v, float) for v in (k, n, p))
     with np.errstate(divide="ignore", invalid="ignore"):
