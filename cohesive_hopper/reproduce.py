@@ -263,6 +263,14 @@ _TABLE_HEAD = [
 
 
 # -- analyses ---------------------------------------------------------------------------------
+def table2_delta2g(phi_c: float) -> float:
+    """delta^2 g_s of Supplemental Table 2 at ``phi_c`` (delta in units of d): the mean over the
+    table's entries at that phi_c, constant among them within 1.5 %."""
+    t2 = data.load("table2_simulation")
+    sel = np.isclose(t2["phi_c"], phi_c)
+    return float(np.mean(t2["delta"][sel] ** 2 * t2["g_s"][sel]))
+
+
 def published_check() -> list[str]:
     """Report lines: are the paper's tables consistent with each other, and under which unit?
 
@@ -271,16 +279,14 @@ def published_check() -> list[str]:
     x = w/delta for w/d = 3 under the two readings of delta's unit. Only numbers printed in the
     paper enter.
     """
-    t1, t2 = data.load("table1_simulation"), data.load("table2_simulation")
+    t1 = data.load("table1_simulation")
     out = [
         "| phi_c | g0 (Table 1) | delta/d at g0 (Table 2) | x = (w/d)/(delta/d) | P_c(x), "
         "Eq. 6 | x if delta is in units of R | P_c there |",
         "|---|---|---|---|---|---|---|",
     ]
     for phi, g0 in zip(t1["phi_c"], t1["g0"], strict=True):
-        sel = np.isclose(t2["phi_c"], phi)
-        a = float(np.mean(t2["delta"][sel] ** 2 * t2["g_s"][sel]))
-        d = math.sqrt(a / g0)
+        d = math.sqrt(table2_delta2g(phi) / g0)
         x = 3.0 / d
         out.append(
             f"| {phi:g} | {g0:g} | {d:.3f} | {x:.3f} | "
@@ -311,9 +317,9 @@ def master_curve_sigmoid(
 def master_curve_table1(C: float = PAPER_C_SIM[0], w_over_d: float = 3.0) -> list[str]:
     """Report lines: Supplemental Table 1 beside the g0 and b its own master curve implies.
 
-    delta^2 g per phi_c is the mean over Supplemental Table 2's entries (constant within 1.5 %);
-    (g0, b) from :func:`master_curve_sigmoid`; the differences are in Table 1's errors."""
-    t1, t2 = data.load("table1_simulation"), data.load("table2_simulation")
+    delta^2 g per phi_c from :func:`table2_delta2g`; (g0, b) from :func:`master_curve_sigmoid`;
+    the differences are in Table 1's errors."""
+    t1 = data.load("table1_simulation")
     out = [
         f"| phi_c | g0, Table 1 | g0, Eq. 6 (C = {C:g}) | difference [s.e.] | b, Table 1 | "
         "b, Eq. 6 | difference [s.e.] | b/g0, Table 1 | b/g0, Eq. 6 |",
@@ -322,10 +328,7 @@ def master_curve_table1(C: float = PAPER_C_SIM[0], w_over_d: float = 3.0) -> lis
     for phi, g0, ge, b, be in zip(
         t1["phi_c"], t1["g0"], t1["g0_err"], t1["b"], t1["b_err"], strict=True
     ):
-        sel = np.isclose(t2["phi_c"], phi)
-        g0m, bm = master_curve_sigmoid(
-            float(np.mean(t2["delta"][sel] ** 2 * t2["g_s"][sel])), C, w_over_d
-        )
+        g0m, bm = master_curve_sigmoid(table2_delta2g(phi), C, w_over_d)
         out.append(
             f"| {phi:g} | {g0:.4g} +- {ge:.1g} | {g0m:.4g} | {(g0m - g0) / ge:+.1f} | "
             f"{b:.2g} +- {be:.1g} | {bm:.3g} | {(bm - b) / be:+.1f} | {b / g0:.3f} | "
