@@ -10,7 +10,7 @@ any of them.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -179,9 +179,14 @@ class TrialResult:
         return cls(**d)
 
 
-def initial_state(params: Params, seeds: Sequence[int]) -> State:
+def initial_state(
+    params: Params, seeds: Sequence[int], fit: Callable[..., int] | None = None
+) -> State:
     """A new batch at rest with the exit closed: radii and random non-overlapping placement from
-    each trial's own ``numpy.random.default_rng(seed)`` (every backend starts from this)."""
+    each trial's own ``numpy.random.default_rng(seed)`` (every backend starts from this).
+
+    ``fit`` is the placements' sequential test compiled (:func:`geometry.fit_attempts`; the
+    numba backend passes its twin): the same positions, faster. ``None`` runs it as Python."""
     seeds = [check_seed("seeds", s) for s in seeds]
     if not seeds:
         raise ValueError("seeds must hold at least one seed")
@@ -191,7 +196,7 @@ def initial_state(params: Params, seeds: Sequence[int]) -> State:
     for t, s in enumerate(seeds):
         rng = np.random.default_rng(s)
         rad[t] = geometry.draw_radii(params, rng)
-        pos[t] = geometry.place_droplets(params, rad[t], rng)
+        pos[t] = geometry.place_droplets(params, rad[t], rng, fit=fit)
     return at_rest(pos, rad, params.gravity.g_s, seeds)
 
 

@@ -7,10 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from cohesive_hopper import make_simulator, presets
+from cohesive_hopper import geometry, make_simulator, presets
 from cohesive_hopper.geometry import (
     FLOOR,
     ORIGINAL_PLACEMENT,
+    draw_radii,
     hopper_walls,
     place_droplets,
     row_slots,
@@ -160,3 +161,148 @@ def test_droplet_rests_on_the_raised_floor_at_the_analytic_height(backend, floor
     assert 1.0 - s_exact == pytest.approx(g / f0, rel=2e-3)  # the overlap is ~1e-3 R
     assert st.pos[0, 0, 1] == pytest.approx(floor_height + s_exact, abs=1e-9)
     assert abs(st.vel[0, 0, 1]) < 1e-9
+
+
+# -- the O(N) placements against the O(N^2) algorithms they replaced ---------------------------
+
+
+def _brute_random(params, radii, rng, gap=GAP):
+    """The former random sequential addition, verbatim: every candidate against every droplet."""
+    n = len(radii)
+    w = params.opening
+    al = math.radians(params.hopper.wall_angle_deg)
+    cot = 1.0 / math.tan(al)
+    nrm_l = np.array([math.sin(al), math.cos(al)])
+    h = params.fill_height
+    hf = params.protocol.floor_height
+    pos = np.empty((n, 2))
+    order = np.argsort(-radii, kind="stable")
+    placed = 0
+    batch = 64
+    fails = 0
+    while placed < n:
+        i = order[placed]
+        ri = radii[i]
+        y = rng.uniform(hf + ri + gap, hf + h, batch)
+        half = w / 2 + y * cot
+        x = rng.uniform(-1.0, 1.0, batch) * half
+        cand = np.stack([x, y], axis=1)
+        rel = np.stack([-np.abs(x) + w / 2, y], axis=1)
+        dwall = rel @ nrm_l
+        ok = dwall >= ri + gap
+        if placed:
+            d = np.linalg.norm(cand[:, None, :] - pos[order[:placed]][None], axis=-1)
+            ok &= np.all(d >= ri + radii[order[:placed]][None] + gap, axis=1)
+        hit = np.flatnonzero(ok)
+        if hit.size:
+            pos[i] = cand[hit[0]]
+            placed += 1
+            fails = 0
+        else:
+            fails += batch
+            if fails >= 2000:
+                h *= 1.1
+                fails = 0
+    return pos
+
+
+def _brute_rows(params, radii, rng, gap=GAP):
+    """The former jittered rows, verbatim: every jitter against every droplet placed."""
+    n = len(radii)
+    j = params.protocol.row_jitter
+    slots = row_slots(params, n, gap)
+    pos = slots.copy()
+    for i in range(n):
+        for _ in range(32):
+            cand = slots[i] + rng.uniform(-j, j, 2)
+            d = np.linalg.norm(pos[:i] - cand, axis=1)
+            if np.all(d >= radii[:i] + radii[i] + gap):
+                pos[i] = cand
+                break
+        else:
+            pos[i] = slots[i]
+    return pos
+
+
+def _compiled_fit():
+    numba_backend = pytest.importorskip("cohesive_hopper.backends.numba_backend")
+    return numba_backend._fit_attempts
+
+
+@pytest.fixture(params=["python", "numba"])
+def fit(request):
+    """The placements' sequential test as Python (None) and compiled by the numba backend."""
+    return None if request.param == "python" else _compiled_fit()
+
+
+def _same_as_brute(p, seeds, brute, fit):
+    for seed in seeds:
+        rng_new, rng_old = np.random.default_rng(seed), np.random.default_rng(seed)
+        rad = draw_radii(p, rng_new)
+        assert np.array_equal(rad, draw_radii(p, rng_old))
+        new = place_droplets(p, rad, rng_new, fit=fit)
+        old = brute(p, rad, rng_old)
+        assert np.array_equal(new, old), f"seed {seed}: placements differ"
+        # the generator is left where the old algorithm left it (nothing drawn ahead)
+        assert rng_new.bit_generator.state == rng_old.bit_generator.state
+
+
+@pytest.mark.parametrize("n", [1, 2, 30, 190, 700])
+def test_random_placement_is_the_brute_force_one_bit_for_bit(n, fit):
+    _same_as_brute(presets.fast(n=n), range(12 if n < 700 else 3), _brute_random, fit)
+
+
+@pytest.mark.parametrize(
+    "change",
+    [
+        {"w_over_d": 1.75, "polydispersity": 0.05},  # narrow exit, wide spread of radii
+        {"fill_fraction": 0.5, "floor_height": 0.5},  # dense: many attempts fail, blocks redone
+        {"fill_fraction": 0.6, "wall_angle_deg": 60.0},  # region grown by 10 % (2000 failures)
+    ],
+)
+def test_random_placement_bit_for_bit_where_attempts_fail(change, fit):
+    _same_as_brute(presets.fast(n=300).updated(change), range(4), _brute_random, fit)
+
+
+@pytest.mark.parametrize(
+    "change",
+    [
+        {"n": 190},
+        {"n": 600, "polydispersity": 0.05, "row_pitch": 2.5},
+        # pitch - 2 jitter < 2 R_max: jitters are redrawn and some droplets fall back to the slot
+        {"n": 300, "row_pitch": 2.6, "row_jitter": 0.35, "polydispersity": 0.03},
+    ],
+)
+def test_row_placement_is_the_brute_force_one_bit_for_bit(change, fit):
+    _same_as_brute(_rows(**change), range(6), _brute_rows, fit)
+
+
+def test_dense_placement_redraws_blocks_and_grows_the_region(monkeypatch):
+    """The cases above reach the paths they are there for: failed attempts at fill 0.5, and at
+    fill 0.6 a region grown beyond the fill height (a centre above it)."""
+    calls = []
+    real = geometry.fit_attempts
+
+    def counting(xs, ys, n_in, r, *rest):
+        done = real(xs, ys, n_in, r, *rest)
+        calls.append(done < len(r))
+        return done
+
+    monkeypatch.setattr(geometry, "fit_attempts", counting)
+    p = presets.fast(n=300, fill_fraction=0.5)
+    rng = np.random.default_rng(0)
+    place_droplets(p, draw_radii(p, rng), rng)
+    assert sum(calls) >= 5  # attempts failed, and their blocks were computed again
+    p = presets.fast(n=300, fill_fraction=0.6, wall_angle_deg=60.0)
+    rng = np.random.default_rng(0)
+    pos = place_droplets(p, draw_radii(p, rng), rng)
+    assert pos[:, 1].max() > p.fill_height
+
+
+def test_numba_backend_places_with_the_compiled_test():
+    """Its simulators start from the placement of every other backend, by the compiled test."""
+    fit = _compiled_fit()
+    p = presets.fast(n=150)
+    sim = make_simulator(p, "numba")
+    assert sim.placement_fit is fit
+    assert np.array_equal(sim.init([5, 6]).pos, initial_state(p, [5, 6]).pos)

@@ -13,7 +13,7 @@ evaluation (:meth:`SimulatorBase.forces`) that the linear stability analysis dif
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -88,6 +88,8 @@ class SimulatorBase(ProtocolMethods):
 
     backend = "base"
     drops_removed = True
+    #: the placements' sequential test, compiled (``None``: run as Python; see ``init``)
+    placement_fit: Callable[..., int] | None = None
 
     def __init__(self, params: Params) -> None:
         self.params = params
@@ -114,7 +116,7 @@ class SimulatorBase(ProtocolMethods):
     # -- construction -------------------------------------------------------------------------
     def init(self, seeds: Sequence[int]) -> State:
         """A new batch: radii and placement from each trial's seed, exit closed."""
-        return initial_state(self.params, seeds)
+        return initial_state(self.params, seeds, self.placement_fit)
 
     # -- the reference force evaluation -------------------------------------------------------
     def forces(

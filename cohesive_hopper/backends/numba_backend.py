@@ -38,7 +38,7 @@ import types
 
 import numpy as np
 
-from .. import diagnostics, laws
+from .. import diagnostics, geometry, laws
 from ..params import Params
 from ..state import DONE, State
 from ..velocity import CG_MAX_ITER
@@ -103,6 +103,9 @@ def _compile_laws() -> dict[str, object]:
 
 
 _LAWS = _compile_laws()
+#: the placements' sequential test (random sequential addition, jittered rows), compiled from
+#: its one definition: the same positions as run by Python, about 40 times faster
+_fit_attempts = njit(geometry.fit_attempts)
 _pair_force = _LAWS["pair_force"]
 _pair_range = _LAWS["pair_range"]
 _wall_depletion_range = _LAWS["wall_depletion_range"]
@@ -1100,6 +1103,7 @@ class NumbaSimulator(SimulatorBase):
 
     def __init__(self, params: Params) -> None:
         super().__init__(params)
+        self.placement_fit = _fit_attempts
         tab = self.tableau
         self._ta = tab.a_matrix
         self._tb = tab.b_array
