@@ -55,10 +55,10 @@ from scipy import optimize, stats
 from . import data
 from .analysis import FitError, binomial_deviance, fit_sigmoid, sigmoid
 from .backends import resolve_backend
+from .campaign import QUICK_SCALE, QUICK_SCENE, preset_scene
 from .checks import check_choice, check_int, check_real
 from .cohesion import READINGS, cohesion_force, delta_over_d, kT_for_force
 from .params import Interactions, Params
-from .reproduce import QUICK_SCALE, QUICK_SCENE, preset_scene
 from .store import ResultStore
 from .sweep import SweepSummary, expand_grid, run_sweep
 

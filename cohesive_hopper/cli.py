@@ -132,6 +132,15 @@ def cmd_trial(args: argparse.Namespace) -> int:
     return 0
 
 
+def reproduce_preset(target: str, preset: str | None) -> str:
+    """The preset ``reproduce`` runs: the one given, else the paper's numerics for the paper's
+    figures and ``fast`` for ``pcn`` (hundreds of droplets: the paper's RK4 at 0.1 t0 would take
+    weeks)."""
+    if preset is not None:
+        return preset
+    return "fast" if target == "pcn" else "paper"
+
+
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from .reproduce import reproduce
 
@@ -140,7 +149,18 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     _check_executor_args(args)
     if args.trials is not None:
         check_int("--trials", args.trials, 1, 1_000_000)
+    extra: dict[str, object] = {}
+    if args.sizes is not None:
+        if args.target != "pcn":
+            raise ValueError("--sizes belongs to the pcn target only")
+        try:
+            extra["sizes"] = [int(v) for v in args.sizes.split(",") if v.strip()]
+        except ValueError:
+            raise ValueError(
+                f"--sizes must be comma-separated whole numbers, got {args.sizes!r}"
+            ) from None
     overrides = _parse_set(args.set)
+    preset = reproduce_preset(args.target, args.preset)
     for t in targets:
         out = reproduce(
             t,
@@ -148,7 +168,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             trials=args.trials,
             quick=args.quick,
             backend=args.backend,
-            preset=args.preset,
+            preset=preset,
             scheduler=args.scheduler,
             root_seed=args.seed,
             batch_size=args.batch,
@@ -157,6 +177,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             command=command,
             overrides=overrides,
             allow_version_mix=args.allow_version_mix,
+            **extra,
         )
         s = out.summary
         print(
@@ -250,14 +271,18 @@ def cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
-def _executor_args(p: argparse.ArgumentParser, preset: str = "paper") -> None:
+def _executor_args(p: argparse.ArgumentParser, preset: str | None = "paper") -> None:
     p.add_argument(
         "--backend",
         default="auto",
         choices=BACKEND_NAMES,
         help="engine backend: auto (numba if installed; default), " + ", ".join(BACKEND_NAMES[1:]),
     )
-    p.add_argument("--preset", default=preset, help=f"parameter preset (default: {preset})")
+    p.add_argument(
+        "--preset",
+        default=preset,
+        help=f"parameter preset (default: {preset or 'paper; fast for pcn'})",
+    )
     p.add_argument(
         "--scheduler",
         default=None,
@@ -405,13 +430,23 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--json", default=None, help="write the results to this JSON file")
     t.set_defaults(func=cmd_trial)
 
-    r = sub.add_parser("reproduce", help="run, fit and report one of the paper's figures")
-    r.add_argument("target", choices=("fig2", "fig3", "supp", "all"))
+    r = sub.add_parser(
+        "reproduce",
+        help="run, fit and report one of the paper's figures (fig2, fig3, supp, all), or P_c(N) "
+        "beyond the paper (pcn)",
+    )
+    r.add_argument("target", choices=("fig2", "fig3", "supp", "all", "pcn"))
     r.add_argument(
         "--trials",
         type=int,
         default=None,
-        help="trials per point (default 100 as in the paper; 8 with --quick)",
+        help="trials per point (default 100 as in the paper, 200 per scan point of pcn; 8 with "
+        "--quick)",
+    )
+    r.add_argument(
+        "--sizes",
+        default=None,
+        help="pcn only: droplet numbers N of the scan, comma-separated (default 95,190,380,760)",
     )
     r.add_argument(
         "--quick",
@@ -425,7 +460,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=[],
         help="NAME=VALUE set on the preset for every point (repeatable), e.g. numerics.dt=2.5",
     )
-    _executor_args(r)
+    _executor_args(r, preset=None)
     r.set_defaults(func=cmd_reproduce)
 
     s = sub.add_parser("sweep", help="run a parameter grid into a result store")

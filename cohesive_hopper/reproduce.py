@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from . import data, presets
+from . import data
 from .analysis import (
     FitError,
     FitResult,
@@ -52,30 +52,31 @@ from .analysis import (
     poisson_error,
     simulation_delta_over_d,
     wilson_interval,
-    z_score,
 )
 from .backends import resolve_backend
+from .campaign import (
+    QUICK_SCALE,
+    QUICK_SCENE,
+    TABLE_HEAD,
+    Reproduction,
+    cmp_row,
+    fmt,
+    prepare_out,
+    preset_scene,
+    pyplot,
+    save_png,
+    wilson_bars,
+    write_csv,
+)
 from .params import Params
-from .store import ResultStore, atomic_write, check_output_file
+from .pcn import reproduce_pcn
+from .store import ResultStore, atomic_write
 from .sweep import SweepSummary, expand_grid, run_sweep
 
 TARGETS = ("fig2", "fig3", "supp")
 PHI_C = (7.5e-5, 1e-4, 1.5e-4, 2e-4)
 #: opening widths of fig3 / supp (w/d), 1.75 to 6 as in the paper (which ran 51 points)
 W_OVER_D = (1.75, 2.0, 2.25, 2.5, 2.75, 3.0, 3.5, 4.0, 4.5, 5.0, 5.5, 6.0)
-#: the reduced scene of ``quick`` (see module doc)
-QUICK_SCENE: dict[str, Any] = {
-    "n": 16,
-    "numerics.dt": 2.0,
-    "solver": "jacobi",
-    "sweeps": 3,
-    "settle_speed": 0.1,
-    "fill_fraction": 0.5,
-    "clog_speed": 1e-5,
-    "max_time": 5000.0,
-    "g_max": 0.2,
-}
-QUICK_SCALE = 3.0
 QUICK_TRIALS = 8
 QUICK_PHI_C = PHI_C
 QUICK_W_OVER_D = (2.0, 2.5, 3.0, 4.0)
@@ -93,15 +94,6 @@ class Plan:
     quick: bool
     scale: float
     notes: list[str] = field(default_factory=list)
-
-
-def preset_scene(preset: str, quick: bool) -> tuple[Params, float]:
-    """The base scene of a campaign: the preset, on the reduced scene if ``quick``, and the
-    factor its points' g_s and phi_c are scaled by (``QUICK_SCALE`` if quick, else 1)."""
-    base = presets.get(preset)
-    if not quick:
-        return base, 1.0
-    return base.updated(QUICK_SCENE), QUICK_SCALE
 
 
 def plan(
@@ -214,52 +206,6 @@ def collect(store: ResultStore, pl: Plan, backend: str) -> list[dict[str, Any]]:
             )
         rows.append(row)
     return rows
-
-
-def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
-    if not rows:
-        return
-
-    def write(fh: Any) -> None:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
-
-    atomic_write(path, write, newline="")
-
-
-def _fmt(v: float, e: float | None = None) -> str:
-    if v is None or not np.isfinite(v):
-        return "n/a"
-    if e is None or not np.isfinite(e):
-        return f"{v:.4g}"
-    return f"{v:.4g} +- {e:.2g}"
-
-
-def _cmp_row(
-    name: str,
-    fit: tuple[float, float] | None,
-    ref: tuple[float, float] | None,
-    note: str = "",
-    comparable: bool = True,
-) -> str:
-    """A report line; ``comparable=False`` puts the difference in parentheses."""
-    ours = _fmt(*fit) if fit else "no fit"
-    paper = _fmt(*ref) if ref else "n/a"
-    if fit and ref and np.isfinite(fit[1]):
-        z = z_score(fit[0], fit[1], ref[0], ref[1])
-        # in parentheses: computed, but the two numbers do not describe the same system
-        zs = f"{z:+.1f}" if comparable else f"({z:+.1f})"
-    else:
-        zs = "n/a"
-    return f"| {name} | {ours} | {paper} | {zs} | {note} |"
-
-
-_TABLE_HEAD = [
-    "| quantity | this run | paper | difference (std. errors) | note |",
-    "|---|---|---|---|---|",
-]
 
 
 # -- analyses ---------------------------------------------------------------------------------
@@ -430,7 +376,7 @@ def write_goals(out: str | os.PathLike[str], k: float = 2.0) -> tuple[Path, bool
 def analyse_fig2(rows: list[dict[str, Any]], pl: Plan) -> tuple[list[dict], list[str], dict]:
     """Eq. 1 per phi_c and g0 = k phi_c; returns (fit rows, report lines, plot data)."""
     t1 = data.load("table1_simulation")
-    fits, lines, plot = [], list(_TABLE_HEAD), {"curves": {}, "g0": []}
+    fits, lines, plot = [], list(TABLE_HEAD), {"curves": {}, "g0": []}
     for phi in sorted({r["phi_c_paper"] for r in rows}):
         pts = [r for r in rows if r["phi_c_paper"] == phi and np.isfinite(r["P_c"])]
         g = np.array([r["g_s"] for r in pts])
@@ -470,9 +416,9 @@ def analyse_fig2(rows: list[dict[str, Any]], pl: Plan) -> tuple[list[dict], list
             }
         )
         red = "not comparable: reduced scene (N = 16); " if pl.quick else ""
-        lines.append(_cmp_row(f"g0 (phi_c = {phi:g})", g0, ref_g0, (red + why)[:120], not pl.quick))
-        lines.append(_cmp_row(f"b (phi_c = {phi:g})", b, ref_b, red, not pl.quick))
-        plot["curves"][phi] = (g, k / np.maximum(n, 1), _wilson_bars(pts), fit)
+        lines.append(cmp_row(f"g0 (phi_c = {phi:g})", g0, ref_g0, (red + why)[:120], not pl.quick))
+        lines.append(cmp_row(f"b (phi_c = {phi:g})", b, ref_b, red, not pl.quick))
+        plot["curves"][phi] = (g, k / np.maximum(n, 1), wilson_bars(pts), fit)
         if g0:
             plot["g0"].append((phi, g0[0], g0[1]))
     devs = [f"{f['deviance']:.1f}/{f['dof']}" for f in fits if np.isfinite(f["deviance"])]
@@ -498,7 +444,7 @@ def analyse_fig2(rows: list[dict[str, Any]], pl: Plan) -> tuple[list[dict], list
         except FitError:
             ours = None
     lines.append(
-        _cmp_row(
+        cmp_row(
             "slope g0 / phi_c (w/d = 3)",
             ours["k"] if ours else None,
             paper_line["k"],
@@ -551,7 +497,7 @@ def _master_fits(
 def analyse_fig3(rows: list[dict[str, Any]], pl: Plan) -> tuple[list[dict], list[str], dict]:
     """Master curve C from P_c(w/delta) (Eq. 6) and from <s>(w/delta) (Eq. 5)."""
     N = float(rows[0]["N"])
-    lines = list(_TABLE_HEAD)
+    lines = list(TABLE_HEAD)
     fits = []
     readings = (
         ("w/delta, delta in units of d (the same unit as w)", 1.0),
@@ -564,7 +510,7 @@ def analyse_fig3(rows: list[dict[str, Any]], pl: Plan) -> tuple[list[dict], list
         ok = N == 190
         note = "" if ok else f"not comparable: the paper's C is for N = 190, here N = {N:g}; "
         lines.append(
-            _cmp_row(
+            cmp_row(
                 f"C from P_c, {label}",
                 fpc["C"] if fpc else None,
                 PAPER_C_SIM,
@@ -573,7 +519,7 @@ def analyse_fig3(rows: list[dict[str, Any]], pl: Plan) -> tuple[list[dict], list
             )
         )
         lines.append(
-            _cmp_row(
+            cmp_row(
                 f"C from <s>, {label}",
                 fs["C"] if fs else None,
                 PAPER_C_SIM,
@@ -604,7 +550,7 @@ def analyse_supp(rows: list[dict[str, Any]], pl: Plan) -> tuple[list[dict], list
     """Against w/d: Eq. 6 and Eq. 5 fitted per phi_c (Supp. Table 3 lists C per phi_c)."""
     t3 = data.load("table3_simulation")
     N = float(rows[0]["N"])
-    lines = list(_TABLE_HEAD)
+    lines = list(TABLE_HEAD)
     fits, per = [], {}
     for phi in sorted({r["phi_c_paper"] for r in rows}):
         sub = [r for r in rows if r["phi_c_paper"] == phi]
@@ -612,7 +558,7 @@ def analyse_supp(rows: list[dict[str, Any]], pl: Plan) -> tuple[list[dict], list
         sel = np.isclose(t3["phi_c"], phi)
         ref = (float(t3["C"][sel][0]), float(t3["C_err"][sel][0])) if sel.any() else None
         lines.append(
-            _cmp_row(
+            cmp_row(
                 f"C from <s>(w/d), phi_c = {phi:g}",
                 fs["C"] if fs else None,
                 ref,
@@ -623,7 +569,7 @@ def analyse_supp(rows: list[dict[str, Any]], pl: Plan) -> tuple[list[dict], list
             )
         )
         lines.append(
-            _cmp_row(f"C from P_c(w/d), phi_c = {phi:g}", fpc["C"] if fpc else None, None, why[:80])
+            cmp_row(f"C from P_c(w/d), phi_c = {phi:g}", fpc["C"] if fpc else None, None, why[:80])
         )
         per[phi] = (fpc, fs)
         for nm, f in (("P_c", fpc), ("s", fs)):
@@ -643,28 +589,10 @@ def analyse_supp(rows: list[dict[str, Any]], pl: Plan) -> tuple[list[dict], list
     return fits, lines, {"per": per, "N": N}
 
 
-def _wilson_bars(rows: list[dict[str, Any]]) -> np.ndarray:
-    """Asymmetric error bars [2, m] of the Wilson 68 % interval (clipped at 0 for rounding)."""
-    return np.array(
-        [[r["P_c"] - r["P_c_lo"] for r in rows], [r["P_c_hi"] - r["P_c"] for r in rows]]
-    ).clip(min=0.0)
-
-
 # -- figures ----------------------------------------------------------------------------------
-def _pyplot():
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError as e:
-        raise ImportError("figures need matplotlib: pip install cohesive-hopper[plot]") from e
-    return plt
-
-
 def plot_target(target: str, rows: list[dict[str, Any]], pdata: dict, path: Path) -> None:
     """Draw ``target``'s figure to ``path`` (PNG)."""
-    plt = _pyplot()
+    plt = pyplot()
     if target == "fig2":
         fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
         for phi, (g, p, e, fit) in pdata["curves"].items():
@@ -712,7 +640,7 @@ def plot_target(target: str, rows: list[dict[str, Any]], pdata: dict, path: Path
             a.errorbar(
                 x,
                 [r["P_c"] for r in sub],
-                yerr=_wilson_bars(sub),
+                yerr=wilson_bars(sub),
                 fmt="o",
                 capsize=2,
                 label=f"phi_c = {phi:g}",
@@ -742,26 +670,10 @@ def plot_target(target: str, rows: list[dict[str, Any]], pdata: dict, path: Path
         b.set(xlabel=key.replace("_over_", "/"), ylabel="<s>", yscale="log")
         a.legend(fontsize=8)
     fig.tight_layout()
-    try:
-        atomic_write(path, lambda fh: fig.savefig(fh, format="png", dpi=120), mode="wb")
-    finally:
-        plt.close(fig)
+    save_png(fig, path)
 
 
 # -- the driver -------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Reproduction:
-    """Files written by :func:`reproduce` and the sweep's summary."""
-
-    target: str
-    report: Path
-    points_csv: Path
-    fits_csv: Path
-    figure: Path | None
-    summary: SweepSummary
-    timeouts: int = 0
-
-
 def reproduce(
     target: str,
     out: str | os.PathLike[str],
@@ -777,11 +689,13 @@ def reproduce(
     command: str | None = None,
     overrides: Mapping[str, Any] | None = None,
     allow_version_mix: bool = False,
+    sizes: Sequence[int] | None = None,
 ) -> Reproduction:
     """Run (or resume) ``target``'s sweep into ``out``, fit, draw and write the report.
 
     Args:
-        target: ``"fig2"``, ``"fig3"`` or ``"supp"``.
+        target: ``"fig2"``, ``"fig3"``, ``"supp"``, or ``"pcn"`` (P_c(N), beyond the paper:
+            :func:`cohesive_hopper.pcn.reproduce_pcn`, which takes ``sizes``).
         out: output folder (created if missing; its parent must exist).
         trials: trials per point (default 100, as in the paper; 8 with ``quick``).
         quick: the reduced scene (module doc).
@@ -796,19 +710,28 @@ def reproduce(
         ValueError: before any work, for a bad argument or an ``out`` that is a file, has no
             parent folder, or cannot be written.
     """
+    if target == "pcn":
+        return reproduce_pcn(
+            out,
+            trials,
+            quick,
+            backend,
+            preset,
+            scheduler,
+            root_seed,
+            batch_size,
+            max_workers,
+            progress,
+            command,
+            overrides,
+            allow_version_mix,
+            sizes,
+        )
+    if sizes is not None:
+        raise ValueError("sizes belongs to the pcn target only")
     pl = plan(target, trials, quick, preset, overrides)
     backend = resolve_backend(backend)
-    outp = Path(out)
-    if outp.exists() and not outp.is_dir():
-        raise ValueError(f"--out: {str(outp)!r} is a file; give a folder")
-    if not outp.parent.is_dir():
-        raise ValueError(f"--out: parent folder {str(outp.parent)!r} does not exist")
-    try:
-        outp.mkdir(exist_ok=True)
-    except OSError as e:
-        raise ValueError(f"--out: cannot create folder {str(outp)!r} ({e.strerror})") from None
-    # every file of the report is written here at the end: prove now that it can be
-    check_output_file(outp / f"{target}_report.md", "--out")
+    outp = prepare_out(out, f"{target}_report.md")
     db_path = outp / "results.sqlite"
     t0 = time.perf_counter()
     summary = run_sweep(
@@ -830,8 +753,8 @@ def reproduce(
     fits, lines, pdata = analyse(rows, pl)
     pdata["scale"] = pl.scale
     points_csv, fits_csv = outp / f"{target}_points.csv", outp / f"{target}_fits.csv"
-    _write_csv(points_csv, rows)
-    _write_csv(fits_csv, fits)
+    write_csv(points_csv, rows)
+    write_csv(fits_csv, fits)
     fig_path: Path | None = outp / f"{target}.png"
     fig_note = ""
     try:
@@ -936,7 +859,7 @@ def _write_report(
         txt.append(
             f"| {r['w_over_d']:g} | {r['phi_c']:.3g} | {r['g_s']:.4g} | {r['delta_over_d']:.3f} "
             f"| {r['w_over_delta']:.3f} | {r['trials']} | {r['clogs']} | {r['timeouts']} | "
-            f"{_fmt(r['P_c'], r['P_c_err'])} | {_fmt(r['s_mean'], r['s_sem'])} |"
+            f"{fmt(r['P_c'], r['P_c_err'])} | {fmt(r['s_mean'], r['s_sem'])} |"
         )
     txt += [
         "",

@@ -28,6 +28,7 @@ CHEAP = ["--set", "n=6", "--set", "numerics.dt=2.0", "--set", "solver=jacobi"]
 CHEAP += ["--set", "max_time=20", "--no-progress", "--backend", "numpy"]
 SWEEP = ["sweep", "--grid", "g_s=0.03", "--trials", "1", "--workers", "1"] + CHEAP
 REPRO = ["reproduce", "fig2", "--quick", "--no-progress", "--backend", "numpy"]
+PCN = ["reproduce", "pcn", "--quick", "--no-progress", "--backend", "numpy"]
 
 
 def _grid(*grid: str) -> list[str]:
@@ -175,6 +176,14 @@ CLI_CASES = [
     ("repro-preset", REPRO + ["--preset", "nope"], "preset"),
     ("repro-backend", REPRO + ["--backend", "magic"], "--backend"),
     ("repro-out-store-text", REPRO + ["--out", "{txtdir}"], "not an SQLite database"),
+    ("pcn-sizes-one", PCN + ["--sizes", "95"], "sizes"),
+    ("pcn-sizes-text", PCN + ["--sizes", "95,many"], "--sizes"),
+    ("pcn-sizes-zero", PCN + ["--sizes", "0,95"], "sizes"),
+    ("pcn-sizes-huge", PCN + ["--sizes", "95,1000000"], "sizes"),
+    ("pcn-sizes-on-fig2", REPRO + ["--sizes", "95,190"], "--sizes"),
+    ("pcn-set-n", PCN + ["--set", "n=50"], "n"),
+    ("pcn-set-g", PCN + ["--set", "g_s=0.02"], "g_s"),
+    ("pcn-out-file", PCN + ["--out", "{txt}"], "--out"),
     # play (argument parsing only: no window opens)
     ("play-size", ["play", "--size", "10"], "--size"),
     ("play-until", ["play", "--until", "never"], "--until"),

@@ -244,7 +244,13 @@ def test_cli_calibrate_runs_the_fast_preset_by_default_and_says_so(capsys):
 
     ap = cli.build_parser()
     assert ap.parse_args(["calibrate"]).preset == "fast"
-    assert ap.parse_args(["reproduce", "fig2"]).preset == "paper"
+    for target, preset in (("fig2", "paper"), ("all", "paper"), ("pcn", "fast")):
+        given = ap.parse_args(["reproduce", target]).preset
+        assert cli.reproduce_preset(target, given) == preset
+    assert (
+        cli.reproduce_preset("pcn", ap.parse_args(["reproduce", "pcn", "--preset", "rl"]).preset)
+        == "rl"
+    )
     with pytest.raises(SystemExit):
         ap.parse_args(["calibrate", "--help"])
     assert "parameter preset (default: fast)" in capsys.readouterr().out

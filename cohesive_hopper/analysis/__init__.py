@@ -53,7 +53,10 @@ from .stats import (
 )
 from .survival import (
     Avalanches,
+    BinnedHazard,
     avalanches,
+    binned_hazard,
+    exposure_coordinate,
     fit_geometric,
     fit_gompertz,
     geometric_gof,
@@ -66,7 +69,10 @@ from .survival import (
 __all__ = [
     "Arch",
     "Avalanches",
+    "BinnedHazard",
     "avalanches",
+    "binned_hazard",
+    "exposure_coordinate",
     "fit_geometric",
     "fit_gompertz",
     "geometric_gof",

@@ -32,6 +32,7 @@ Everything here works on arrays (sizes, clog flags, N); ``lifelines`` is needed 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -437,3 +438,143 @@ def simulate_avalanches(hazard: np.ndarray, trials: int, rng: np.random.Generato
     first = np.argmax(hit, axis=1)
     s = np.where(any_hit, first, n)
     return avalanches(s, any_hit, n)
+
+
+# -- hoppers of different N: which coordinate the hazard follows -----------------------------
+#: coordinates of an exposure k of a hopper of N droplets (see :func:`binned_hazard`)
+COORDINATES = ("left", "fraction", "discharged")
+
+
+def exposure_coordinate(coordinate: str, n: int) -> np.ndarray:
+    """The coordinate of the exposures k = 1 ... N of a hopper of N droplets [N]:
+
+    * ``"left"``: droplets in the hopper as droplet k leaves (or clogs), L = N - k + 1;
+    * ``"fraction"``: that number over N, L / N, in (0, 1];
+    * ``"discharged"``: droplets out before it, k - 1.
+    """
+    k = np.arange(1, check_int("n", n, 1, None) + 1)
+    if coordinate == "left":
+        return (n - k + 1).astype(float)
+    if coordinate == "fraction":
+        return (n - k + 1) / n
+    if coordinate == "discharged":
+        return (k - 1).astype(float)
+    raise ValueError(f"coordinate must be one of {', '.join(COORDINATES)}; got {coordinate!r}")
+
+
+@dataclass(frozen=True)
+class BinnedHazard:
+    """The per-droplet clog hazard of one or more hoppers, pooled in bins of a coordinate.
+
+    With ``shared`` the bins pool the exposures of every hopper (one hazard per bin: the model
+    in which the hazard depends on the coordinate alone); otherwise each hopper has its own
+    hazard in each bin (the model in which it depends on the coordinate and on N).
+
+    Attributes:
+        coordinate: ``"left"``, ``"fraction"`` or ``"discharged"`` (:func:`exposure_coordinate`).
+        edges: bin edges of the coordinate [b + 1]; bin j holds edges[j] <= x < edges[j + 1].
+        n: droplets of each hopper, in the order given [m].
+        exposures, events: droplet exposures and clogs per hopper and bin [m, b].
+        hazard, hazard_lo, hazard_hi: events / exposures and its exact Poisson interval, pooled
+            over the hoppers [b] (NaN where a bin has no exposure).
+        loglik: binomial log-likelihood of every exposure under the model.
+        params: hazards the model estimates (non-empty bins: b of them shared, or per hopper).
+        shared: the model above.
+        level: level of the intervals.
+    """
+
+    coordinate: str
+    edges: np.ndarray
+    n: np.ndarray
+    exposures: np.ndarray
+    events: np.ndarray
+    hazard: np.ndarray
+    hazard_lo: np.ndarray
+    hazard_hi: np.ndarray
+    loglik: float
+    params: int
+    shared: bool
+    level: float
+
+    @property
+    def aic(self) -> float:
+        """Akaike's information criterion 2 params - 2 loglik (lower is better)."""
+        return 2.0 * self.params - 2.0 * self.loglik
+
+    def per_hopper(self) -> np.ndarray:
+        """events / exposures of each hopper in each bin [m, b] (NaN where none)."""
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(self.exposures > 0, self.events / self.exposures, np.nan)
+
+
+def binned_hazard(
+    avs: Sequence[Avalanches],
+    coordinate: str,
+    edges: Sequence[float] | np.ndarray,
+    shared: bool = True,
+    level: float = 0.95,
+) -> BinnedHazard:
+    """Clog hazard of hoppers of different N in bins of one coordinate of the exposures.
+
+    Every exposure k of a hopper (R_k trials at risk, d_k clogs: :meth:`Avalanches.at_risk`)
+    falls in the bin of its coordinate x_k (:func:`exposure_coordinate`); exposures outside
+    ``edges`` are left out of the estimates and of the likelihood. The likelihood is binomial
+    over exposures, sum_k d_k log h + (R_k - d_k) log(1 - h), with the bin's maximum-likelihood
+    hazard h = clogs / exposures, pooled over the hoppers (``shared``) or per hopper. Two models
+    fitted to the same trials compare by :attr:`BinnedHazard.aic`; a shared model nests in its
+    per-hopper twin (same edges), so twice their log-likelihood difference is a chi-square
+    with the difference of ``params`` as degrees of freedom.
+
+    Args:
+        avs: the trials of each hopper (one :class:`Avalanches` per N).
+        coordinate: ``"left"``, ``"fraction"`` or ``"discharged"``.
+        edges: increasing bin edges of the coordinate [b + 1].
+        shared: one hazard per bin for all hoppers (else one per hopper and bin).
+        level: level of the exact Poisson intervals of the pooled hazards.
+    """
+    edges = np.asarray(edges, float)
+    if edges.ndim != 1 or edges.size < 2 or np.any(np.diff(edges) <= 0):
+        raise ValueError("edges must be a 1-d increasing array of at least 2 values")
+    level = check_real("level", level, 0.0, 1.0, lo_open=True, hi_open=True)
+    if not avs:
+        raise ValueError("avs must hold the trials of at least one hopper")
+    nb = edges.size - 1
+    X = np.zeros((len(avs), nb))
+    E = np.zeros((len(avs), nb))
+    per: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+    for m, av in enumerate(avs):
+        R, d = av.at_risk()
+        b = np.searchsorted(edges, exposure_coordinate(coordinate, av.n), side="right") - 1
+        inside = (b >= 0) & (b < nb)
+        np.add.at(X[m], b[inside], R[inside])
+        np.add.at(E[m], b[inside], d[inside])
+        per.append((R[inside], d[inside], b[inside]))
+    Xs, Es = X.sum(axis=0), E.sum(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        pooled = np.where(Xs > 0, Es / Xs, np.nan)
+        own = np.where(X > 0, E / X, np.nan)
+    ll = 0.0
+    for m, (R, d, b) in enumerate(per):
+        h = pooled[b] if shared else own[m, b]
+        ll += _binom_loglik(R, d, np.nan_to_num(h))
+    alpha = 1.0 - level
+    qlo = np.where(Es > 0, stats.chi2.ppf(alpha / 2, 2 * Es) / 2, 0.0)
+    qhi = stats.chi2.ppf(1 - alpha / 2, 2 * Es + 2) / 2
+    with np.errstate(invalid="ignore", divide="ignore"):
+        lo = np.where(Xs > 0, qlo / Xs, np.nan)
+        hi = np.where(Xs > 0, qhi / Xs, np.nan)
+    params = int(np.sum(Xs > 0)) if shared else int(np.sum(X > 0))
+    return BinnedHazard(
+        coordinate=coordinate,
+        edges=edges,
+        n=np.array([av.n for av in avs]),
+        exposures=X,
+        events=E,
+        hazard=pooled,
+        hazard_lo=lo,
+        hazard_hi=hi,
+        loglik=float(ll),
+        params=params,
+        shared=shared,
+        level=level,
+    )
