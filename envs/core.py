@@ -129,8 +129,10 @@ class HopperCore:
         max_tilt_rate: largest tilt change per unit of simulated time [deg / time]; ``None``
             lets the tilt jump to the commanded angle.
         initial_tilt: tilt at the start of an episode, in action units [-1, 1].
-        dose_target: droplets to deliver in the ``dose`` task, in [1, N - 1]; ``None`` is N / 2.
-        time_cost, tilt_cost: reward weights (see :mod:`cohesive_hopper_envs.tasks`).
+        task settings: ``time_cost``, ``tilt_cost`` (``discharge``), ``dose_target`` (``dose``:
+            droplets to deliver, in [1, N - 1], default N / 2), ``feed_rate`` (``feed``: droplets
+            per step); ``None`` takes the task's default (:data:`cohesive_hopper_envs.tasks.TASKS`),
+            and a setting of another task is refused.
         clog_speed: the clog indicator is on when droplets remain and every droplet above the exit
             moves slower than ``clog_speed * g_s`` [-] (a stalled, static packing).
         settle_max_time: settling stops after this much simulated time even if the settle
@@ -162,8 +164,9 @@ class HopperCore:
         max_tilt_rate: float | None = None,
         initial_tilt: float = 0.0,
         dose_target: int | None = None,
-        time_cost: float = 0.005,
-        tilt_cost: float = 4.0,
+        time_cost: float | None = None,
+        tilt_cost: float | None = None,
+        feed_rate: float | None = None,
         clog_speed: float = 0.05,
         settle_max_time: float = 20_000.0,
         n_bands: int = 3,
@@ -177,7 +180,7 @@ class HopperCore:
         self.num = check_int("num_envs", num, 1, 100_000)
         if not isinstance(params, Params):
             raise ValueError(f"params must be a cohesive_hopper.Params, got {type(params)!r}")
-        check_choice("task", task, tasks.TASKS)
+        self.task_spec = tasks.get(task)
         check_choice("obs_type", obs_type, OBS_TYPES)
         check_choice("color_by", color_by, ("speed", "cluster", "plain"))
         self.params = params
@@ -203,14 +206,9 @@ class HopperCore:
         n = params.droplets.n
         if n < 2:
             raise ValueError(f"the scene needs n >= 2 droplets, got {n}")
-        self.dose_target = (
-            max(1, n // 2)
-            if dose_target is None
-            else check_int("dose_target", dose_target, 1, n - 1)
-        )
-        self.target = self.dose_target if task == "dose" else n
-        self.time_cost = check_real("time_cost", time_cost, 0.0, 1e3)
-        self.tilt_cost = check_real("tilt_cost", tilt_cost, 0.0, 1e3)
+        given = {"dose_target": dose_target, "time_cost": time_cost, "tilt_cost": tilt_cost}
+        given["feed_rate"] = feed_rate
+        self.task_settings = self.task_spec.settings(given, n)
         self.clog_speed = check_real("clog_speed", clog_speed, 0.0, 1.0, lo_open=True)
         self.settle_max_time = check_real(
             "settle_max_time", settle_max_time, 0.0, 1e9, lo_open=True
@@ -247,7 +245,6 @@ class HopperCore:
         self.sim = make_simulator(params, backend)
         self.g_max = params.gravity.g_max
         self.g_settle = g_from_tilt(self.theta_max, self.g_max)
-        self.done_fn = {"discharge": tasks.discharge_done, "dose": tasks.dose_done}[task]
         # F_c does not depend on g_s; delta(g_s) = sqrt(F_c / (rho g_s pi R)) follows per step
         self.f_c = cohesion_force(params.interactions, params.droplets.radius)
         al = math.radians(params.hopper.wall_angle_deg)
@@ -270,6 +267,7 @@ class HopperCore:
         self.clogged = np.zeros(k, bool)
         self.aval_start = np.zeros(k, np.int64)
         self.last_out = np.zeros(k, np.int64)
+        self.steps = np.zeros(k, np.int64)  # steps of each sub-hopper's episode
 
     # -- action map -------------------------------------------------------------------------
     def action_to_tilt(self, a: np.ndarray | float) -> np.ndarray:
@@ -333,6 +331,7 @@ class HopperCore:
         self.clogged[idx] = False
         self.aval_start[idx] = 0
         self.last_out[idx] = 0
+        self.steps[idx] = 0
 
     # -- step -----------------------------------------------------------------------------
     def step(
@@ -394,14 +393,10 @@ class HopperCore:
         self.clogged = np.where(active, clog_now, was)
         self.last_out = np.where(active, n_after - n_before, self.last_out)
 
-        if self.task == "discharge":
-            rewards = tasks.discharge_reward(
-                n_after - n_before, n, g / self.g_max, self.time_cost, self.tilt_cost
-            )
-        else:
-            rewards = tasks.dose_reward(n_before, n_after, self.dose_target, self.time_cost)
-        rewards = np.where(active, rewards, 0.0)
-        terms = active & self.done_fn(n_after, n, clog_now, self.target)
+        self.steps = np.where(active, self.steps + 1, self.steps)
+        outcome = tasks.StepOutcome(n_before, n_after, n, g / self.g_max, clog_now, self.steps)
+        rewards = np.where(active, self.task_spec.reward(outcome, self.task_settings), 0.0)
+        terms = active & self.task_spec.done(outcome, self.task_settings)
         events = Events(
             exit_times=exit_times,
             avalanches=avalanches,
@@ -412,6 +407,11 @@ class HopperCore:
         return rewards, terms, events
 
     # -- observation and info ---------------------------------------------------------------
+    def targets(self) -> np.ndarray:
+        """The droplets each sub-hopper's task asks for by now [k] (N for ``discharge``, the
+        dose for ``dose``, the schedule min(feed_rate steps, N) for ``feed``)."""
+        return self.task_spec.target(self.task_settings, self.params.droplets.n, self.steps)
+
     def state_obs(self) -> np.ndarray:
         """Float32 observations [k, 6 + 2 n_bands] (see the environment's docstring)."""
         st = self.state
@@ -424,7 +424,7 @@ class HopperCore:
         obs[:, 2] = self.last_out / n
         obs[:, 3] = (st.time - self.last_exit) / self.time_ref
         obs[:, 4] = self.clogged
-        obs[:, 5] = (self.target - n_ex) / n
+        obs[:, 5] = (self.targets() - n_ex) / n
         # band b holds the living droplets with edges[b] <= y < edges[b + 1]
         cnt, area, vy = self.sim.band_profile(st, self._band_edges)
         obs[:, N_FIXED_OBS : N_FIXED_OBS + nb] = area / self._band_area
@@ -519,7 +519,7 @@ class HopperCore:
             lines = [
                 f"t = {pi['time']:.0f}  task = {self.task}",
                 f"tilt = {pi['tilt_deg']:.1f} deg  g_s = {pi['g_s']:.4f}",
-                f"out = {pi['n_discharged']}/{st.n}  target = {self.target}",
+                f"out = {pi['n_discharged']}/{st.n}  target = {self.targets()[e]:.4g}",
                 f"w/delta = {pi['w_over_delta']:.2f}" + ("  CLOG" if pi["clogged"] else ""),
                 *extra,
             ]
