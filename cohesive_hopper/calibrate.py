@@ -37,7 +37,6 @@ in minutes and is *not* the calibration; its report says so.
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import functools
 import math
@@ -55,11 +54,11 @@ from scipy import optimize, stats
 from . import data
 from .analysis import FitError, binomial_deviance, fit_sigmoid, sigmoid
 from .backends import resolve_backend
-from .campaign import QUICK_SCALE, QUICK_SCENE, preset_scene
+from .campaign import QUICK_SCALE, QUICK_SCENE, preset_scene, pyplot, save_png, write_csv
 from .checks import check_choice, check_int, check_real
 from .cohesion import READINGS, cohesion_force, delta_over_d, kT_for_force
 from .params import Interactions, Params
-from .store import ResultStore
+from .store import ResultStore, atomic_write
 from .sweep import SweepSummary, expand_grid, run_sweep
 
 #: default grid of micelle radii [R]
@@ -643,8 +642,9 @@ def calibrate(
 
     Writes ``calibration.sqlite`` (the result store), ``calibration.csv`` (the profile table),
     ``calibration.png`` (the profile over a and g0, b against phi_c; extra ``plot``) and
-    ``calibration_report.md``. Arguments as in :func:`plan` and
-    :func:`cohesive_hopper.sweep.run_sweep`.
+    ``calibration_report.md``; the last three each through a temporary file renamed over it,
+    so a kill or a full disk leaves the previous file, never a truncated one. Arguments as in
+    :func:`plan` and :func:`cohesive_hopper.sweep.run_sweep`.
     """
     pl = plan(a_values, kt, force_factors, trials, quick, preset, reading, overrides)
     backend = resolve_backend(backend)
@@ -678,12 +678,12 @@ def calibrate(
         pl.reading,
         pl.base.interactions,
     )
+    # every file goes through a temporary file and a rename (campaign.write_csv, save_png,
+    # store.atomic_write): a kill or a full disk mid-write leaves the previous file, never a
+    # truncated one beside a report that names it
     rows = profile_table(results)
     table = outp / "calibration.csv"
-    with open(table, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    write_csv(table, rows)
     fig: Path | None = outp / "calibration.png"
     fig_note = ""
     try:
@@ -708,14 +708,10 @@ def calibrate(
 
 
 def plot(results: Sequence[CandidateResult], pl: CalibrationPlan, path: Path) -> None:
-    """The chi2 profile over a (left) and g0, b against phi_c beside Table 1 (right)."""
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError as e:
-        raise ImportError("figures need matplotlib: pip install cohesive-hopper[plot]") from e
+    """The chi2 profile over a (left) and g0, b against phi_c beside Table 1 (right), written
+    atomically (:func:`cohesive_hopper.campaign.save_png`): a failed write keeps the previous
+    figure."""
+    plt = pyplot()
     fig, (ax, bx, cx) = plt.subplots(1, 3, figsize=(14, 4))
     table_kt = all(r.candidate.factor == 1.0 for r in results)
     for fac in sorted({r.candidate.factor for r in results}):
@@ -780,8 +776,7 @@ def plot(results: Sequence[CandidateResult], pl: CalibrationPlan, path: Path) ->
     if pl.quick:
         fig.suptitle("QUICK MODE (reduced scene): not the calibration")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_png(fig, path, dpi=110)
 
 
 def _fmt_est(e: ProfileEstimate, name: str) -> str:
@@ -876,4 +871,5 @@ def _report(
             )
     txt.append("")
     txt.append(f"![profile]({fig.name})" if fig is not None else f"(no figure: {fig_note})")
-    path.write_text("\n".join(txt) + "\n")
+    text = "\n".join(txt) + "\n"
+    atomic_write(path, lambda fh: fh.write(text))

@@ -154,10 +154,11 @@ def pyplot() -> Any:
     return plt
 
 
-def save_png(fig: Any, path: Path) -> None:
-    """Write a matplotlib figure to ``path`` atomically and close it."""
+def save_png(fig: Any, path: Path, dpi: int = 120) -> None:
+    """Write a matplotlib figure to ``path`` atomically and close it (``dpi``: the
+    calibration's figure keeps its 110)."""
     plt = pyplot()
     try:
-        atomic_write(path, lambda fh: fig.savefig(fh, format="png", dpi=120), mode="wb")
+        atomic_write(path, lambda fh: fig.savefig(fh, format="png", dpi=dpi), mode="wb")
     finally:
         plt.close(fig)

@@ -1,6 +1,7 @@
-"""The store and the sweep under failure: inputs never overwritten, damage detected, versions not
-mixed, disk full and read-only file systems reported with their cause, concurrent sweeps
-splitting the work, claims of a dead sweep taken over, pool workers dying with their parent."""
+"""The store and the sweep under failure: inputs never overwritten, outputs never left
+half-written, damage detected, versions not mixed, disk full and read-only file systems reported
+with their cause, concurrent sweeps splitting the work, claims of a dead sweep taken over, pool
+workers dying with their parent."""
 
 from __future__ import annotations
 
@@ -113,6 +114,51 @@ def test_a_failed_export_leaves_the_previous_csv(tmp_path, monkeypatch):
         s.export_csv(out)
     assert out.read_text() == "previous\n"
     assert not [p.name for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary
+
+
+def _stored_calibration(out: Path) -> dict:
+    """Keyword arguments of a quick calibration into ``out`` whose trials are all stored
+    already (made-up outcomes), so that a call runs no trial and only analyses and writes."""
+    from cohesive_hopper import calibrate as cal
+
+    kw = {"a_values": [0.046], "quick": True, "trials": 3, "backend": "numpy"}
+    pl = cal.plan(**{k: v for k, v in kw.items() if k != "backend"})
+    out.mkdir()
+    with ResultStore(out / "calibration.sqlite") as db:
+        for j, pt in enumerate(expand_grid(pl.base, pl.points())):
+            res = [(i, _res(100 * j + i)) for i in range(3)]
+            db.add(pt.key, "numpy", pt.values, pt.params, res)
+    return {**kw, "progress": False}
+
+
+def test_a_failed_calibration_figure_leaves_the_previous_one(tmp_path, monkeypatch):
+    """A kill or a full disk while calibrate writes its figure once left a 0-byte
+    calibration.png: every output now goes through a temporary file and a rename."""
+    matplotlib = pytest.importorskip("matplotlib")
+    from matplotlib.figure import Figure
+
+    from cohesive_hopper import calibrate as cal
+
+    out = tmp_path / "cal"
+    kw = _stored_calibration(out)
+    first = cal.calibrate(out, **kw)
+    assert first.summary.ran == 0 and first.figure is not None
+    before = {f.name: _digest(f) for f in (first.table, first.figure, first.report)}
+    assert first.figure.read_bytes().startswith(b"\x89PNG")
+
+    def dies_mid_write(self, fname, *a, **k):  # half a PNG, then the disk is full
+        if hasattr(fname, "write"):
+            fname.write(b"\x89PNG\r\n")
+        else:
+            Path(fname).write_bytes(b"\x89PNG\r\n")
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(Figure, "savefig", dies_mid_write)
+    with pytest.raises(OSError, match="No space"):
+        cal.calibrate(out, **kw)
+    assert {f.name: _digest(f) for f in (first.table, first.figure, first.report)} == before
+    assert not [p.name for p in out.iterdir() if p.name.startswith(".")]  # no temporary
+    assert matplotlib.pyplot.get_fignums() == []  # the failed figure was closed
 
 
 # -- damage is detected ----------------------------------------------------------------------
