@@ -236,8 +236,8 @@ class ResultStore:
                 what = "is empty" if self.path.exists() else "does not exist"
                 raise ValueError(f"store {str(self.path)!r} {what}: nothing to read")
             _check_magic(self.path)
-            self._conn = _open_readonly(self.path)
-            self._schema = _check_schema(self._conn, self.path)
+            self._conn = _open_readonly(self.path, reading=True)
+            self._schema = _check_schema(self._conn, self.path, reading=True)
             if self._schema is None:
                 self._conn.close()
                 raise ValueError(f"store {str(self.path)!r} holds no tables: nothing to read")
@@ -791,10 +791,24 @@ def _write_error(path: Path, e: sqlite3.Error) -> StoreWriteError:
     )
 
 
-def _open_readonly(path: Path) -> sqlite3.Connection:
+def _damaged(path: Path, e: sqlite3.Error, reading: bool) -> CorruptStoreError:
+    """The refusal of a file SQLite finds malformed. The file was given as a store: reading
+    (export, analysis) it is the input, and only a copy can replace it; writing (a sweep) it
+    is also the output, and another file will do."""
+    fix = "restore it from a copy"
+    if not reading:
+        fix += " or choose another output file"
+    return CorruptStoreError(
+        f"store {str(path)!r} is damaged: it is a corrupted SQLite file ({e}); refusing to touch "
+        f"it: {fix}"
+    )
+
+
+def _open_readonly(path: Path, reading: bool = False) -> sqlite3.Connection:
     """A connection that never writes: ``mode=ro``, or, where even that needs a write (a WAL
     database on a read-only file system cannot create its -shm file), ``immutable=1``, which is
-    safe there because nothing can change the file."""
+    safe there because nothing can change the file. ``reading``: the store is opened to be
+    read, not inspected before a write (it only changes the advice of a refusal)."""
     uri = path.resolve().as_uri()
     for flags in ("mode=ro", "mode=ro&immutable=1"):
         conn = sqlite3.connect(f"{uri}?{flags}", uri=True, timeout=60.0, isolation_level=None)
@@ -807,15 +821,15 @@ def _open_readonly(path: Path) -> sqlite3.Connection:
                 raise ValueError(f"cannot open {str(path)!r} for reading ({e})") from None
         except sqlite3.DatabaseError as e:
             conn.close()
-            raise ValueError(
-                f"{str(path)!r} is a corrupted SQLite file ({e}); refusing to touch it"
-            ) from None
+            raise _damaged(path, e, reading) from None
     raise AssertionError("unreachable")  # pragma: no cover
 
 
-def _check_schema(conn: sqlite3.Connection, path: Path) -> str | None:
+def _check_schema(conn: sqlite3.Connection, path: Path, reading: bool = False) -> str | None:
     """The schema id of an open store (None for an SQLite file without tables); raises
-    ValueError for a corrupted file or one of another schema."""
+    :class:`CorruptStoreError` for a corrupted file and ValueError for one of another schema.
+    ``reading``: the file is the input (export, analysis), so the refusal does not advise
+    another output file."""
     try:
         check = conn.execute("PRAGMA quick_check").fetchall()
         if check != [("ok",)]:
@@ -828,17 +842,14 @@ def _check_schema(conn: sqlite3.Connection, path: Path) -> str | None:
     except sqlite3.OperationalError as e:  # cannot read, which is not damage
         raise ValueError(f"cannot read {str(path)!r} ({e})") from None
     except sqlite3.DatabaseError as e:
-        raise ValueError(
-            f"{str(path)!r} is a corrupted SQLite file ({e}); refusing to touch it: choose "
-            f"another output file"
-        ) from None
+        raise _damaged(path, e, reading) from None
     if not names:
         return None
     if schema not in (SCHEMA, SCHEMA_V1) or "trials" not in names:
+        fix = "give a result store to read" if reading else "choose another output file"
         raise ValueError(
             f"{str(path)!r} is an SQLite database but not a cohesive-hopper result store "
-            f"(schema id {schema!r}, expected {SCHEMA!r}); refusing to touch it: choose another "
-            f"output file"
+            f"(schema id {schema!r}, expected {SCHEMA!r}); refusing to touch it: {fix}"
         )
     return schema
 

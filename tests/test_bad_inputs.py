@@ -50,7 +50,8 @@ def _table(cases: list[tuple]) -> list:
 
 
 # (id, argv after the subcommand prefix, substring the one-line message must hold). "{tmp}" is
-# a scratch folder, "{txt}" a text file, "{sql}" a foreign SQLite file, "{store}" a result store.
+# a scratch folder, "{txt}" a text file, "{sql}" a foreign SQLite file, "{store}" a result store,
+# "{damaged}" a result store whose SQLite structure is damaged (in the argv and the substring).
 CLI_CASES = [
     # trial: scene values
     ("w_over_d-small", TRIAL + ["--w-over-d", "0.5"], "w_over_d"),
@@ -156,6 +157,7 @@ CLI_CASES = [
     ("export-onto-a-store", ["export", "{store}", "{sql}"], "refusing to overwrite"),
     ("export-text-store", ["export", "{txt}", "{tmp}/o.csv"], "not an SQLite database"),
     ("export-foreign-store", ["export", "{sql}", "{tmp}/o.csv"], "not a cohesive-hopper"),
+    ("export-damaged", ["export", "{damaged}", "{tmp}/o.csv"], "store '{damaged}' is damaged"),
     ("export-store-folder", ["export", "{tmp}", "{tmp}/o.csv"], "is a folder"),
     ("export-csv-folder", ["export", "{store}", "{tmp}"], "is a folder"),
     ("export-csv-missing-folder", ["export", "{store}", "{tmp}/no/o.csv"], "does not exist"),
@@ -203,16 +205,22 @@ def places(tmp_path):
     c.close()
     store = tmp_path / "store.sqlite"
     ResultStore(store).close()
+    damaged = tmp_path / "damaged.sqlite"
+    ResultStore(damaged).close()
+    raw = bytearray(damaged.read_bytes())
+    raw[4096 : 4096 + 100] = bytes(100)  # the header of its second page
+    damaged.write_bytes(bytes(raw))
     txtdir = tmp_path / "textdir"
     txtdir.mkdir()
     (txtdir / "results.sqlite").write_text("a text file where the store would be\n")
     return {"tmp": str(tmp_path), "txt": str(txt), "sql": str(sql), "store": str(store),
-            "txtdir": str(txtdir)}  # fmt: skip
+            "txtdir": str(txtdir), "damaged": str(damaged)}  # fmt: skip
 
 
 @pytest.mark.parametrize("argv, name", _table(CLI_CASES))
 def test_cli_bad_input_is_one_line_and_status_2(argv, name, places, capsys):
     argv = [a.format(**places) for a in argv]
+    name = name.format(**places)
     assert main(argv) == 2
     out, err = capsys.readouterr()
     lines = err.strip().splitlines()

@@ -192,6 +192,41 @@ def test_every_row_carries_a_checksum_of_its_values(tmp_path):
     assert not (tmp_path / "s.csv").exists()
 
 
+def _damage(path: Path, kind: str) -> None:
+    """Damage the SQLite structure of a store: a zeroed page header, or the file cut in half."""
+    raw = bytearray(path.read_bytes())
+    if kind == "page":
+        raw[4096 : 4096 + 100] = bytes(100)  # the header of the second page
+    else:
+        raw = raw[: len(raw) // 2]
+    path.write_bytes(bytes(raw))
+
+
+@pytest.mark.parametrize("kind", ["page", "truncated"])
+def test_a_damaged_store_is_refused_as_damaged_not_as_an_output(tmp_path, kind, capsys):
+    """Exporting a damaged store once said "choose another output file": the store is the
+    input, and the message must say that it is damaged, naming it."""
+    from cohesive_hopper.cli import main
+
+    db = tmp_path / "s.sqlite"
+    _filled(db)
+    _damage(db, kind)
+    before = _digest(db)
+    said = f"store {str(db)!r} is damaged"
+    with pytest.raises(CorruptStoreError, match="restore it from a copy") as e:
+        ResultStore(db, readonly=True)
+    assert said in str(e.value) and "output" not in str(e.value)
+    out = tmp_path / "s.csv"
+    assert main(["export", str(db), str(out)]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert said in line and "output" not in line, line
+    # a sweep into it (the store is its output as well) is refused as damaged too
+    with pytest.raises(CorruptStoreError, match="is damaged.*another output file") as e:
+        run_sweep(presets.paper(n=8), {"n": [8]}, 3, db, executor=_NoWork(), progress=False)
+    assert said in str(e.value)
+    assert not out.exists() and _digest(db) == before
+
+
 # -- versions are not mixed ------------------------------------------------------------------
 def test_resume_across_code_versions_is_refused_unless_allowed(tmp_path, monkeypatch):
     db = tmp_path / "s.sqlite"
