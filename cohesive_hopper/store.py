@@ -35,7 +35,10 @@ Safety. A table ``meta`` carries a schema id (:data:`SCHEMA`). An existing file 
 SQLite database, is corrupted, or lacks this schema id is refused with a ValueError naming the
 file, and is never written to (it is first inspected through a read-only connection). A store
 opened with ``readonly=True`` is never written (it works on a read-only file system), and
-:meth:`ResultStore.export_csv` never overwrites a store and writes its CSV atomically.
+:meth:`ResultStore.export_csv` never overwrites a store and writes its CSV atomically. Neither a
+read-only open nor a refused one leaves a new file beside the store: the -wal and -shm files its
+read-only connection creates are removed when it closes, unless another connection still uses
+them.
 """
 
 from __future__ import annotations
@@ -236,12 +239,24 @@ class ResultStore:
                 what = "is empty" if self.path.exists() else "does not exist"
                 raise ValueError(f"store {str(self.path)!r} {what}: nothing to read")
             _check_magic(self.path)
-            self._conn = _open_readonly(self.path, reading=True)
-            self._schema = _check_schema(self._conn, self.path, reading=True)
-            if self._schema is None:
-                self._conn.close()
-                raise ValueError(f"store {str(self.path)!r} holds no tables: nothing to read")
+            # a read-only connection creates -wal and -shm beside the file but cannot remove
+            # them: close() removes those it created (see _drop_sidecars)
+            self._drop_sidecars = not _has_sidecars(self.path)
+            try:
+                self._conn = _open_readonly(self.path, reading=True)
+            except BaseException:
+                if self._drop_sidecars:
+                    _drop_sidecars(self.path)
+                raise
+            try:
+                self._schema = _check_schema(self._conn, self.path, reading=True)
+                if self._schema is None:
+                    raise ValueError(f"store {str(self.path)!r} holds no tables: nothing to read")
+            except BaseException:
+                self.close()
+                raise
             return
+        self._drop_sidecars = False  # a connection that may write removes them itself
         if exists:
             # an SQLite file without any table holds nothing to lose (e.g. a creation killed
             # before its first commit): it is initialised like a new one
@@ -312,8 +327,12 @@ class ResultStore:
 
     # -- context manager ------------------------------------------------------------------
     def close(self) -> None:
-        """Close the connection (committed rows are already on disk)."""
+        """Close the connection (committed rows are already on disk). A read-only store also
+        removes the -wal and -shm files its connection created beside the file."""
         self._conn.close()
+        if self._drop_sidecars:
+            self._drop_sidecars = False
+            _drop_sidecars(self.path)
 
     def __enter__(self) -> ResultStore:
         return self
@@ -889,10 +908,52 @@ def _check_existing(path: Path) -> bool:
     """Refuse, without writing, a file that is not a result store of this schema.
 
     Returns False for an SQLite database without any table (nothing to lose), True for a result
-    store (schema 1 or 2); raises ValueError otherwise."""
+    store (schema 1 or 2); raises ValueError otherwise. A refused file is left as it was, with
+    no -wal or -shm file beside it that was not there before (:func:`_drop_sidecars`)."""
     _check_magic(path)
-    conn = _open_readonly(path)
+    fresh = not _has_sidecars(path)
     try:
-        return _check_schema(conn, path) is not None
+        conn = _open_readonly(path)
+        try:
+            return _check_schema(conn, path) is not None
+        finally:
+            conn.close()
     finally:
-        conn.close()
+        if fresh:
+            _drop_sidecars(path)
+
+
+def _sidecars(path: Path) -> tuple[Path, Path]:
+    """The write-ahead log and shared-memory index SQLite keeps beside a WAL database."""
+    return Path(str(path) + "-wal"), Path(str(path) + "-shm")
+
+
+def _has_sidecars(path: Path) -> bool:
+    return any(p.exists() for p in _sidecars(path))
+
+
+def _drop_sidecars(path: Path) -> None:
+    """Remove the -wal and -shm files a read-only connection created beside ``path``.
+
+    A read-only connection to a WAL database creates both where the folder is writable, and
+    cannot remove them when it closes: only the last connection that may write checkpoints the
+    log and deletes them. So one such connection is opened for that alone and closed; SQLite
+    itself decides, and leaves both files to any other connection still open. It runs only
+    while the log is empty (a writer that came meanwhile keeps its frames, and nothing is copied
+    into the database: the file is not written) and without a rollback journal (nothing to roll
+    back). Callers call it only when neither file existed before their read-only connection.
+    """
+    wal, _ = _sidecars(path)
+    try:
+        if wal.stat().st_size or Path(str(path) + "-journal").exists():
+            return
+    except FileNotFoundError:  # nothing was created (e.g. a read-only file system)
+        return
+    with contextlib.suppress(sqlite3.Error):
+        conn = sqlite3.connect(
+            f"{path.resolve().as_uri()}?mode=rw", uri=True, timeout=5.0, isolation_level=None
+        )
+        try:
+            conn.execute("SELECT name FROM sqlite_master LIMIT 1").fetchall()
+        finally:
+            conn.close()

@@ -100,6 +100,79 @@ def test_reading_a_missing_store_creates_nothing(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+def _beside(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.iterdir())
+
+
+def test_a_read_only_open_leaves_no_file_beside_the_store(tmp_path):
+    """A read-only connection to a WAL database creates -wal and -shm beside it and cannot
+    remove them; reading a store (export, analysis) once left both behind."""
+    db = tmp_path / "s.sqlite"
+    _filled(db)
+    before, digest = _beside(tmp_path), _digest(db)
+    assert before == ["s.sqlite"]
+    (tmp_path / "out").mkdir()
+    with ResultStore(db, readonly=True) as s:
+        assert s.verify() == 3
+        s.export_csv(tmp_path / "out" / "s.csv")
+    assert _beside(tmp_path) == ["out", "s.sqlite"] and _digest(db) == digest
+    # a writer that is open meanwhile keeps its files: only SQLite's last connection drops them
+    with ResultStore(db) as w:
+        with ResultStore(db, readonly=True) as s:
+            assert len(s) == 3
+        assert {"s.sqlite-wal", "s.sqlite-shm"} <= set(_beside(tmp_path))
+        w.add("k" * 32, "numpy", {}, presets.paper(n=8), [(0, _res(1))])
+    with ResultStore(db, readonly=True) as s:
+        assert len(s) == 4
+    assert _beside(tmp_path) == ["out", "s.sqlite"]
+
+
+def _refused(path: Path, kind: str) -> None:
+    """A file a store refuses to open: foreign, of another schema, or damaged (all WAL)."""
+    if kind == "foreign":
+        c = sqlite3.connect(path)
+        c.execute("PRAGMA journal_mode=WAL")
+        c.execute("CREATE TABLE stuff (a INTEGER)")
+        c.commit()
+        c.close()
+        return
+    _filled(path)
+    if kind == "other-schema":
+        c = sqlite3.connect(path)
+        c.execute("UPDATE meta SET value='cohesive-hopper-results/9' WHERE key='schema'")
+        c.commit()
+        c.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+        c.close()
+    else:
+        _damage(path, "page")
+
+
+@pytest.mark.parametrize("kind", ["foreign", "other-schema", "damaged"])
+@pytest.mark.parametrize("readonly", [False, True])
+def test_a_refused_open_leaves_no_file_beside_it(tmp_path, kind, readonly):
+    """The file is inspected through a read-only connection before it is refused: that
+    connection once left -wal and -shm beside a file the store promises not to touch."""
+    db = tmp_path / "x.sqlite"
+    _refused(db, kind)
+    before, digest, mtime = _beside(tmp_path), _digest(db), db.stat().st_mtime_ns
+    assert before == ["x.sqlite"]
+    with pytest.raises(ValueError, match="refusing to touch it"):
+        ResultStore(db, readonly=readonly)
+    assert _beside(tmp_path) == before
+    assert _digest(db) == digest and db.stat().st_mtime_ns == mtime
+
+
+def test_a_resume_refused_for_another_version_leaves_no_file_beside_the_store(
+    tmp_path, monkeypatch
+):
+    db = tmp_path / "s.sqlite"
+    _filled(db)
+    monkeypatch.setattr(store_mod, "MODEL_REVISION", store_mod.MODEL_REVISION + 1)
+    with pytest.raises(ValueError, match="a resume would mix"):
+        run_sweep(presets.paper(n=8), {"n": [8]}, 3, db, executor=_NoWork(), progress=False)
+    assert _beside(tmp_path) == ["s.sqlite"]
+
+
 def test_a_failed_export_leaves_the_previous_csv(tmp_path, monkeypatch):
     db = tmp_path / "s.sqlite"
     _filled(db)
