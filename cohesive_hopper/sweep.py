@@ -31,7 +31,7 @@ import socket
 import time
 import uuid
 from collections import deque
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -360,7 +360,9 @@ def run_sweep(
         executor: any ``concurrent.futures.Executor``; default a process pool on all cores
             (``max_workers``) whose workers die with this process, or the Dask scheduler at
             ``scheduler``. A given executor is not shut down.
-        scheduler: address of a Dask scheduler (``tcp://host:8786``), instead of ``executor``.
+        scheduler: address of a Dask scheduler (``tcp://host:8786``), instead of ``executor``;
+            connected to before the store is opened, even when every trial is stored already,
+            so an unreachable one is refused before a new store file is created.
         batch_size: trials per task, integrated together.
         backend: engine backend: ``"numpy"``, ``"numba"``, or ``"auto"`` (numba where
             installed). Stored rows are keyed by the resolved name.
@@ -403,7 +405,9 @@ def run_sweep(
         check_runnable(pt.params)
     out = Path(store)
     owner = _owner()
-    with ResultStore(out) as db:
+    # the scheduler is reached before the store is opened: an unreachable one must not leave
+    # a new, empty store file behind (the store is opened, and created, only after it)
+    with _scheduler(scheduler if executor is None else None) as dask_ex, ResultStore(out) as db:
         db.bind_root_seed(root_seed)
         db.check_versions(allow_version_mix)
         db.verify()  # a damaged row is refused now, not counted as stored
@@ -425,10 +429,8 @@ def run_sweep(
         own = None
         try:
             if tasks:
-                ex = executor
-                if ex is None and scheduler is not None:
-                    ex = own = dask_executor(scheduler)
-                elif ex is None:
+                ex = executor if executor is not None else dask_ex
+                if ex is None:
                     workers = max_workers or os.cpu_count() or 1
                     ex = own = local_pool(max(1, min(workers, len(tasks))))
                 slots = _slots(ex)
@@ -497,6 +499,20 @@ def run_sweep(
         timeouts=timeouts,
         by_others=max(0, by_others),
     )
+
+
+@contextlib.contextmanager
+def _scheduler(address: str | None) -> Iterator[Executor | None]:
+    """The executor on the Dask scheduler at ``address`` (None without one), shut down at
+    the end of the block; an unreachable scheduler raises on entry (:func:`dask_executor`)."""
+    if address is None:
+        yield None
+        return
+    ex = dask_executor(address)
+    try:
+        yield ex
+    finally:
+        _shutdown(ex)
 
 
 def _shutdown(ex: Executor) -> None:

@@ -455,6 +455,27 @@ def test_an_unreachable_scheduler_is_one_line_not_a_traceback():
     assert "\n" not in str(e.value)
 
 
+def test_an_unreachable_scheduler_leaves_no_store_file(tmp_path, monkeypatch, capsys):
+    """The sweep once created its store before it reached the scheduler, and an unreachable
+    one left an empty store file behind; the scheduler is now reached first."""
+    pytest.importorskip("distributed")
+    from cohesive_hopper import sweep as sweep_mod
+    from cohesive_hopper.cli import main
+
+    real = sweep_mod.dask_executor
+    monkeypatch.setattr(sweep_mod, "dask_executor", lambda address: real(address, timeout=1.0))
+    db, nobody = tmp_path / "s.sqlite", "tcp://127.0.0.1:1"  # nothing listens on port 1
+    with pytest.raises(ValueError, match=r"scheduler: no Dask scheduler answers at"):
+        run_sweep(_base(), {"g_s": [0.04]}, 1, db, scheduler=nobody, progress=False)
+    assert _beside(tmp_path) == []
+    argv = ["sweep", "--grid", "g_s=0.04", "--trials", "1", "--store", str(db)]
+    argv += ["--set", "n=8", "--scheduler", nobody, "--no-progress"]
+    assert main(argv) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "no Dask scheduler answers" in line and "--scheduler" in line, line
+    assert _beside(tmp_path) == []
+
+
 # -- pool workers die with their parent ------------------------------------------------------
 LONG_SCRIPT = textwrap.dedent(
     """
