@@ -232,7 +232,10 @@ class Protocol:
         clog_speed: a clog is declared when every droplet above the exit moves slower than
             clog_speed * g_s. The paper's 1e-12 at g_s = 0.01 is 1e-10 here.
         max_time: simulated-time cap of one trial (settling plus discharge) [time]; a trial
-            that reaches it ends with status ``"timeout"``.
+            that reaches it ends with status ``"timeout"``. With a fixed-step integrator it
+            must exceed one check interval, check_every * (settle_dt, else dt) * t0 (checked by
+            :class:`Params`, which knows the step): the exit opens at a check at the earliest,
+            so a trial capped by the first check can only time out.
         check_every: the settle / clog / empty criteria are evaluated every this many steps.
         fill_fraction: area fraction of the region the droplets are placed in at random.
         placement: initial placement (:mod:`cohesive_hopper.geometry`): ``"random"``, random
@@ -355,7 +358,22 @@ class Params:
                 f"{self.droplets.n} droplets at fill_fraction {self.protocol.fill_fraction:g} "
                 f"plus one droplet diameter) or None (sized automatically), got {h!r}"
             )
-        pr = self.protocol
+        pr, num = self.protocol, self.numerics
+        if not INTEGRATOR_REGISTRY[num.integrator].adaptive:
+            # the criteria are evaluated every check_every steps: the first check (settling
+            # steps) is the earliest the exit can open, so a cap at or before it leaves a trial
+            # no way to end but a timeout. bs32's steps adapt: it has no interval to bound by
+            name, step = (
+                ("settle_dt", num.settle_dt) if num.settle_dt is not None else ("dt", num.dt)
+            )
+            first = pr.check_every * step * self.t0
+            if not pr.max_time > first:
+                raise ValueError(
+                    f"max_time must be > check_every * {name} * t0 = {pr.check_every} * {step:g} "
+                    f"* {self.t0:g} = {first:.6g}, the time of the protocol's first check (the "
+                    f"earliest the exit can open: a trial capped by it can only time out); got "
+                    f"{pr.max_time!r}"
+                )
         if pr.placement == "rows" and pr.row_pitch - pr.row_jitter < 2 * r_max + PLACEMENT_GAP:
             # an unjittered slot must clear its jittered neighbours (see geometry.place_rows)
             raise ValueError(

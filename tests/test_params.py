@@ -118,3 +118,32 @@ def test_walls_must_hold_the_packing():
     assert p.updated(height=p.min_wall_height).hopper.height == p.min_wall_height
     with pytest.raises(ValueError, match="height must be >="):
         p.updated(height=0.99 * p.min_wall_height)
+
+
+def test_max_time_must_outlast_the_first_check():
+    """The criteria are checked every check_every steps, and the exit opens at a check at the
+    earliest: a max_time at or before the first check (--set max_time=1e-300 once was accepted)
+    can only store timeouts, so it is refused, naming the step that sets the interval."""
+    p = presets.paper(n=16)  # 50 steps of 0.1 t0, t0 = 0.1: the first check at 0.5
+    assert p.updated(max_time=0.51).protocol.max_time == 0.51
+    for bad in (0.5, 0.1, 1e-300):
+        with pytest.raises(ValueError, match=r"max_time must be > check_every \* dt \* t0 = 50"):
+            p.updated(max_time=bad)
+    # the interval follows every field it is made of: the step, the check count, t0
+    with pytest.raises(ValueError, match=r"= 5, the time of the protocol's first check"):
+        p.updated(max_time=4.0, dt=1.0)
+    assert p.updated(max_time=4.0, check_every=5).protocol.max_time == 4.0
+    with pytest.raises(ValueError, match=r"= 1, the time"):
+        p.updated(max_time=0.9, f0=5.0)  # t0 = 0.2
+    # settling sets the first interval when it has its own step (fast: 50 * 3.0 * 0.1 = 15)
+    with pytest.raises(ValueError, match=r"check_every \* settle_dt \* t0 = 50 \* 3 \* 0.1 = 15,"):
+        presets.fast(max_time=15.0)
+    assert presets.fast(max_time=15.5).protocol.max_time == 15.5
+    # bs32's steps adapt: it has no fixed interval, and no bound
+    assert p.updated(integrator="bs32", max_time=1e-3).protocol.max_time == 1e-3
+    # every preset, and the reduced scene of the campaigns, keep their max_time
+    from cohesive_hopper.campaign import QUICK_SCENE
+
+    for name in presets.PRESETS:
+        assert presets.get(name).updated(QUICK_SCENE).protocol.max_time == 5000.0
+        assert presets.get(name).protocol.max_time == 1e6

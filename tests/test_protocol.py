@@ -129,7 +129,8 @@ def test_same_seed_same_result_and_different_seeds_differ():
 
 
 def test_timeout_is_reported():
-    p = tiny(n=10, max_time=5.0)
+    # past the first check (50 steps of 0.2 = 10), far before the pile can settle
+    p = tiny(n=10, max_time=12.0)
     (r,) = run_trials(p, [1])
     assert r.status == "timeout" and not r.clogged
 
