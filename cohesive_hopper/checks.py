@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
 from collections.abc import Sequence
 from typing import Any
 
@@ -111,3 +112,14 @@ def check_choice(name: str, value: Any, choices: Sequence[str]) -> str:
 def check_seed(name: str, value: Any) -> int:
     """A seed: an integer in [0, 2^63)."""
     return check_int(name, value, 0, SEED_MAX - 1)
+
+
+def check_path(name: str, value: Any) -> str | os.PathLike[str]:
+    """A file system path: a ``str`` or an :class:`os.PathLike` (a :class:`pathlib.Path`).
+
+    ``None``, a number or an open file would otherwise fail deep inside :class:`pathlib.Path`
+    with a TypeError that does not name the argument.
+    """
+    if isinstance(value, (str, os.PathLike)):
+        return value
+    raise InvalidTypeError(f"{name} must be a path (str or os.PathLike), got {_shown(value)}")

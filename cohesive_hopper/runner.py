@@ -14,12 +14,22 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from .backends import make_simulator
-from .checks import check_int, check_seed
+from .checks import InvalidTypeError, check_int, check_seed
 from .params import Params
 from .protocol import check_runnable, run_batch_on, settled_piles
 from .state import TrialResult
 
 __all__ = ["run_batch", "run_batch_on", "run_trials", "settled_piles", "trial_seed"]
+
+
+def _check_params(params: object) -> None:
+    """Refuse anything but a :class:`Params` before any work: a dict of sections (e.g. read
+    from JSON) would otherwise fail inside the backend with an AttributeError."""
+    if not isinstance(params, Params):
+        raise InvalidTypeError(
+            f"params must be a cohesive_hopper.Params (e.g. presets.paper(); a dict of sections "
+            f"converts with Params.from_dict), got a {type(params).__name__}"
+        )
 
 
 def run_batch(
@@ -31,6 +41,7 @@ def run_batch(
 ) -> list[TrialResult]:
     """Run the whole protocol for the trials ``seeds`` in one batch on the backend named
     ``backend`` (:func:`run_batch_on` with a new simulator)."""
+    _check_params(params)
     return run_batch_on(make_simulator(params, backend), seeds, progress, drop)
 
 
@@ -45,13 +56,15 @@ def run_trials(
     """Run trials with the given seeds, ``batch_size`` at a time; same results for any batch size.
 
     Args:
-        params: the scene.
+        params: the scene, a :class:`Params` (a dict of sections converts with
+            :meth:`Params.from_dict`).
         seeds: one seed per trial (see :func:`trial_seed`).
         batch_size: trials integrated together in one array.
         backend: engine backend name.
         progress: called with each :class:`TrialResult` as it finishes.
         drop: take removed droplets out of the arrays (:func:`drop_removed`); same results.
     """
+    _check_params(params)
     if isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1:
         raise ValueError(f"batch_size must be an integer >= 1, got {batch_size!r}")
     check_runnable(params)

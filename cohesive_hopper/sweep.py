@@ -38,7 +38,7 @@ from pathlib import Path
 from typing import Any
 
 from .backends import make_simulator, resolve_backend
-from .checks import check_bool, check_int, check_real, check_seed
+from .checks import check_bool, check_int, check_path, check_real, check_seed
 from .params import Params
 from .protocol import check_runnable
 from .runner import run_trials, trial_seed
@@ -355,7 +355,8 @@ def run_sweep(
             ``"interactions.phi_c"``...). The points are the product of the lists. Or an
             explicit list of points, each a dict of name -> value.
         trials: trials per point (>= 1).
-        store: SQLite result file (:class:`~.store.ResultStore`); its folder must be writable.
+        store: path (str or os.PathLike) of the SQLite result file
+            (:class:`~.store.ResultStore`); its folder must be writable.
         root_seed: the root of every trial's seed (:func:`sweep_seed`); one store, one root.
         executor: any ``concurrent.futures.Executor``; default a process pool on all cores
             (``max_workers``) whose workers die with this process, or the Dask scheduler at
@@ -387,6 +388,7 @@ def run_sweep(
         StoreWriteError: a write to the store failed (disk full...); stored trials are intact.
     """
     t_start = time.perf_counter()
+    store = check_path("store", store)
     trials = check_int("trials", trials, 1, None)
     batch_size = check_int("batch_size", batch_size, 1, None)
     root_seed = check_seed("root_seed", root_seed)

@@ -273,14 +273,16 @@ class _NoWork(Executor):
         raise AssertionError("work submitted for bad input")
 
 
+_SCRATCH = object()  # the default store of a sweep case: a file in the test's scratch folder
+
+
 def _sweep(**kw):
-    args = {"base": P, "grid": {"g_s": [0.03]}, "trials": 1, "store": None}
+    args = {"base": P, "grid": {"g_s": [0.03]}, "trials": 1, "store": _SCRATCH}
     args.update(kw)
 
     def run(tmp):
-        if args["store"] is None:
-            args["store"] = tmp / "s.sqlite"
-        return run_sweep(executor=_NoWork(), progress=False, **args)
+        store = tmp / "s.sqlite" if args["store"] is _SCRATCH else args["store"]
+        return run_sweep(executor=_NoWork(), progress=False, **{**args, "store": store})
 
     return run
 
@@ -355,6 +357,12 @@ API_CASES = [
     ("from_tilt-str", lambda: Gravity.from_tilt("30"), T, "tilt_deg"),
     ("preset", lambda: presets.get("nope"), V, "preset"),
     ("run_trials-batch", lambda: run_trials(P, [1], batch_size=0), V, "batch_size"),
+    (
+        "run_trials-params-dict",
+        lambda: run_trials(P.to_dict(), [1]),
+        T,
+        "params must be a cohesive_hopper.Params",
+    ),
     ("sweep_seed-trial", lambda: sweep_seed(0, "0" * 32, -1), V, "trial"),
     ("sweep_seed-float", lambda: sweep_seed(0, "0" * 32, 1.5), T, "trial"),
 ]
@@ -374,6 +382,8 @@ SWEEP_CASES = [
     ("sweep-backend", _sweep(backend="magic"), V, "backend"),
     ("sweep-mix-flag", _sweep(allow_version_mix="yes"), T, "allow_version_mix"),
     ("sweep-lease", _sweep(lease=0.0), V, "lease"),
+    ("sweep-store-none", _sweep(store=None), T, "store must be a path (str or os.PathLike)"),
+    ("sweep-store-number", _sweep(store=3), T, "store must be a path"),
 ]
 
 
