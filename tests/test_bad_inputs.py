@@ -50,7 +50,8 @@ def _table(cases: list[tuple]) -> list:
 
 
 # (id, argv after the subcommand prefix, substring the one-line message must hold). "{tmp}" is
-# a scratch folder, "{txt}" a text file, "{sql}" a foreign SQLite file, "{store}" a result store.
+# a scratch folder, "{txt}" a text file, "{sql}" a foreign SQLite file, "{store}" a result store,
+# "{damaged}" a result store whose SQLite structure is damaged (in the argv and the substring).
 CLI_CASES = [
     # trial: scene values
     ("w_over_d-small", TRIAL + ["--w-over-d", "0.5"], "w_over_d"),
@@ -130,6 +131,11 @@ CLI_CASES = [
     ("set-check-every", SWEEP + ["--store", "{tmp}/s", "--set", "check_every=0"], "check_every"),
     ("set-fill", SWEEP + ["--store", "{tmp}/s", "--set", "fill_fraction=0.9"], "fill_fraction"),
     ("set-max-time", SWEEP + ["--store", "{tmp}/s", "--set", "max_time=-5"], "max_time"),
+    (
+        "set-max-time-tiny",
+        SWEEP + ["--store", "{tmp}/s", "--set", "max_time=1e-300"],
+        "max_time must be > check_every * dt * t0",
+    ),
     ("set-settle-dt", SWEEP + ["--store", "{tmp}/s", "--set", "settle_dt=1e-320"], "settle_dt"),
     ("set-unknown", SWEEP + ["--store", "{tmp}/s", "--set", "zeta=1"], "zeta"),
     (
@@ -156,6 +162,7 @@ CLI_CASES = [
     ("export-onto-a-store", ["export", "{store}", "{sql}"], "refusing to overwrite"),
     ("export-text-store", ["export", "{txt}", "{tmp}/o.csv"], "not an SQLite database"),
     ("export-foreign-store", ["export", "{sql}", "{tmp}/o.csv"], "not a cohesive-hopper"),
+    ("export-damaged", ["export", "{damaged}", "{tmp}/o.csv"], "store '{damaged}' is damaged"),
     ("export-store-folder", ["export", "{tmp}", "{tmp}/o.csv"], "is a folder"),
     ("export-csv-folder", ["export", "{store}", "{tmp}"], "is a folder"),
     ("export-csv-missing-folder", ["export", "{store}", "{tmp}/no/o.csv"], "does not exist"),
@@ -173,6 +180,7 @@ CLI_CASES = [
     ("repro-set-height", REPRO + ["--set", "height=1", "--out", "{tmp}/r"], "height"),
     ("repro-set-no-equals", REPRO + ["--set", "dt"], "--set"),
     ("repro-set-dt", REPRO + ["--set", "numerics.dt=-1"], "dt"),
+    ("repro-set-max-time", REPRO + ["--set", "max_time=1e-300", "--out", "{tmp}/r"], "max_time"),
     ("repro-preset", REPRO + ["--preset", "nope"], "preset"),
     ("repro-backend", REPRO + ["--backend", "magic"], "--backend"),
     ("repro-out-store-text", REPRO + ["--out", "{txtdir}"], "not an SQLite database"),
@@ -203,16 +211,22 @@ def places(tmp_path):
     c.close()
     store = tmp_path / "store.sqlite"
     ResultStore(store).close()
+    damaged = tmp_path / "damaged.sqlite"
+    ResultStore(damaged).close()
+    raw = bytearray(damaged.read_bytes())
+    raw[4096 : 4096 + 100] = bytes(100)  # the header of its second page
+    damaged.write_bytes(bytes(raw))
     txtdir = tmp_path / "textdir"
     txtdir.mkdir()
     (txtdir / "results.sqlite").write_text("a text file where the store would be\n")
     return {"tmp": str(tmp_path), "txt": str(txt), "sql": str(sql), "store": str(store),
-            "txtdir": str(txtdir)}  # fmt: skip
+            "txtdir": str(txtdir), "damaged": str(damaged)}  # fmt: skip
 
 
 @pytest.mark.parametrize("argv, name", _table(CLI_CASES))
 def test_cli_bad_input_is_one_line_and_status_2(argv, name, places, capsys):
     argv = [a.format(**places) for a in argv]
+    name = name.format(**places)
     assert main(argv) == 2
     out, err = capsys.readouterr()
     lines = err.strip().splitlines()
@@ -259,14 +273,16 @@ class _NoWork(Executor):
         raise AssertionError("work submitted for bad input")
 
 
+_SCRATCH = object()  # the default store of a sweep case: a file in the test's scratch folder
+
+
 def _sweep(**kw):
-    args = {"base": P, "grid": {"g_s": [0.03]}, "trials": 1, "store": None}
+    args = {"base": P, "grid": {"g_s": [0.03]}, "trials": 1, "store": _SCRATCH}
     args.update(kw)
 
     def run(tmp):
-        if args["store"] is None:
-            args["store"] = tmp / "s.sqlite"
-        return run_sweep(executor=_NoWork(), progress=False, **args)
+        store = tmp / "s.sqlite" if args["store"] is _SCRATCH else args["store"]
+        return run_sweep(executor=_NoWork(), progress=False, **{**args, "store": store})
 
     return run
 
@@ -311,6 +327,9 @@ API_CASES = [
     ("settle_speed", _upd(settle_speed=0.0), V, "settle_speed"),
     ("clog_speed", _upd(clog_speed=2.0), V, "clog_speed"),
     ("max_time", _upd(max_time=0.0), V, "max_time"),
+    ("max_time-tiny", _upd(max_time=1e-300), V, "max_time must be > check_every * dt * t0"),
+    ("max_time-first-check", _upd(max_time=0.4), V, "max_time must be >"),
+    ("max_time-settle-dt", lambda: presets.fast(max_time=10.0), V, "check_every * settle_dt"),
     ("check_every-float", _upd(check_every=10.0), T, "check_every"),
     ("check_every-zero", _upd(check_every=0), V, "check_every"),
     ("fill_fraction", _upd(fill_fraction=0.0), V, "fill_fraction"),
@@ -338,6 +357,12 @@ API_CASES = [
     ("from_tilt-str", lambda: Gravity.from_tilt("30"), T, "tilt_deg"),
     ("preset", lambda: presets.get("nope"), V, "preset"),
     ("run_trials-batch", lambda: run_trials(P, [1], batch_size=0), V, "batch_size"),
+    (
+        "run_trials-params-dict",
+        lambda: run_trials(P.to_dict(), [1]),
+        T,
+        "params must be a cohesive_hopper.Params",
+    ),
     ("sweep_seed-trial", lambda: sweep_seed(0, "0" * 32, -1), V, "trial"),
     ("sweep_seed-float", lambda: sweep_seed(0, "0" * 32, 1.5), T, "trial"),
 ]
@@ -357,6 +382,8 @@ SWEEP_CASES = [
     ("sweep-backend", _sweep(backend="magic"), V, "backend"),
     ("sweep-mix-flag", _sweep(allow_version_mix="yes"), T, "allow_version_mix"),
     ("sweep-lease", _sweep(lease=0.0), V, "lease"),
+    ("sweep-store-none", _sweep(store=None), T, "store must be a path (str or os.PathLike)"),
+    ("sweep-store-number", _sweep(store=3), T, "store must be a path"),
 ]
 
 

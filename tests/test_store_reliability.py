@@ -1,6 +1,7 @@
-"""The store and the sweep under failure: inputs never overwritten, damage detected, versions not
-mixed, disk full and read-only file systems reported with their cause, concurrent sweeps
-splitting the work, claims of a dead sweep taken over, pool workers dying with their parent."""
+"""The store and the sweep under failure: inputs never overwritten, outputs never left
+half-written, damage detected, versions not mixed, disk full and read-only file systems reported
+with their cause, concurrent sweeps splitting the work, claims of a dead sweep taken over, pool
+workers dying with their parent."""
 
 from __future__ import annotations
 
@@ -99,6 +100,79 @@ def test_reading_a_missing_store_creates_nothing(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+def _beside(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.iterdir())
+
+
+def test_a_read_only_open_leaves_no_file_beside_the_store(tmp_path):
+    """A read-only connection to a WAL database creates -wal and -shm beside it and cannot
+    remove them; reading a store (export, analysis) once left both behind."""
+    db = tmp_path / "s.sqlite"
+    _filled(db)
+    before, digest = _beside(tmp_path), _digest(db)
+    assert before == ["s.sqlite"]
+    (tmp_path / "out").mkdir()
+    with ResultStore(db, readonly=True) as s:
+        assert s.verify() == 3
+        s.export_csv(tmp_path / "out" / "s.csv")
+    assert _beside(tmp_path) == ["out", "s.sqlite"] and _digest(db) == digest
+    # a writer that is open meanwhile keeps its files: only SQLite's last connection drops them
+    with ResultStore(db) as w:
+        with ResultStore(db, readonly=True) as s:
+            assert len(s) == 3
+        assert {"s.sqlite-wal", "s.sqlite-shm"} <= set(_beside(tmp_path))
+        w.add("k" * 32, "numpy", {}, presets.paper(n=8), [(0, _res(1))])
+    with ResultStore(db, readonly=True) as s:
+        assert len(s) == 4
+    assert _beside(tmp_path) == ["out", "s.sqlite"]
+
+
+def _refused(path: Path, kind: str) -> None:
+    """A file a store refuses to open: foreign, of another schema, or damaged (all WAL)."""
+    if kind == "foreign":
+        c = sqlite3.connect(path)
+        c.execute("PRAGMA journal_mode=WAL")
+        c.execute("CREATE TABLE stuff (a INTEGER)")
+        c.commit()
+        c.close()
+        return
+    _filled(path)
+    if kind == "other-schema":
+        c = sqlite3.connect(path)
+        c.execute("UPDATE meta SET value='cohesive-hopper-results/9' WHERE key='schema'")
+        c.commit()
+        c.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+        c.close()
+    else:
+        _damage(path, "page")
+
+
+@pytest.mark.parametrize("kind", ["foreign", "other-schema", "damaged"])
+@pytest.mark.parametrize("readonly", [False, True])
+def test_a_refused_open_leaves_no_file_beside_it(tmp_path, kind, readonly):
+    """The file is inspected through a read-only connection before it is refused: that
+    connection once left -wal and -shm beside a file the store promises not to touch."""
+    db = tmp_path / "x.sqlite"
+    _refused(db, kind)
+    before, digest, mtime = _beside(tmp_path), _digest(db), db.stat().st_mtime_ns
+    assert before == ["x.sqlite"]
+    with pytest.raises(ValueError, match="refusing to touch it"):
+        ResultStore(db, readonly=readonly)
+    assert _beside(tmp_path) == before
+    assert _digest(db) == digest and db.stat().st_mtime_ns == mtime
+
+
+def test_a_resume_refused_for_another_version_leaves_no_file_beside_the_store(
+    tmp_path, monkeypatch
+):
+    db = tmp_path / "s.sqlite"
+    _filled(db)
+    monkeypatch.setattr(store_mod, "MODEL_REVISION", store_mod.MODEL_REVISION + 1)
+    with pytest.raises(ValueError, match="a resume would mix"):
+        run_sweep(presets.paper(n=8), {"n": [8]}, 3, db, executor=_NoWork(), progress=False)
+    assert _beside(tmp_path) == ["s.sqlite"]
+
+
 def test_a_failed_export_leaves_the_previous_csv(tmp_path, monkeypatch):
     db = tmp_path / "s.sqlite"
     _filled(db)
@@ -113,6 +187,51 @@ def test_a_failed_export_leaves_the_previous_csv(tmp_path, monkeypatch):
         s.export_csv(out)
     assert out.read_text() == "previous\n"
     assert not [p.name for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary
+
+
+def _stored_calibration(out: Path) -> dict:
+    """Keyword arguments of a quick calibration into ``out`` whose trials are all stored
+    already (made-up outcomes), so that a call runs no trial and only analyses and writes."""
+    from cohesive_hopper import calibrate as cal
+
+    kw = {"a_values": [0.046], "quick": True, "trials": 3, "backend": "numpy"}
+    pl = cal.plan(**{k: v for k, v in kw.items() if k != "backend"})
+    out.mkdir()
+    with ResultStore(out / "calibration.sqlite") as db:
+        for j, pt in enumerate(expand_grid(pl.base, pl.points())):
+            res = [(i, _res(100 * j + i)) for i in range(3)]
+            db.add(pt.key, "numpy", pt.values, pt.params, res)
+    return {**kw, "progress": False}
+
+
+def test_a_failed_calibration_figure_leaves_the_previous_one(tmp_path, monkeypatch):
+    """A kill or a full disk while calibrate writes its figure once left a 0-byte
+    calibration.png: every output now goes through a temporary file and a rename."""
+    matplotlib = pytest.importorskip("matplotlib")
+    from matplotlib.figure import Figure
+
+    from cohesive_hopper import calibrate as cal
+
+    out = tmp_path / "cal"
+    kw = _stored_calibration(out)
+    first = cal.calibrate(out, **kw)
+    assert first.summary.ran == 0 and first.figure is not None
+    before = {f.name: _digest(f) for f in (first.table, first.figure, first.report)}
+    assert first.figure.read_bytes().startswith(b"\x89PNG")
+
+    def dies_mid_write(self, fname, *a, **k):  # half a PNG, then the disk is full
+        if hasattr(fname, "write"):
+            fname.write(b"\x89PNG\r\n")
+        else:
+            Path(fname).write_bytes(b"\x89PNG\r\n")
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(Figure, "savefig", dies_mid_write)
+    with pytest.raises(OSError, match="No space"):
+        cal.calibrate(out, **kw)
+    assert {f.name: _digest(f) for f in (first.table, first.figure, first.report)} == before
+    assert not [p.name for p in out.iterdir() if p.name.startswith(".")]  # no temporary
+    assert matplotlib.pyplot.get_fignums() == []  # the failed figure was closed
 
 
 # -- damage is detected ----------------------------------------------------------------------
@@ -144,6 +263,41 @@ def test_every_row_carries_a_checksum_of_its_values(tmp_path):
         with pytest.raises(CorruptStoreError):
             s.export_csv(tmp_path / "s.csv")
     assert not (tmp_path / "s.csv").exists()
+
+
+def _damage(path: Path, kind: str) -> None:
+    """Damage the SQLite structure of a store: a zeroed page header, or the file cut in half."""
+    raw = bytearray(path.read_bytes())
+    if kind == "page":
+        raw[4096 : 4096 + 100] = bytes(100)  # the header of the second page
+    else:
+        raw = raw[: len(raw) // 2]
+    path.write_bytes(bytes(raw))
+
+
+@pytest.mark.parametrize("kind", ["page", "truncated"])
+def test_a_damaged_store_is_refused_as_damaged_not_as_an_output(tmp_path, kind, capsys):
+    """Exporting a damaged store once said "choose another output file": the store is the
+    input, and the message must say that it is damaged, naming it."""
+    from cohesive_hopper.cli import main
+
+    db = tmp_path / "s.sqlite"
+    _filled(db)
+    _damage(db, kind)
+    before = _digest(db)
+    said = f"store {str(db)!r} is damaged"
+    with pytest.raises(CorruptStoreError, match="restore it from a copy") as e:
+        ResultStore(db, readonly=True)
+    assert said in str(e.value) and "output" not in str(e.value)
+    out = tmp_path / "s.csv"
+    assert main(["export", str(db), str(out)]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert said in line and "output" not in line, line
+    # a sweep into it (the store is its output as well) is refused as damaged too
+    with pytest.raises(CorruptStoreError, match="is damaged.*another output file") as e:
+        run_sweep(presets.paper(n=8), {"n": [8]}, 3, db, executor=_NoWork(), progress=False)
+    assert said in str(e.value)
+    assert not out.exists() and _digest(db) == before
 
 
 # -- versions are not mixed ------------------------------------------------------------------
@@ -299,6 +453,27 @@ def test_an_unreachable_scheduler_is_one_line_not_a_traceback():
     with pytest.raises(ValueError, match=r"scheduler: no Dask scheduler answers at") as e:
         dask_executor("tcp://127.0.0.1:1", timeout=1.0)
     assert "\n" not in str(e.value)
+
+
+def test_an_unreachable_scheduler_leaves_no_store_file(tmp_path, monkeypatch, capsys):
+    """The sweep once created its store before it reached the scheduler, and an unreachable
+    one left an empty store file behind; the scheduler is now reached first."""
+    pytest.importorskip("distributed")
+    from cohesive_hopper import sweep as sweep_mod
+    from cohesive_hopper.cli import main
+
+    real = sweep_mod.dask_executor
+    monkeypatch.setattr(sweep_mod, "dask_executor", lambda address: real(address, timeout=1.0))
+    db, nobody = tmp_path / "s.sqlite", "tcp://127.0.0.1:1"  # nothing listens on port 1
+    with pytest.raises(ValueError, match=r"scheduler: no Dask scheduler answers at"):
+        run_sweep(_base(), {"g_s": [0.04]}, 1, db, scheduler=nobody, progress=False)
+    assert _beside(tmp_path) == []
+    argv = ["sweep", "--grid", "g_s=0.04", "--trials", "1", "--store", str(db)]
+    argv += ["--set", "n=8", "--scheduler", nobody, "--no-progress"]
+    assert main(argv) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "no Dask scheduler answers" in line and "--scheduler" in line, line
+    assert _beside(tmp_path) == []
 
 
 # -- pool workers die with their parent ------------------------------------------------------
