@@ -1,19 +1,24 @@
-"""Scripted baseline controllers of the two tasks, and a batched evaluator.
+"""Scripted controllers of the tasks, open loop and closed loop.
 
-Each controller maps observations [k, d] (the state observation of
+A controller maps the state observations [k, d] of k sub-hoppers (the observation of
 :class:`~cohesive_hopper_envs.hopper_env.CohesiveHopperEnv`) to tilt commands [k, 1] in [-1, 1],
-so it drives a vector environment directly. Indices used: 3 time since the last exit, 4 clog
-indicator, 5 (target - discharged) / N.
+so it drives a vector environment directly; :meth:`Controller.reset` starts k new episodes (the
+open-loop ones count their steps). Observation indices used: 3 time since the last exit, 4 clog
+indicator, 5 (target - discharged) / N: the dose still to deliver in ``dose``, the deficit
+against the schedule in ``feed``.
+
+*Open loop* (the command is a function of the step alone): :class:`Constant`,
+:class:`Schedule`. *Closed loop* (it reads the observation): :class:`ClogBreaker` (hold a tilt,
+kick while the outflow is stalled), :class:`Valve` (``dose``: flow, then close the outflow by
+cohesion near the target), :class:`Feeder` (``feed``: proportional-integral on the deficit, kick
+on a clog).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Sequence
 
 import numpy as np
-
-Controller = Callable[[np.ndarray], np.ndarray]
 
 
 def tilt_action(theta_deg: float, theta_min: float = 5.0, theta_max: float = 90.0) -> float:
@@ -21,101 +26,143 @@ def tilt_action(theta_deg: float, theta_min: float = 5.0, theta_max: float = 90.
     return float(np.clip(2.0 * (theta_deg - theta_min) / (theta_max - theta_min) - 1.0, -1, 1))
 
 
-def constant(action: float) -> Controller:
+class Controller:
+    """Base of the controllers: observations [k, d] -> actions [k, 1] float32."""
+
+    #: ``True`` where the command depends on the observation
+    closed_loop = False
+
+    def reset(self, k: int) -> None:
+        """Start k new episodes."""
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+
+class Constant(Controller):
     """Always the same tilt command (``1.0``: the maximum tilt)."""
 
-    def act(obs: np.ndarray) -> np.ndarray:
-        return np.full((len(obs), 1), action, np.float32)
+    def __init__(self, action: float) -> None:
+        self.action = float(action)
 
-    return act
-
-
-def clog_breaker(base_deg: float = 30.0, kick: float = 1.0, stall: float = 0.2) -> Controller:
-    """``discharge`` baseline: hold a moderate tilt, tilt fully while the outflow is stalled.
-
-    The moderate tilt ``base_deg`` is near the cost optimum sin(theta*) = 1/sqrt(tilt_cost)
-    (30 degrees for tilt_cost = 4); a clog (indicator on) or no exit for ``stall`` (in units of
-    20 steps) switches to ``kick`` until droplets flow again.
-    """
-    base = tilt_action(base_deg)
-
-    def act(obs: np.ndarray) -> np.ndarray:
-        stalled = (obs[:, 4] > 0.5) | (obs[:, 3] > stall)
-        return np.where(stalled, kick, base).astype(np.float32)[:, None]
-
-    return act
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        return np.full((len(obs), 1), self.action, np.float32)
 
 
-def valve(n_total: int, lead: int = 1, flow: float = 1.0) -> Controller:
-    """``dose`` baseline: flow at ``flow`` until ``lead`` droplets short of the target, then the
-    smallest tilt so that cohesion closes the outflow; a clog short of the target gets a kick.
-    """
+class Schedule(Controller):
+    """A fixed tilt schedule: command ``values[j]`` during steps [j seg, (j + 1) seg), the last
+    value after the end. The same sequence for every episode, whatever happens."""
 
-    def act(obs: np.ndarray) -> np.ndarray:
-        remaining = np.rint(obs[:, 5] * n_total)
+    def __init__(self, values: Sequence[float], seg: int) -> None:
+        self.values = np.clip(np.asarray(values, np.float32), -1.0, 1.0)
+        if self.values.ndim != 1 or not len(self.values):
+            raise ValueError("values must be a non-empty 1-d sequence of actions")
+        self.seg = int(seg)
+        if self.seg < 1:
+            raise ValueError(f"seg must be an integer >= 1, got {seg!r}")
+        self.t = 0
+
+    def reset(self, k: int) -> None:
+        self.t = 0
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        a = self.values[min(self.t // self.seg, len(self.values) - 1)]
+        self.t += 1
+        return np.full((len(obs), 1), a, np.float32)
+
+
+class ClogBreaker(Controller):
+    """Hold the tilt ``base_deg``; while the outflow is stalled (clog indicator on, or no exit
+    for ``stall`` in units of 20 steps) command ``kick`` until droplets flow again. For
+    ``discharge`` the base is near the cost optimum sin(theta*) = 1/sqrt(tilt_cost) (30 degrees
+    for tilt_cost = 4)."""
+
+    closed_loop = True
+
+    def __init__(self, base_deg: float = 30.0, kick: float = 1.0, stall: float = 0.2) -> None:
+        self.base = tilt_action(base_deg)
+        self.kick, self.stall = float(kick), float(stall)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        stalled = (obs[:, 4] > 0.5) | (obs[:, 3] > self.stall)
+        return np.where(stalled, self.kick, self.base).astype(np.float32)[:, None]
+
+
+class Valve(Controller):
+    """``dose``: flow at ``flow`` until ``lead`` droplets short of the target, then the smallest
+    tilt so that cohesion closes the outflow; a clog short of the target gets a kick."""
+
+    closed_loop = True
+
+    def __init__(self, n_total: int, lead: int = 1, flow: float = 1.0) -> None:
+        self.n, self.lead, self.flow = int(n_total), int(lead), float(flow)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        remaining = np.rint(obs[:, 5] * self.n)
         clogged = obs[:, 4] > 0.5
-        a = np.where(remaining > lead, flow, -1.0)
+        a = np.where(remaining > self.lead, self.flow, -1.0)
         a = np.where(clogged & (remaining > 0), 1.0, a)
         return a.astype(np.float32)[:, None]
 
-    return act
+
+class Feeder(Controller):
+    """``feed``: a proportional-integral controller of the tilt on the deficit against the
+    schedule, e = N obs[5] droplets (positive: behind), a = a0 + kp e + ki sum(e), with the
+    integral clipped at +-``windup`` droplet-steps; while the clog indicator is on, ``kick``."""
+
+    closed_loop = True
+
+    def __init__(
+        self,
+        n_total: int,
+        base_deg: float = 20.0,
+        kp: float = 0.3,
+        ki: float = 0.0,
+        kick: float = 1.0,
+        windup: float = 50.0,
+    ) -> None:
+        self.n, self.a0 = int(n_total), tilt_action(base_deg)
+        self.kp, self.ki, self.kick, self.windup = float(kp), float(ki), float(kick), windup
+        self.integral = np.zeros(0)
+
+    def reset(self, k: int) -> None:
+        self.integral = np.zeros(k)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        e = obs[:, 5].astype(float) * self.n
+        if self.integral.shape != e.shape:
+            self.integral = np.zeros_like(e)
+        self.integral = np.clip(self.integral + e, -self.windup, self.windup)
+        a = np.clip(self.a0 + self.kp * e + self.ki * self.integral, -1.0, 1.0)
+        a = np.where(obs[:, 4] > 0.5, self.kick, a)
+        return a.astype(np.float32)[:, None]
 
 
-@dataclass(frozen=True)
-class Evaluation:
-    """First-episode statistics of a controller over k seeds.
+class Random(Controller):
+    """Uniform random commands from its own generator (seeded)."""
 
-    Attributes:
-        returns: episode returns [k].
-        lengths: episode lengths in steps [k].
-        discharged: droplets discharged at the end [k].
-        terminated: episode ended by the task (not truncated) [k].
-    """
+    def __init__(self, seed: int = 0) -> None:
+        self.seed = seed
+        self.rng = np.random.default_rng(seed)
 
-    returns: np.ndarray
-    lengths: np.ndarray
-    discharged: np.ndarray
-    terminated: np.ndarray
+    def reset(self, k: int) -> None:
+        self.rng = np.random.default_rng(self.seed)
 
-    def summary(self) -> str:
-        """Mean +- standard error of the return, mean length, mean discharged."""
-        k = len(self.returns)
-        se = self.returns.std(ddof=1) / np.sqrt(k) if k > 1 else 0.0
-        return (
-            f"return {self.returns.mean():+.3f} +- {se:.3f}, length "
-            f"{self.lengths.mean():.1f} steps, discharged {self.discharged.mean():.1f}, "
-            f"terminated {int(self.terminated.sum())}/{k}"
-        )
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        return self.rng.uniform(-1, 1, (len(obs), 1)).astype(np.float32)
 
 
-def evaluate(envs, controller: Controller, seed: int = 0) -> Evaluation:
-    """Run the first episode of every sub-env of a vector env under ``controller``.
+# the former function names
+def constant(action: float) -> Constant:
+    """:class:`Constant` (always the same command)."""
+    return Constant(action)
 
-    Returns and lengths come from Gymnasium's vector ``RecordEpisodeStatistics``.
 
-    Args:
-        envs: a :class:`~cohesive_hopper_envs.vector_env.CohesiveHopperVectorEnv` (or any vector
-            env with the same observations and infos, e.g. ``gym.make_vec(..., "sync")``).
-        controller: observations [k, d] -> actions [k, 1].
-        seed: ``reset(seed=seed)``; sub-env i gets seed + i.
-    """
-    from gymnasium.wrappers.vector import RecordEpisodeStatistics
+def clog_breaker(base_deg: float = 30.0, kick: float = 1.0, stall: float = 0.2) -> ClogBreaker:
+    """:class:`ClogBreaker`."""
+    return ClogBreaker(base_deg, kick, stall)
 
-    rec = RecordEpisodeStatistics(envs)
-    k = envs.num_envs
-    obs, _ = rec.reset(seed=seed)
-    ret = np.zeros(k)
-    length = np.zeros(k, np.int64)
-    out = np.zeros(k, np.int64)
-    term = np.zeros(k, bool)
-    running = np.ones(k, bool)
-    while running.any():
-        obs, _, te, tr, info = rec.step(controller(obs))
-        out[running] = info["n_discharged"][running]
-        term[running] = te[running]
-        ended = running & (te | tr)
-        if ended.any():
-            ret[ended] = info["episode"]["r"][ended]
-            length[ended] = info["episode"]["l"][ended]
-        running &= ~ended
-    return Evaluation(returns=ret, lengths=length, discharged=out, terminated=term)
+
+def valve(n_total: int, lead: int = 1, flow: float = 1.0) -> Valve:
+    """:class:`Valve`."""
+    return Valve(n_total, lead, flow)

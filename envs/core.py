@@ -177,6 +177,8 @@ class HopperCore:
         packing_pool: int | None = 512,
         packing_cache: str | os.PathLike | bool | None = True,
     ) -> None:
+        # every argument as given (for the provenance of stored runs: :meth:`arguments`)
+        self._given = {k: v for k, v in locals().items() if k not in ("self", "params")}
         self.num = check_int("num_envs", num, 1, 100_000)
         if not isinstance(params, Params):
             raise ValueError(f"params must be a cohesive_hopper.Params, got {type(params)!r}")
@@ -268,6 +270,17 @@ class HopperCore:
         self.aval_start = np.zeros(k, np.int64)
         self.last_out = np.zeros(k, np.int64)
         self.steps = np.zeros(k, np.int64)  # steps of each sub-hopper's episode
+
+    def arguments(self) -> dict[str, Any]:
+        """The core's arguments as given (JSON-ready: paths as strings), the scene aside."""
+        out = {}
+        for k, v in self._given.items():
+            if isinstance(v, os.PathLike):
+                v = os.fspath(v)
+            elif isinstance(v, tuple):
+                v = list(v)
+            out[k] = v
+        return out
 
     # -- action map -------------------------------------------------------------------------
     def action_to_tilt(self, a: np.ndarray | float) -> np.ndarray:

@@ -1,71 +1,235 @@
-"""Scripted baseline controllers of both tasks, evaluated on a batch of seeds at once.
-
-Every controller runs the first episode of each sub-hopper of one native vector environment
-(one batched engine call per step). Prints mean return +- standard error per controller.
+"""The best open-loop and closed-loop scripted controllers of each task, tuned on training starts,
+scored on held-out test starts; one stored run per controller.
 
 Usage::
 
-    python examples/baselines.py --task discharge --seeds 16
-    python examples/baselines.py --task dose --seeds 16
+    python examples/baselines.py --task feed --out studies/env/runs
+    python examples/baselines.py --task all --out studies/env/runs     # every task
+    python examples/env_tables.py                                      # rebuild the docs tables
+
+For each task, every family of controllers is tuned on ``--tune-episodes`` starts of the
+*train* split and its best member scored on ``--episodes`` (200) starts of the *test* split
+(starts 0 ... E - 1, the same for every controller and every agent), so the choice of the best
+does not flatter its score:
+
+* open loop: the best constant tilt (a scan of tilts), and the best fixed schedule (a tilt for
+  each of ``--segments`` equal stretches of the episode, found by the cross-entropy method from
+  the best constant; ``--cem-*``);
+* closed loop: ``ClogBreaker`` (hold a tilt, kick while stalled), ``Valve`` (dose), ``Feeder``
+  (proportional-integral on the deficit, kick on a clog), each over a grid of its settings.
+
+Each scored controller is written as ``<out>/<task>/<family>.json``
+(:class:`cohesive_hopper_envs.evaluation.Run`, with the provenance of the env and the tuning);
+the paired advantage of the best closed-loop over the best open-loop controller on the same test
+starts is printed.
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
 
-from cohesive_hopper_envs import CohesiveHopperVectorEnv, baselines
+import numpy as np
+from cohesive_hopper_envs import baselines, evaluation, tasks
+from cohesive_hopper_envs.vector_env import CohesiveHopperVectorEnv
 
-CONTROLLERS = {
+Make = Callable[[Any], baselines.Controller]
+
+#: the closed-loop families of each task: name -> (make(settings), grid of settings)
+CLOSED: dict[str, dict[str, tuple[Make, dict[str, list]]]] = {
     "discharge": {
-        "max tilt": lambda n: baselines.constant(1.0),
-        "constant 30 deg": lambda n: baselines.constant(baselines.tilt_action(30.0)),
-        "clog breaker (30 deg, kick 90)": lambda n: baselines.clog_breaker(30.0),
-        "random": None,
+        "clog breaker": (
+            lambda s: baselines.ClogBreaker(s["base_deg"], 1.0, s["stall"]),
+            {"base_deg": [25.0, 30.0, 35.0], "stall": [0.1, 0.2, 0.4]},
+        ),
     },
     "dose": {
-        "max tilt": lambda n: baselines.constant(1.0),
-        "valve (lead 1)": lambda n: baselines.valve(n, lead=1),
-        "valve (lead 3)": lambda n: baselines.valve(n, lead=3),
-        "random": None,
+        "valve": (
+            lambda s: baselines.Valve(s["n"], s["lead"], s["flow"]),
+            {"lead": [0, 1, 2, 3], "flow": [1.0, 0.5, 0.0]},
+        ),
+    },
+    "feed": {
+        "clog kick": (
+            lambda s: baselines.ClogBreaker(s["base_deg"], 1.0, 10.0),
+            {"base_deg": [15.0, 17.5, 20.0, 22.5, 25.0]},
+        ),
+        "PI feeder": (
+            lambda s: baselines.Feeder(s["n"], s["base_deg"], s["kp"], s["ki"]),
+            {"base_deg": [15.0, 20.0, 25.0], "kp": [0.1, 0.2, 0.3, 0.5], "ki": [0.0, 0.01]},
+        ),
     },
 }
+TILTS = [10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 50.0, 60.0, 75.0, 90.0]
 
 
-def run(task: str, seeds: int, backend: str | None, seed: int = 1000) -> dict[str, object]:
-    """Evaluate every controller of ``task``; returns {name: Evaluation}."""
-    import numpy as np
+def _grid(spec: dict[str, list]) -> list[dict[str, Any]]:
+    keys = list(spec)
+    return [dict(zip(keys, v, strict=True)) for v in itertools.product(*(spec[k] for k in keys))]
 
-    envs = CohesiveHopperVectorEnv(
-        num_envs=seeds, max_episode_steps=200, task=task, backend=backend
-    )
-    n = envs.core.params.droplets.n
-    out = {}
-    for name, make in CONTROLLERS[task].items():
-        if make is None:
-            rng = np.random.default_rng(seed)
 
-            def ctrl(obs, rng=rng):
-                return rng.uniform(-1, 1, (len(obs), 1)).astype(np.float32)
-        else:
-            ctrl = make(n)
-        t0 = time.perf_counter()
-        ev = baselines.evaluate(envs, ctrl, seed=seed)
-        out[name] = ev
+class Scorer:
+    """Mean returns of controllers on a fixed set of starts of one split (one vector env)."""
+
+    def __init__(self, task: str, split: str, episodes: int, backend: str | None, **kw: Any):
+        self.envs = CohesiveHopperVectorEnv(
+            num_envs=episodes,
+            task=task,
+            start_split=split,
+            backend=backend,
+            max_episode_steps=evaluation.MAX_EPISODE_STEPS,
+            **kw,
+        )
+        self.starts = list(range(episodes))
+        self.calls = 0
+
+    def __call__(self, controller: baselines.Controller) -> evaluation.Evaluation:
+        self.calls += 1
+        return evaluation.evaluate(self.envs, controller, starts=self.starts)
+
+
+def cem_schedule(
+    score: Scorer, start: float, segments: int, iters: int, pop: int, elite: int, seed: int
+) -> tuple[np.ndarray, list[float]]:
+    """The cross-entropy method over fixed schedules (a tilt command per segment), from the
+    best constant tilt; every candidate scored on the same training starts."""
+    seg = -(-evaluation.MAX_EPISODE_STEPS // segments)
+    rng = np.random.default_rng(seed)
+    mu, sd = np.full(segments, start), np.full(segments, 0.5)
+    best, best_r, history = mu.copy(), -np.inf, []
+    for _ in range(iters):
+        cand = np.clip(mu + sd * rng.standard_normal((pop, segments)), -1.0, 1.0)
+        cand[0] = best  # the best so far stays in the population
+        r = np.array([score(baselines.Schedule(c, seg)).returns.mean() for c in cand])
+        order = np.argsort(-r)
+        if r[order[0]] > best_r:
+            best, best_r = cand[order[0]].copy(), float(r[order[0]])
+        el = cand[order[:elite]]
+        mu, sd = el.mean(axis=0), np.maximum(el.std(axis=0), 0.05)
+        history.append(best_r)
+    return best, history
+
+
+def run_task(task: str, a: argparse.Namespace) -> None:
+    out = Path(a.out) / task
+    t0 = time.process_time()
+    train = Scorer(task, "train", a.tune_episodes, a.backend)
+    test = Scorer(task, "test", a.episodes, a.backend)
+    n = train.envs.core.params.droplets.n
+    prov = evaluation.provenance(test.envs)
+    scored: dict[str, tuple[str, evaluation.Evaluation]] = {}
+
+    def score_test(family: str, kind: str, ctrl: baselines.Controller, extra: dict) -> None:
+        ev = test(ctrl)
+        scored[family] = (kind, ev)
+        run = evaluation.run_from(
+            ev, kind, f"{family}: {extra['setting']}", task, prov, extra={"family": family, **extra}
+        )
+        run.save(out / f"{family.replace(' ', '_')}.json")
         print(
-            f"{task:>9} | {name:<30} | {ev.summary()} | {time.perf_counter() - t0:.0f} s",
+            f"{task:>9} | {kind:<11} | {family:<16} | {extra['setting']:<34} | {ev.summary()}",
             flush=True,
         )
-    return out
+
+    # open loop: constant tilts, then a schedule from the best of them
+    tune = {
+        deg: train(baselines.Constant(baselines.tilt_action(deg))).returns.mean() for deg in TILTS
+    }
+    best_deg = max(tune, key=tune.get)
+    score_test(
+        "constant tilt",
+        "open-loop",
+        baselines.Constant(baselines.tilt_action(best_deg)),
+        {
+            "setting": f"{best_deg:g} deg",
+            "tuned_on": "train",
+            "tuning": {f"{d:g}": float(r) for d, r in tune.items()},
+        },
+    )
+    sched, hist = cem_schedule(
+        train,
+        baselines.tilt_action(best_deg),
+        a.segments,
+        a.cem_iters,
+        a.cem_pop,
+        a.cem_elite,
+        a.seed,
+    )
+    seg = -(-evaluation.MAX_EPISODE_STEPS // a.segments)
+    degs = ", ".join(f"{d:.0f}" for d in 5.0 + (sched + 1.0) / 2.0 * 85.0)
+    score_test(
+        "fixed schedule",
+        "open-loop",
+        baselines.Schedule(sched, seg),
+        {
+            "setting": f"{a.segments} x {seg} steps: {degs} deg",
+            "tuned_on": "train",
+            "actions": [float(x) for x in sched],
+            "seg": seg,
+            "cem_best_per_iter": hist,
+        },
+    )
+    # closed loop
+    for family, (make, spec) in CLOSED.get(task, {}).items():
+        res = {}
+        for s in _grid(spec):
+            s = {**s, "n": n}
+            res[tuple(sorted(s.items()))] = train(make(s)).returns.mean()
+        bs = dict(max(res, key=res.get))
+        setting = ", ".join(f"{k} = {v:g}" for k, v in bs.items() if k != "n")
+        score_test(
+            family,
+            "closed-loop",
+            make(bs),
+            {
+                "setting": setting,
+                "tuned_on": "train",
+                "settings": bs,
+                "tuning": [[dict(k), float(v)] for k, v in res.items()],
+            },
+        )
+    # the advantage of feedback, paired over the test starts
+    open_best = max(
+        (v for v in scored.values() if v[0] == "open-loop"), key=lambda v: v[1].returns.mean()
+    )
+    closed = [v for v in scored.values() if v[0] == "closed-loop"]
+    if closed:
+        cl = max(closed, key=lambda v: v[1].returns.mean())
+        m, lo, hi = evaluation.paired_difference(cl[1].returns, open_best[1].returns)
+        print(
+            f"{task:>9} | best closed-loop - best open-loop: {m:+.3f} [{lo:+.3f}, {hi:+.3f}] "
+            "(95 %, paired over the test starts)"
+        )
+    print(
+        f"{task:>9} | {train.calls + test.calls} evaluations, {time.process_time() - t0:.0f} CPU s",
+        flush=True,
+    )
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--task", default="discharge", choices=["discharge", "dose"])
-    ap.add_argument("--seeds", type=int, default=16)
+    ap.add_argument("--task", default="all", choices=["all", *tasks.TASKS])
+    ap.add_argument("--episodes", type=int, default=evaluation.EPISODES, help="test starts")
+    ap.add_argument("--tune-episodes", type=int, default=100, help="train starts for tuning")
+    ap.add_argument("--segments", type=int, default=10)
+    ap.add_argument("--cem-iters", type=int, default=8)
+    ap.add_argument("--cem-pop", type=int, default=24)
+    ap.add_argument("--cem-elite", type=int, default=6)
+    ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--backend", default=None)
-    a = ap.parse_args()
-    run(a.task, a.seeds, a.backend)
+    ap.add_argument("--out", default="studies/env/runs")
+    a = ap.parse_args(argv)
+    for name in ("episodes", "tune_episodes", "segments", "cem_iters", "cem_pop", "cem_elite"):
+        if getattr(a, name) < 1:
+            ap.error(f"--{name.replace('_', '-')} must be >= 1")
+    if a.cem_elite > a.cem_pop:
+        ap.error("--cem-elite must not exceed --cem-pop")
+    for task in tasks.TASKS if a.task == "all" else [a.task]:
+        run_task(task, a)
 
 
 if __name__ == "__main__":

@@ -154,10 +154,10 @@ def test_record_episode_statistics_and_record_video(tmp_path) -> None:
 
 
 def test_baseline_evaluation_matches_a_plain_rollout() -> None:
-    from cohesive_hopper_envs import CohesiveHopperVectorEnv, baselines
+    from cohesive_hopper_envs import CohesiveHopperVectorEnv, baselines, evaluation
 
     ctrl = baselines.constant(0.6)
-    ev = baselines.evaluate(
+    ev = evaluation.evaluate(
         CohesiveHopperVectorEnv(num_envs=2, max_episode_steps=15, **tiny()), ctrl, seed=8
     )
     for i in range(2):  # sub-env i is the single env reset with seed 8 + i
