@@ -9,6 +9,10 @@ scene, made in blocks on first use (and, optionally, kept on disk), and hands ou
 so a mirrored packing is as likely a settled state as the original). A pool of ``size`` packings
 thus has ``2 * size`` distinct starts; which one a seed gets is a fixed function of the seed, so
 the same seed gives the same start on any machine, in any batch, for any pool state.
+
+Packing i of a pool is placed from the seed ``trial_seed(root, i)``. Pools of different roots
+hold different packings: the training starts of the environment come from :data:`POOL_ROOT`,
+its held-out evaluation starts from :data:`TEST_POOL_ROOT`.
 """
 
 from __future__ import annotations
@@ -29,8 +33,10 @@ from .runner import trial_seed
 from .state import State
 from .store import MODEL_REVISION
 
-#: the root seed of the packings of every pool (packing i is trial_seed(POOL_ROOT, i))
+#: the root seed of the default (training) pool: packing i is trial_seed(POOL_ROOT, i)
 POOL_ROOT = 20_260_001
+#: the root seed of the held-out (test) pool: packing i is trial_seed(TEST_POOL_ROOT, i)
+TEST_POOL_ROOT = 20_260_002
 
 
 def settle(
@@ -90,9 +96,19 @@ def mirrored(state: State) -> State:
 
 
 def _index(seed: int, size: int) -> tuple[int, bool]:
-    """(packing index, mirrored) of a seed: a fixed function of the seed alone."""
+    """(packing index, mirrored) of a seed: a fixed function of the seed alone.
+
+    ``w = SeedSequence(seed).generate_state(2, uint64)``; the index is ``w[0] % size``, the
+    packing is mirrored when ``w[1]`` is odd."""
     w = np.random.SeedSequence(check_seed("seed", seed)).generate_state(2, np.uint64)
     return int(w[0] % np.uint64(size)), bool(w[1] & np.uint64(1))
+
+
+def start_index(seed: int, size: int) -> int:
+    """The start ``2 * index + mirrored`` that seed ``seed`` draws from a pool of ``size``
+    (:func:`_index`), in [0, 2 * size)."""
+    i, m = _index(seed, size)
+    return 2 * i + int(m)
 
 
 class PackingPool:
@@ -105,9 +121,13 @@ class PackingPool:
         size: packings in the pool (>= 1); ``2 * size`` distinct starts with the mirror images.
         block: packings settled together in one batch when a missing one is asked for.
         cache_dir: folder to keep the packings in across processes (``None``: memory only).
-            Files are keyed by the scene, the backend, the settling, the package version and
-            the model revision (:data:`cohesive_hopper.store.MODEL_REVISION`), written
-            atomically, and verified on load (a file of another shape is ignored).
+            Files are keyed by the scene, the backend, the settling, the root, the package
+            version and the model revision (:data:`cohesive_hopper.store.MODEL_REVISION`),
+            written atomically, and verified on load (a file of another shape, or whose
+            packings were placed from other seeds, is ignored).
+        root: root seed of the pool: packing i is placed from ``trial_seed(root, i)``
+            (:data:`POOL_ROOT` for the training starts, :data:`TEST_POOL_ROOT` for the
+            held-out ones).
     """
 
     def __init__(
@@ -118,8 +138,10 @@ class PackingPool:
         size: int = 1024,
         block: int = 64,
         cache_dir: str | os.PathLike | None = None,
+        root: int = POOL_ROOT,
     ) -> None:
         self.sim = sim
+        self.root = check_seed("root", root)
         self.g = check_real("g", g, 0.0, None, lo_open=True)
         self.max_time = check_real("max_time", max_time, 0.0, None, lo_open=True)
         self.size = check_int("size", size, 1, 1_000_000)
@@ -128,7 +150,15 @@ class PackingPool:
         self.cache_dir = None if cache_dir is None else Path(cache_dir)
         # what made the packings: a change of model (MODEL_REVISION) makes other packings
         key = json.dumps(
-            [sim.params.to_dict(), sim.backend, self.g, self.max_time, __version__, MODEL_REVISION],
+            [
+                sim.params.to_dict(),
+                sim.backend,
+                self.g,
+                self.max_time,
+                self.root,
+                __version__,
+                MODEL_REVISION,
+            ],
             sort_keys=True,
         )
         self.key = hashlib.sha256(key.encode()).hexdigest()[:20]
@@ -136,7 +166,13 @@ class PackingPool:
     def _path(self, b: int) -> Path | None:
         return None if self.cache_dir is None else self.cache_dir / f"{self.key}-{b}.npz"
 
-    def _load(self, b: int, n_block: int) -> State | None:
+    def _seeds(self, b: int) -> list[int]:
+        """The placement seeds of the packings of block ``b``."""
+        lo = b * self.block
+        return [trial_seed(self.root, i) for i in range(lo, min(lo + self.block, self.size))]
+
+    def _load(self, b: int, seeds: list[int]) -> State | None:
+        n_block = len(seeds)
         path = self._path(b)
         if path is None or not path.exists():
             return None
@@ -148,6 +184,7 @@ class PackingPool:
             return None
         n = self.sim.params.droplets.n
         ok = st.pos.shape == (n_block, n, 2) and all(a.shape[0] == n_block for a in arrays.values())
+        ok = ok and np.array_equal(st.seed, np.asarray(seeds, np.int64))
         return st if ok and np.isfinite(st.pos).all() else None
 
     def _save(self, b: int, st: State) -> None:
@@ -168,11 +205,10 @@ class PackingPool:
         hit = self._blocks.get(b)
         if hit is not None:
             return hit
-        lo = b * self.block
-        idx = range(lo, min(lo + self.block, self.size))
-        st = self._load(b, len(idx))
+        seeds = self._seeds(b)
+        st = self._load(b, seeds)
         if st is None:
-            st = settle(self.sim, [trial_seed(POOL_ROOT, i) for i in idx], self.g, self.max_time)
+            st = settle(self.sim, seeds, self.g, self.max_time)
             self._save(b, st)
         self._blocks[b] = st
         return st
@@ -183,11 +219,27 @@ class PackingPool:
         st = self._get_block(index // self.block).select([index % self.block])
         return mirrored(st) if mirror else st
 
-    def draw(self, seeds: Sequence[int]) -> State:
-        """The starts of the trials ``seeds`` (one batch, in seed order)."""
-        parts = []
-        for s in seeds:
-            i, m = _index(s, self.size)
-            one = self.packing(i, m)
-            parts.append(one.replace(seed=np.array([int(s)], np.int64)))
+    @property
+    def n_starts(self) -> int:
+        """Distinct starts of the pool: ``2 * size`` (every packing and its mirror image)."""
+        return 2 * self.size
+
+    def start(self, j: int) -> State:
+        """Start ``j`` of the pool (a batch of one): packing ``j // 2``, mirrored if ``j`` is
+        odd, for ``0 <= j < 2 * size``."""
+        j = check_int("start", j, 0, self.n_starts - 1)
+        return self.packing(j // 2, bool(j % 2))
+
+    def starts(self, starts: Sequence[int], seeds: Sequence[int]) -> State:
+        """The starts ``starts`` (:meth:`start`) as one batch, in order, trial ``t`` carrying
+        the seed ``seeds[t]``."""
+        parts = [
+            self.start(j).replace(seed=np.array([int(s)], np.int64))
+            for j, s in zip(starts, seeds, strict=True)
+        ]
         return concat(parts)
+
+    def draw(self, seeds: Sequence[int]) -> State:
+        """The starts of the trials ``seeds`` (one batch, in seed order): start
+        :func:`start_index` ``(seed, size)`` for each."""
+        return self.starts([start_index(s, self.size) for s in seeds], seeds)

@@ -59,3 +59,34 @@ def test_pool_rejects_bad_sizes():
         PackingPool(_sim(), g=0.04, max_time=100.0, size=0)
     with pytest.raises(TypeError, match="seed"):
         PackingPool(_sim(), g=0.04, max_time=100.0, size=2).draw([1.5])
+
+
+def test_pool_roots_give_other_packings_and_other_cache_files(tmp_path):
+    from cohesive_hopper.packings import POOL_ROOT, TEST_POOL_ROOT, start_index
+    from cohesive_hopper.runner import trial_seed
+
+    sim = _sim()
+    train = PackingPool(sim, g=0.04, max_time=200.0, size=2, cache_dir=tmp_path)
+    test = PackingPool(sim, g=0.04, max_time=200.0, size=2, cache_dir=tmp_path, root=TEST_POOL_ROOT)
+    assert train.root == POOL_ROOT and train.key != test.key
+    assert train.packing(1).seed.tolist() == [trial_seed(POOL_ROOT, 1)]
+    assert test.packing(1).seed.tolist() == [trial_seed(TEST_POOL_ROOT, 1)]
+    assert not np.array_equal(train.packing(1).pos, test.packing(1).pos)
+    assert len(list(tmp_path.iterdir())) == 2  # one block file per root
+    # a file whose packings were placed from other seeds is ignored (and replaced)
+    path = test._path(0)
+    path.unlink()
+    train._path(0).rename(path)
+    again = PackingPool(
+        sim, g=0.04, max_time=200.0, size=2, cache_dir=tmp_path, root=TEST_POOL_ROOT
+    )
+    np.testing.assert_array_equal(again.packing(1).pos, test.packing(1).pos)
+    # starts: packing j // 2, mirrored if j is odd; draw(seed) is start start_index(seed)
+    assert train.n_starts == 4
+    np.testing.assert_array_equal(train.start(3).pos, mirrored(train.packing(1)).pos)
+    drawn = train.draw([5, 6])
+    want = train.starts([start_index(5, 2), start_index(6, 2)], [5, 6])
+    np.testing.assert_array_equal(drawn.pos, want.pos)
+    assert drawn.seed.tolist() == [5, 6]
+    with pytest.raises(ValueError, match="start"):
+        train.start(4)
