@@ -165,3 +165,59 @@ def test_pygame_drawer_matches_rasteriser() -> None:
     below = (slice(30, 100), slice(None))  # outside the text box the backends agree
     close = np.all(np.abs(img[below].astype(int) - ref[below]) < 60, axis=-1)
     assert close.mean() > 0.97
+
+
+def test_line_strokes_and_the_tilt_gauge(tiny: tuple) -> None:
+    from cohesive_hopper.render.scene import GAUGE_COLOR, gauge_frame, tilt_gauge
+
+    with pytest.raises(ValueError, match="line_colors"):
+        Scene(
+            segments=np.zeros((0, 2, 2)),
+            segment_color=WALL,
+            centers=np.zeros((0, 2)),
+            radii=np.ones(0),
+            colors=np.zeros((0, 3)),
+            lines=np.zeros((2, 2, 2)),
+            line_colors=np.zeros((1, 3)),
+            line_widths=np.ones(2),
+        )
+    # a vertical red stroke at x = -3 over the simple scene, drawn by both backends
+    base = simple_scene()
+    sc = Scene(
+        **{f: getattr(base, f) for f in ("segments", "segment_color", "centers", "radii")},
+        colors=base.colors,
+        bounds=base.bounds,
+        line_width=base.line_width,
+        lines=np.array([[[-3.0, -2.0], [-3.0, 4.0]]]),
+        line_colors=np.array([GAUGE_COLOR], np.uint8),
+        line_widths=np.array([0.6]),
+    )
+    img = rasterize(sc, 100, 100)
+    assert tuple(img[50, 20]) == GAUGE_COLOR and tuple(img[50, 30]) == BACKGROUND
+    plain = rasterize(base, 100, 100)  # the stroke changes columns 15-25 only
+    np.testing.assert_array_equal(
+        np.delete(img, np.s_[15:26], 1), np.delete(plain, np.s_[15:26], 1)
+    )
+    os.environ["SDL_VIDEODRIVER"] = "dummy"
+    pygame = pytest.importorskip("pygame")
+    from cohesive_hopper.render.pygame_draw import draw
+
+    surf = pygame.Surface((100, 100))
+    draw(surf, sc)
+    assert tuple(np.transpose(pygame.surfarray.array3d(surf), (1, 0, 2))[50, 20]) == GAUGE_COLOR
+    # the gauge: a baseline and a needle at the tilt from the pivot, clear of the hopper
+    sim, state = tiny
+    x, y, ln = gauge_frame(sim)
+    lines, colors, widths = tilt_gauge(sim, 30.0)
+    assert lines.shape == (2, 2, 2) and tuple(colors[1]) == GAUGE_COLOR
+    np.testing.assert_allclose(
+        lines[1, 1], (x + ln * np.cos(np.pi / 6), y + ln * np.sin(np.pi / 6))
+    )
+    half = 0.5 * sim.params.opening
+    assert x + ln < -half  # left of the channel at every tilt
+    for deg in (0, 45, 90):  # below the left wall (45 degrees, through (-half, 0))
+        tip = tilt_gauge(sim, deg)[0][1, 1]
+        assert tip[1] < -tip[0] - half
+    framed = build_scene(sim, state, gauge_tilt=30.0)
+    np.testing.assert_array_equal(framed.lines, lines)
+    assert len(build_scene(sim, state).lines) == 0  # no gauge unless asked

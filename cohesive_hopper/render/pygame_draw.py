@@ -50,7 +50,8 @@ def _font(pygame: Any, size: int) -> Any:
 
 def draw(surface: Any, scene: Scene) -> None:
     """Draw ``scene`` filling ``surface`` (a ``pygame.Surface``): background, walls, droplets
-    (disc with a darker rim), overlay text top left.
+    (disc with a darker rim), the strokes ``scene.lines`` (the tilt gauge), overlay text top
+    left.
 
     Args:
         surface: the target surface; its size sets the frame.
@@ -80,6 +81,14 @@ def draw(surface: Any, scene: Scene) -> None:
             pygame.draw.circle(surface, fill, (x, y), r - 1.0)
         else:
             pygame.draw.circle(surface, fill, (x, y), r)
+    for ((x0, y0), (x1, y1)), col, w in zip(
+        scene.lines.tolist(), scene.line_colors.tolist(), scene.line_widths.tolist(), strict=True
+    ):
+        a, b = (x0 * s + ox, oy - y0 * s), (x1 * s + ox, oy - y1 * s)
+        lw_i = max(1, int(round(w * s)))
+        pygame.draw.line(surface, tuple(col), a, b, lw_i)
+        pygame.draw.circle(surface, tuple(col), a, lw_i / 2)
+        pygame.draw.circle(surface, tuple(col), b, lw_i / 2)
     if scene.texts:
         size = max(12, int(round(height / 30)))
         font = _font(pygame, size)

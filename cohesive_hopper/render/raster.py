@@ -119,12 +119,29 @@ def _blend(img: np.ndarray, v0: int, u0: int, alpha: np.ndarray, color: np.ndarr
     sub += alpha[..., None] * color
 
 
+def _capsule(img: np.ndarray, a: np.ndarray, b: np.ndarray, hw: float, rgb: np.ndarray) -> None:
+    """Blend a capsule of half-width ``hw`` around the pixel segment a-b into ``img``."""
+    height, width = img.shape[:2]
+    u0 = max(int(np.floor(min(a[0], b[0]) - hw - 1)), 0)
+    u1 = min(int(np.ceil(max(a[0], b[0]) + hw + 1)), width)
+    v0 = max(int(np.floor(min(a[1], b[1]) - hw - 1)), 0)
+    v1 = min(int(np.ceil(max(a[1], b[1]) + hw + 1)), height)
+    if u1 <= u0 or v1 <= v0:
+        return
+    uu, vv = np.meshgrid(np.arange(u0, u1) + 0.5, np.arange(v0, v1) + 0.5)
+    ab = b - a
+    t = np.clip(((uu - a[0]) * ab[0] + (vv - a[1]) * ab[1]) / max(ab @ ab, 1e-12), 0, 1)
+    d = np.hypot(uu - a[0] - t * ab[0], vv - a[1] - t * ab[1])
+    _blend(img, v0, u0, np.clip(hw - d + 0.5, 0.0, 1.0), rgb)
+
+
 def rasterize(scene: Scene, width: int, height: int) -> np.ndarray:
     """Draw ``scene`` into a new ``[height, width, 3]`` uint8 RGB frame.
 
     The world box ``scene.bounds`` is fitted into the frame at uniform scale (see
     :func:`~cohesive_hopper.render.scene.world_to_pixel`). Droplets are filled discs with a
-    darker one-pixel rim, drawn after the walls; the overlay text sits top left on a pale box.
+    darker one-pixel rim, drawn after the walls; the strokes ``scene.lines`` (the tilt gauge)
+    after the droplets; the overlay text sits top left on a pale box.
 
     Args:
         scene: the primitives.
@@ -146,17 +163,7 @@ def rasterize(scene: Scene, width: int, height: int) -> np.ndarray:
     for (x0, y0), (x1, y1) in scene.segments:
         a = np.array([x0 * s + ox, oy - y0 * s])
         b = np.array([x1 * s + ox, oy - y1 * s])
-        u0 = max(int(np.floor(min(a[0], b[0]) - hw - 1)), 0)
-        u1 = min(int(np.ceil(max(a[0], b[0]) + hw + 1)), width)
-        v0 = max(int(np.floor(min(a[1], b[1]) - hw - 1)), 0)
-        v1 = min(int(np.ceil(max(a[1], b[1]) + hw + 1)), height)
-        if u1 <= u0 or v1 <= v0:
-            continue
-        uu, vv = np.meshgrid(np.arange(u0, u1) + 0.5, np.arange(v0, v1) + 0.5)
-        ab = b - a
-        t = np.clip(((uu - a[0]) * ab[0] + (vv - a[1]) * ab[1]) / max(ab @ ab, 1e-12), 0, 1)
-        d = np.hypot(uu - a[0] - t * ab[0], vv - a[1] - t * ab[1])
-        _blend(img, v0, u0, np.clip(hw - d + 0.5, 0.0, 1.0), wall_rgb)
+        _capsule(img, a, b, hw, wall_rgb)
 
     # droplets: filled disc, rim darkened so touching droplets stay distinct
     for (x, y), r, col in zip(scene.centers, scene.radii, scene.colors, strict=True):
@@ -175,6 +182,14 @@ def rasterize(scene: Scene, width: int, height: int) -> np.ndarray:
             _blend(img, v0, u0, inner, fill)
         else:
             _blend(img, v0, u0, outer, fill)
+
+    # strokes over everything else (the tilt gauge), each at least one pixel wide
+    for ((x0, y0), (x1, y1)), col, lw in zip(
+        scene.lines, scene.line_colors, scene.line_widths, strict=True
+    ):
+        a = np.array([x0 * s + ox, oy - y0 * s])
+        b = np.array([x1 * s + ox, oy - y1 * s])
+        _capsule(img, a, b, max(0.5 * lw * s, 0.5), np.asarray(col, float))
 
     # overlay text
     if scene.texts:

@@ -2,7 +2,8 @@
 
 A :class:`Scene` holds only what a drawing backend needs, in world coordinates (lengths in R,
 y up, the exit corners at (+-w/2, 0)): wall segments, droplet circles with their colours, lines
-of overlay text, and the world box to show. Backends map the box onto their pixels with
+of overlay text, coloured line strokes (the tilt gauge, :func:`tilt_gauge`), and the world box to
+show. Backends map the box onto their pixels with
 :func:`world_to_pixel`, so every backend draws the same picture.
 
 Colouring by cohesive cluster uses :func:`cohesive_hopper.analysis.arches.clusters`, the bond
@@ -28,6 +29,8 @@ PLAIN_COLOR = (70, 130, 200)
 LONE_COLOR = (170, 170, 170)
 HIGHLIGHT_COLOR = (220, 30, 30)
 TEXT_COLOR = (20, 20, 20)
+GAUGE_COLOR = (214, 39, 40)
+GAUGE_BASE_COLOR = (150, 150, 150)
 
 # a colour-blind-safe qualitative palette (Okabe-Ito, without black) for cohesive clusters
 CLUSTER_PALETTE = np.array(
@@ -71,6 +74,10 @@ class Scene:
         bounds: the world box (xmin, xmax, ymin, ymax) mapped onto the frame [R].
         background: RGB background colour.
         line_width: wall thickness [R].
+        lines: further strokes drawn over everything else (e.g. the tilt gauge) [l, 2, 2]
+            (start, end) [R]; empty by default.
+        line_colors: their RGB colours [l, 3] uint8.
+        line_widths: their thicknesses [l] [R].
     """
 
     segments: np.ndarray
@@ -82,6 +89,9 @@ class Scene:
     bounds: tuple[float, float, float, float] = (-10.0, 10.0, -10.0, 10.0)
     background: tuple[int, int, int] = BACKGROUND
     line_width: float = 0.3
+    lines: np.ndarray = field(default_factory=lambda: np.zeros((0, 2, 2)))
+    line_colors: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.uint8))
+    line_widths: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def __post_init__(self) -> None:
         seg = np.asarray(self.segments, float).reshape(-1, 2, 2)
@@ -93,6 +103,14 @@ class Scene:
                 f"centers, radii and colors must have the same length, got {len(cen)}, "
                 f"{len(rad)}, {len(col)}"
             )
+        lin = np.asarray(self.lines, float).reshape(-1, 2, 2)
+        lcol = np.asarray(self.line_colors, np.uint8).reshape(-1, 3)
+        lwid = np.asarray(self.line_widths, float).reshape(-1)
+        if not (len(lin) == len(lcol) == len(lwid)):
+            raise ValueError(
+                f"lines, line_colors and line_widths must have the same length, got {len(lin)}, "
+                f"{len(lcol)}, {len(lwid)}"
+            )
         xmin, xmax, ymin, ymax = (float(b) for b in self.bounds)
         if not (xmax > xmin and ymax > ymin):
             raise ValueError(
@@ -102,6 +120,9 @@ class Scene:
         object.__setattr__(self, "centers", cen)
         object.__setattr__(self, "radii", rad)
         object.__setattr__(self, "colors", col)
+        object.__setattr__(self, "lines", lin)
+        object.__setattr__(self, "line_colors", lcol)
+        object.__setattr__(self, "line_widths", lwid)
         object.__setattr__(self, "texts", [str(t) for t in self.texts])
         object.__setattr__(self, "bounds", (xmin, xmax, ymin, ymax))
 
@@ -155,6 +176,51 @@ def scene_bounds(sim: Any, margin: float = 1.0) -> tuple[float, float, float, fl
     return float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1])
 
 
+def gauge_frame(sim: Any) -> tuple[float, float, float]:
+    """Where the tilt gauge (:func:`tilt_gauge`) sits: ``(x, y, length)`` [R].
+
+    The gauge is a side view of the chamber in the empty lower left corner of the frame (left
+    of the channel, below the left wall): a needle of ``length`` from the pivot (x, y) at the
+    tilt above a horizontal baseline. The length is the largest whose quarter disc (tilts 0 to
+    90 degrees) keeps 1 R clear of the channel, the left wall and the top of the world box
+    (:func:`scene_bounds`), times 0.85; it depends on the scene only.
+    """
+    xmin, _, ymin, ymax = scene_bounds(sim)
+    half = 0.5 * float(sim.params.opening)
+    alpha = math.radians(float(sim.params.hopper.wall_angle_deg))
+    x, y = xmin + 1.0, ymin + 1.0
+    # the left wall: points left of it satisfy x + half + y / tan(alpha) < 0; the farthest point
+    # of the quarter disc from it lies at distance ... + length / sin(alpha) along that measure
+    to_wall = -(x + half + y / math.tan(alpha)) * math.sin(alpha) - 1.0
+    length = 0.85 * min(-half - 1.0 - x, to_wall, ymax - y - 1.0)
+    return x, y, max(length, 1.0)
+
+
+def tilt_gauge(
+    sim: Any, tilt_deg: float, width: float = 0.8
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Strokes of the tilt gauge at ``tilt_deg`` (the :class:`Scene` fields ``lines``,
+    ``line_colors``, ``line_widths``): a grey horizontal baseline and a needle at the tilt
+    above it, from the pivot of :func:`gauge_frame` (a side view of the tilted chamber, as in
+    the interactive program's panel).
+
+    Args:
+        sim: the simulator (its scene sets the place and size, :func:`gauge_frame`).
+        tilt_deg: the tilt to show [deg], clipped to [0, 90].
+        width: thickness of the needle [R] (the baseline is a third of it).
+
+    Returns:
+        (lines [2, 2, 2] [R], colours [2, 3] uint8, widths [2] [R]).
+    """
+    x, y, ln = gauge_frame(sim)
+    a = math.radians(min(max(float(tilt_deg), 0.0), 90.0))
+    lines = np.array(
+        [[(x, y), (x + ln, y)], [(x, y), (x + ln * math.cos(a), y + ln * math.sin(a))]], float
+    )
+    colors = np.array([GAUGE_BASE_COLOR, GAUGE_COLOR], np.uint8)
+    return lines, colors, np.array([width / 3.0, width])
+
+
 def default_overlay(sim: Any, state: Any, trial: int) -> list[str]:
     """Text lines: time, tilt and g_s, droplets out / total, phase."""
     g = float(state.g[trial])
@@ -177,8 +243,10 @@ def build_scene(
     color_by: str = "speed",
     overlay_lines: Sequence[str] | None = None,
     highlight: np.ndarray | None = None,
+    gauge_tilt: float | None = None,
 ) -> Scene:
-    """Primitives of trial ``trial`` of ``state``: walls, living droplets, overlay text.
+    """Primitives of trial ``trial`` of ``state``: walls, living droplets, overlay text, and
+    optionally the tilt gauge.
 
     Args:
         sim: the simulator (its ``walls`` and ``params`` are read).
@@ -190,6 +258,8 @@ def build_scene(
         overlay_lines: text lines; ``None`` gives time, tilt, g_s and the droplets out.
         highlight: optional bool mask [n] over all droplets of the trial; marked droplets are
             drawn red (e.g. the arch of a clog).
+        gauge_tilt: draw the tilt gauge (:func:`tilt_gauge`) at this tilt [deg]; ``None`` (the
+            default) draws none.
 
     Returns:
         the :class:`Scene`.
@@ -217,6 +287,10 @@ def build_scene(
             raise ValueError(f"highlight must be a bool mask of shape ({n},), got {hl.shape}")
         colors[hl[alive]] = HIGHLIGHT_COLOR
     lines = default_overlay(sim, state, trial) if overlay_lines is None else list(overlay_lines)
+    extra: dict[str, Any] = {}
+    if gauge_tilt is not None:
+        gl, gc, gw = tilt_gauge(sim, gauge_tilt)
+        extra = {"lines": gl, "line_colors": gc, "line_widths": gw}
     return Scene(
         segments=sim.walls.segments(floor=bool(state.floor[trial])),
         segment_color=WALL_COLOR,
@@ -226,4 +300,5 @@ def build_scene(
         texts=lines,
         bounds=scene_bounds(sim),
         line_width=0.3 * float(sim.params.droplets.radius),
+        **extra,
     )
