@@ -20,10 +20,10 @@ from __future__ import annotations
 import gymnasium as gym
 
 from . import scene, tasks
-from .core import HopperCore, default_backend
-from .hopper_env import CohesiveHopperEnv
+from .core import CoreState, HopperCore, default_backend
+from .hopper_env import CohesiveHopperEnv, EnvState
 from .scene import DEFAULT_SCENE, default_params
-from .vector_env import CohesiveHopperVectorEnv
+from .vector_env import CohesiveHopperVectorEnv, VectorEnvState
 
 MAX_EPISODE_STEPS = 200
 
@@ -55,7 +55,10 @@ __all__ = [
     "MAX_EPISODE_STEPS",
     "CohesiveHopperEnv",
     "CohesiveHopperVectorEnv",
+    "CoreState",
+    "EnvState",
     "HopperCore",
+    "VectorEnvState",
     "default_backend",
     "default_params",
     "register_envs",

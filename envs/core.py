@@ -12,18 +12,20 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import inspect
 import math
 import os
-from collections.abc import Sequence
+import tempfile
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
 from cohesive_hopper import Params, State, make_simulator, resolve_backend
-from cohesive_hopper.checks import check_choice, check_int, check_real
+from cohesive_hopper.checks import _shown, check_choice, check_int, check_real
 from cohesive_hopper.cohesion import RHO, cohesion_force
-from cohesive_hopper.packings import PackingPool, concat
-from cohesive_hopper.params import g_from_tilt
+from cohesive_hopper.packings import POOL_ROOT, TEST_POOL_ROOT, PackingPool, concat, start_index
+from cohesive_hopper.params import _SECTIONS, g_from_tilt
 from cohesive_hopper.render import build_scene, rasterize
 
 from . import tasks
@@ -31,6 +33,12 @@ from . import tasks
 SETTLING, DISCHARGING, DONE = 0, 1, 2
 OBS_TYPES = ("state", "rgb")
 N_FIXED_OBS = 6
+#: where episodes start: the training pool, the held-out pool, or a new packing per reset
+START_SPLITS = ("train", "test", "fresh")
+#: the root seed of each split's packing pool (packing i is trial_seed(root, i))
+SPLIT_ROOTS = {"train": POOL_ROOT, "test": TEST_POOL_ROOT}
+#: the keys ``reset(options=...)`` accepts
+RESET_OPTIONS = ("start",)
 
 
 def default_backend() -> str:
@@ -76,10 +84,79 @@ def settled_packing(
 
 @functools.lru_cache(maxsize=8)
 def _pool(
-    params: Params, backend: str, g: float, max_time: float, size: int, cache: str | None
+    params: Params,
+    backend: str,
+    g: float,
+    max_time: float,
+    size: int,
+    cache: str | None,
+    root: int = POOL_ROOT,
 ) -> PackingPool:
-    """One packing pool per scene in a process (shared by every env of that scene)."""
-    return PackingPool(_simulator(params, backend), g, max_time, size=size, cache_dir=cache)
+    """One packing pool per scene and root in a process (shared by every env of that scene)."""
+    return PackingPool(
+        _simulator(params, backend), g, max_time, size=size, cache_dir=cache, root=root
+    )
+
+
+def check_cache_dir(path: str) -> None:
+    """Make sure the folder ``path`` exists (creating it) and can be written, else a
+    ValueError naming ``packing_cache``."""
+    shown = repr(path)
+    if os.path.exists(path) and not os.path.isdir(path):
+        raise ValueError(f"packing_cache must be a folder, but {shown} is a file")
+    try:
+        os.makedirs(path, exist_ok=True)
+    except OSError as exc:
+        why = exc.strerror or type(exc).__name__
+        raise ValueError(
+            f"packing_cache: cannot create the folder {shown} ({why}); pass another folder, "
+            "or packing_cache=None to keep the packings in memory"
+        ) from None
+    try:
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as exc:
+        why = exc.strerror or type(exc).__name__
+        raise ValueError(
+            f"packing_cache: cannot write in the folder {shown} ({why}); pass another folder, "
+            "or packing_cache=None to keep the packings in memory"
+        ) from None
+
+
+def core_arguments() -> tuple[str, ...]:
+    """The keyword arguments of :class:`HopperCore` an environment passes on (all but
+    ``num``, ``params`` and ``backend``)."""
+    names = inspect.signature(HopperCore.__init__).parameters
+    return tuple(n for n in names if n not in ("self", "num", "params", "backend"))
+
+
+def check_env_kwargs(kwargs: Mapping[str, Any], own: Sequence[str]) -> None:
+    """Refuse keyword arguments that neither the environment (``own``) nor the core takes,
+    with one line: a scene parameter (a :class:`~cohesive_hopper.Params` field, short or
+    dotted) is pointed to ``params=``, anything else gets the list of valid arguments.
+
+    Raises:
+        TypeError: for the first unknown argument.
+    """
+    valid = tuple(dict.fromkeys((*own, *core_arguments())))
+    scene = Params.field_names()
+    for key, value in kwargs.items():
+        if key in valid:
+            continue
+        dotted = "." in key and key.split(".", 1)[0] in _SECTIONS
+        if key in scene or dotted:
+            shown = repr(value)
+            if len(shown) > 40 or "\n" in shown:
+                shown = "..."
+            call = f"{key}={shown}" if key.isidentifier() else f"**{{{key!r}: {shown}}}"
+            raise TypeError(
+                f"{key} is a scene parameter: pass "
+                f"params=cohesive_hopper_envs.default_params({call})"
+            )
+        raise TypeError(
+            f"unknown argument {key!r}; valid arguments: {', '.join(sorted(valid))} "
+            "(scene parameters go in params=cohesive_hopper_envs.default_params(...))"
+        )
 
 
 def _splice(big: State, idx: np.ndarray, small: State) -> State:
@@ -116,6 +193,43 @@ class Events:
     emptied: np.ndarray
 
 
+@dataclasses.dataclass(frozen=True)
+class CoreState:
+    """A snapshot of m sub-hoppers of a :class:`HopperCore` (:meth:`HopperCore.get_state`):
+    everything their future depends on, except the generators, which the environments add.
+
+    Its arrays are copies, marked read-only, so later steps cannot alter it; restoring copies
+    them again. It pickles.
+
+    Attributes:
+        engine: the engine :class:`~cohesive_hopper.State` of the m sub-hoppers (pos [m, n, 2],
+            vel, exited, exit_time, time, ...), without the backend's pair list (rebuilt on
+            the next step, which changes no result).
+        arrays: the env's bookkeeping, each [m]: ``tilt`` (applied tilt [deg]), ``command``
+            (last applied command, action units: what a sticky action repeats),
+            ``last_exit`` (time of the last exit or the opening [time]), ``clogged`` (clog
+            indicator), ``aval_start`` (droplets out when the running avalanche began),
+            ``last_out`` (droplets out in the last step), ``start`` (the episode's start in its
+            split, -1 for a fresh packing).
+        scene: (params, backend) of the core the snapshot came from; only a core of the same
+            scene and backend takes it.
+    """
+
+    engine: State
+    arrays: dict[str, np.ndarray]
+    scene: tuple[Params, str]
+
+    @property
+    def k(self) -> int:
+        """Number of sub-hoppers held (m)."""
+        return self.engine.k
+
+    @property
+    def tilt(self) -> np.ndarray:
+        """Applied tilt [m] [deg]."""
+        return self.arrays["tilt"]
+
+
 class HopperCore:
     """k sub-hoppers stepped together, with the environment's action map, observation and events.
 
@@ -140,14 +254,29 @@ class HopperCore:
         obs_type: ``"state"`` (float32 vector) or ``"rgb"`` (uint8 image of ``image_size``).
         image_size: (height, width) of image observations [pixels].
         color_by: droplet colouring of frames (``"speed"``, ``"cluster"``, ``"plain"``).
-        packing_pool: episodes start from a pool of this many settled packings of the scene
-            (:class:`cohesive_hopper.packings.PackingPool`: made in blocks on first use, drawn
-            by the episode's seed, mirrored for half of the seeds, so ``2 * packing_pool``
-            distinct starts); ``None`` settles a fresh random packing for every seed (the
-            protocol's own start, about 1,500 engine steps per reset).
-        packing_cache: folder that keeps the pool's packings across processes (vector-env
+        packing_pool: episodes of the ``"train"`` split start from a pool of this many settled
+            packings of the scene (:class:`cohesive_hopper.packings.PackingPool`: made in
+            blocks on first use, drawn by the episode's seed, mirrored for half of the seeds,
+            so ``2 * packing_pool`` distinct starts); ``None`` settles a fresh random packing
+            for every seed (the protocol's own start, about 1,500 engine steps per reset).
+        packing_cache: folder that keeps the pools' packings across processes (vector-env
             workers, later runs); ``True`` is ``$COHESIVE_HOPPER_CACHE`` or
-            ``~/.cache/cohesive_hopper``, ``None`` keeps them in memory only.
+            ``~/.cache/cohesive_hopper``, ``None`` keeps them in memory only. When a pool is
+            used, the folder is created and checked for writing here (ValueError otherwise).
+        start_split: where episodes start. ``"train"``: the training pool (``packing_pool``
+            packings, root :data:`cohesive_hopper.packings.POOL_ROOT`). ``"test"``: a
+            held-out pool of ``test_pool`` other packings (root
+            :data:`~cohesive_hopper.packings.TEST_POOL_ROOT`), which no seed of the train split
+            reaches. ``"fresh"``: a new packing placed and settled from each episode's trial
+            seed, never from a pool (as ``packing_pool=None``).
+        test_pool: packings in the test split's pool, >= 1; ``None`` is ``packing_pool``.
+        sticky_actions: probability in [0, 1) that a sub-hopper repeats its previous applied
+            command instead of the new one, drawn each step (as ALE v5's
+            ``repeat_action_probability``, 0.25 there); 0 draws nothing.
+        tilt_noise: standard deviation of Gaussian noise added to the applied tilt each step
+            [deg], after the rate limit, the tilt then clipped to [theta_min_deg,
+            theta_max_deg]; 0 draws nothing. The noisy tilt is the applied tilt (observed, and
+            the start of the next step's rate limit).
     """
 
     def __init__(
@@ -173,6 +302,10 @@ class HopperCore:
         color_by: str = "speed",
         packing_pool: int | None = 512,
         packing_cache: str | os.PathLike | bool | None = True,
+        start_split: str = "train",
+        test_pool: int | None = None,
+        sticky_actions: float = 0.0,
+        tilt_noise: float = 0.0,
     ) -> None:
         self.num = check_int("num_envs", num, 1, 100_000)
         if not isinstance(params, Params):
@@ -243,6 +376,28 @@ class HopperCore:
         elif packing_cache is not None and not isinstance(packing_cache, (str, os.PathLike)):
             raise TypeError(f"packing_cache must be a folder, True or None, got {packing_cache!r}")
         self.packing_cache = None if packing_cache is None else os.fspath(packing_cache)
+        self.start_split = check_choice("start_split", start_split, START_SPLITS)
+        self.test_pool = None if test_pool is None else check_int("test_pool", test_pool, 1, 10**6)
+        if start_split == "train":
+            size = self.packing_pool
+        elif start_split == "fresh":
+            size = None
+        else:
+            size = self.packing_pool if self.test_pool is None else self.test_pool
+            if size is None:
+                raise ValueError(
+                    "test_pool: start_split='test' draws from a pool, and packing_pool is None; "
+                    "pass test_pool=<number of packings>"
+                )
+        #: packings in the pool of the split (None: fresh packings), and the pool's root seed
+        self.pool_size: int | None = size
+        self.pool_root: int | None = None if size is None else SPLIT_ROOTS[start_split]
+        if size is not None and self.packing_cache is not None:
+            check_cache_dir(self.packing_cache)
+        self.sticky_actions = check_real("sticky_actions", sticky_actions, 0.0, 1.0, hi_open=True)
+        self.tilt_noise = check_real("tilt_noise", tilt_noise, 0.0, 90.0)
+        #: the generators of the sticky and noise draws, one per sub-hopper (set by the env)
+        self.rngs: Sequence[np.random.Generator | None] = ()
         self.backend = backend
         self.sim = make_simulator(params, backend)
         self.g_max = params.gravity.g_max
@@ -270,6 +425,8 @@ class HopperCore:
         self.clogged = np.zeros(k, bool)
         self.aval_start = np.zeros(k, np.int64)
         self.last_out = np.zeros(k, np.int64)
+        self.command = np.full(k, self.initial_tilt)  # the last applied command (sticky)
+        self.start = np.full(k, -1, np.int64)  # the start of the episode in its split
 
     # -- action map -------------------------------------------------------------------------
     def action_to_tilt(self, a: np.ndarray | float) -> np.ndarray:
@@ -290,19 +447,48 @@ class HopperCore:
         return g_from_tilt(np.asarray(theta, float), self.g_max)
 
     # -- reset ----------------------------------------------------------------------------
-    def settle(self, seeds: Sequence[int]) -> State:
+    def pool(self) -> PackingPool | None:
+        """The packing pool of the split (shared per process), ``None`` for fresh packings."""
+        if self.pool_size is None:
+            return None
+        return _pool(
+            self.params,
+            self.backend,
+            self.g_settle,
+            self.settle_max_time,
+            self.pool_size,
+            self.packing_cache,
+            self.pool_root,
+        )
+
+    @property
+    def n_starts(self) -> int | None:
+        """Distinct starts of the split: ``2 * pool size`` (``None`` for fresh packings)."""
+        return None if self.pool_size is None else 2 * self.pool_size
+
+    def start_indices(
+        self, seeds: Sequence[int], starts: Sequence[int | None] | None = None
+    ) -> np.ndarray:
+        """The start of each trial seed in the split [len(seeds)] int64: ``starts[t]`` where
+        given, else the seed's own (:func:`cohesive_hopper.packings.start_index`); -1 for
+        fresh packings."""
+        if self.pool_size is None:
+            return np.full(len(seeds), -1, np.int64)
+        size = self.pool_size
+        given = [None] * len(seeds) if starts is None else list(starts)
+        return np.array(
+            [start_index(s, size) if j is None else j for s, j in zip(seeds, given, strict=True)],
+            np.int64,
+        )
+
+    def settle(self, seeds: Sequence[int], starts: Sequence[int] | None = None) -> State:
         """Settled, opened packings of the trials ``seeds`` as one batch: drawn from the
-        scene's packing pool, or (``packing_pool=None``) settled from each seed's own random
-        placement (:func:`settled_packing`; each is cached per seed)."""
-        if self.packing_pool is not None:
-            return _pool(
-                self.params,
-                self.backend,
-                self.g_settle,
-                self.settle_max_time,
-                self.packing_pool,
-                self.packing_cache,
-            ).draw(seeds)
+        split's packing pool (start ``starts[t]``, or the seed's own), or for fresh packings
+        settled from each seed's own random placement (:func:`settled_packing`; each is
+        cached per seed)."""
+        pool = self.pool()
+        if pool is not None:
+            return pool.starts(self.start_indices(seeds, starts).tolist(), seeds)
         return concat(
             [
                 settled_packing(
@@ -312,10 +498,84 @@ class HopperCore:
             ]
         )
 
-    def reset(self, idx: Sequence[int], seeds: Sequence[int]) -> None:
-        """Start new episodes in the sub-hoppers ``idx`` from the trial seeds ``seeds``."""
+    def reset_starts(self, options: Any, k: int) -> list[int | None] | None:
+        """The starts asked for by ``reset(options=...)`` for ``k`` sub-hoppers, validated.
+
+        ``options`` is ``None`` or a dict whose only key is ``"start"``: an int j (every
+        sub-hopper starts from j), a sequence of ``k`` ints (one each), or ``None`` (the seeds'
+        own starts). Start j of a pool is packing ``j // 2``, mirrored if j is odd.
+
+        Returns:
+            ``None`` (the seeds' own starts) or one start per sub-hopper.
+
+        Raises:
+            TypeError: options not a dict. ValueError: an unknown key, a start out of
+            [0, 2 * pool size), or a start asked of fresh packings.
+        """
+        if options is None:
+            return None
+        if not isinstance(options, Mapping):
+            raise TypeError(
+                f"options must be a dict or None, got {_shown(options)}; "
+                f"valid keys: {', '.join(RESET_OPTIONS)}"
+            )
+        for key in options:
+            if key not in RESET_OPTIONS:
+                raise ValueError(
+                    f"unknown reset option {_shown(key)} in options; "
+                    f"valid keys: {', '.join(RESET_OPTIONS)}"
+                )
+        j = options.get("start")
+        if j is None:
+            return None
+        if self.n_starts is None:
+            why = (
+                "start_split='fresh'"
+                if self.start_split == "fresh"
+                else f"start_split={self.start_split!r} with packing_pool=None"
+            )
+            raise ValueError(
+                f"options['start'] picks a start of a packing pool, and {why} settles a fresh "
+                "packing per reset (no starts to pick)"
+            )
+        if isinstance(j, (list, tuple, np.ndarray)):
+            js = list(np.asarray(j, object).reshape(-1)) if isinstance(j, np.ndarray) else list(j)
+            if len(js) != k:
+                what = "one int" if k == 1 else f"one int or {k} ints (one per sub-hopper)"
+                raise ValueError(f"options['start'] must be {what}, got {len(js)} of them")
+        else:
+            js = [j] * k
+        n = self.n_starts
+        out: list[int | None] = []
+        for v in js:
+            if v is None:
+                out.append(None)
+                continue
+            ok = isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
+            if not ok or not 0 <= int(v) < n:
+                raise ValueError(
+                    f"options['start'] must be an integer in [0, {n - 1}] (the {n} starts of "
+                    f"the {self.start_split} split: packing j // 2, mirrored if j is odd), "
+                    f"got {_shown(v)}"
+                )
+            out.append(int(v))
+        return out
+
+    def reset(
+        self,
+        idx: Sequence[int],
+        seeds: Sequence[int],
+        starts: Sequence[int | None] | None = None,
+    ) -> np.ndarray:
+        """Start new episodes in the sub-hoppers ``idx`` from the trial seeds ``seeds``
+        (from the starts ``starts`` of the split where given, see :meth:`settle`).
+
+        Returns:
+            the start of each in the split [len(idx)] int64 (-1 for fresh packings).
+        """
         idx = np.asarray(idx, np.int64)
-        fresh = self.settle(seeds)
+        js = self.start_indices(seeds, starts)
+        fresh = self.settle(seeds, js if self.pool_size is not None else None)
         if self.state is None:
             if not np.array_equal(np.sort(idx), np.arange(self.num)):
                 raise ValueError("the first reset must start every sub-hopper")
@@ -333,6 +593,9 @@ class HopperCore:
         self.clogged[idx] = False
         self.aval_start[idx] = 0
         self.last_out[idx] = 0
+        self.command[idx] = self.initial_tilt
+        self.start[idx] = js
+        return js
 
     # -- step -----------------------------------------------------------------------------
     def step(
@@ -354,10 +617,14 @@ class HopperCore:
         st = self.state
         assert st is not None
         k = self.num
+        if self.sticky_actions:
+            actions = self._sticky(actions, active)
         target = self.action_to_tilt(actions)
         if self.max_tilt_rate is not None:
             dmax = self.max_tilt_rate * self.step_time
             target = self.tilt + np.clip(target - self.tilt, -dmax, dmax)
+        if self.tilt_noise:
+            target = self._noisy(target, active)
         self.tilt = np.where(active, target, self.tilt)
         g = self.g_of(self.tilt)
         n_before = st.n_exited
@@ -410,6 +677,98 @@ class HopperCore:
             emptied=emptied,
         )
         return rewards, terms, events
+
+    def _generators(self, active: np.ndarray) -> list[tuple[int, np.random.Generator]]:
+        """(sub-hopper, generator) of the active sub-hoppers, in order."""
+        rngs = self.rngs
+        if len(rngs) != self.num or any(rngs[e] is None for e in np.flatnonzero(active)):
+            raise RuntimeError("sticky_actions and tilt_noise need the env's generators")
+        return [(int(e), rngs[e]) for e in np.flatnonzero(active)]  # type: ignore[misc]
+
+    def _sticky(self, actions: np.ndarray, active: np.ndarray) -> np.ndarray:
+        """The commands applied this step [k]: each active sub-hopper draws u ~ U[0, 1) from
+        its generator and keeps its previous applied command if u < sticky_actions."""
+        applied = np.array(actions, np.float64, copy=True)
+        for e, rng in self._generators(active):
+            if rng.random() < self.sticky_actions:
+                applied[e] = self.command[e]
+        self.command = np.where(active, applied, self.command)
+        return applied
+
+    def _noisy(self, tilt: np.ndarray, active: np.ndarray) -> np.ndarray:
+        """``tilt`` [k] plus tilt_noise * z, z ~ N(0, 1) drawn by each active sub-hopper's
+        generator (after its sticky draw), clipped to the tilt range [deg]."""
+        z = np.zeros(self.num)
+        for e, rng in self._generators(active):
+            z[e] = rng.standard_normal()
+        return np.clip(tilt + self.tilt_noise * z, self.theta_min, self.theta_max)
+
+    # -- state ------------------------------------------------------------------------------
+    #: the per-sub-hopper arrays [k] a step reads besides the engine state (see CoreState)
+    BOOKKEEPING = ("tilt", "command", "last_exit", "clogged", "aval_start", "last_out", "start")
+
+    def get_state(self, idx: Sequence[int]) -> CoreState:
+        """A snapshot of the sub-hoppers ``idx`` (copied; read-only arrays), see
+        :class:`CoreState`."""
+        st = self.state
+        if st is None:
+            raise RuntimeError("call reset() before get_state()")
+        idx = np.asarray(idx, np.int64)
+        eng = st.select(idx)  # fancy indexing: every array is a copy; no pair list
+        for f in dataclasses.fields(eng):
+            v = getattr(eng, f.name)
+            if isinstance(v, np.ndarray):
+                v.flags.writeable = False
+        arrays = {}
+        for name in self.BOOKKEEPING:
+            a = getattr(self, name)[idx]
+            a.flags.writeable = False
+            arrays[name] = a
+        return CoreState(engine=eng, arrays=arrays, scene=(self.params, self.backend))
+
+    def set_state(self, state: CoreState, idx: Sequence[int]) -> None:
+        """Write the snapshot ``state`` into the sub-hoppers ``idx``: its sub-hoppers one to
+        one (``state.k == len(idx)``), or its single sub-hopper into every one of ``idx``.
+        Before the first reset, ``idx`` must cover every sub-hopper.
+
+        Raises:
+            TypeError: not a CoreState. ValueError: another scene or backend, or sizes that do
+            not fit.
+        """
+        if not isinstance(state, CoreState):
+            raise TypeError(f"state must be a CoreState, got {type(state).__name__}")
+        if state.scene != (self.params, self.backend):
+            raise ValueError(
+                "state: the snapshot is of another scene or backend "
+                f"(backend {state.scene[1]!r}, this env's {self.backend!r})"
+            )
+        idx = np.asarray(idx, np.int64).reshape(-1)
+        bad = idx.size == 0 or len(np.unique(idx)) != idx.size
+        if bad or idx.min() < 0 or idx.max() >= self.num:
+            raise ValueError(
+                f"indices must be distinct sub-hoppers in [0, {self.num - 1}], got {idx.tolist()}"
+            )
+        m = state.k
+        if m == idx.size:
+            take = np.arange(m)
+        elif m == 1:
+            take = np.zeros(idx.size, np.int64)
+        else:
+            raise ValueError(
+                f"state holds {m} sub-hoppers: set it into {m} indices, or take one sub-hopper's "
+                f"state to set it into many; got {idx.size} indices"
+            )
+        small = state.engine.select(take)  # copies: the snapshot stays untouched
+        if self.state is None:
+            if not np.array_equal(np.sort(idx), np.arange(self.num)):
+                raise ValueError(
+                    "indices: before the first reset, set_state must set every sub-hopper"
+                )
+            self.state = small.select(np.argsort(idx))
+        else:
+            self.state = _splice(self.state, idx, small)
+        for name in self.BOOKKEEPING:
+            getattr(self, name)[idx] = state.arrays[name][take]
 
     # -- observation and info ---------------------------------------------------------------
     def state_obs(self) -> np.ndarray:
@@ -509,8 +868,13 @@ class HopperCore:
         return d
 
     # -- rendering --------------------------------------------------------------------------
-    def scene(self, e: int, overlay: bool = True, extra: Sequence[str] = ()) -> Any:
-        """The renderer's scene of sub-hopper ``e``, with an overlay of tilt, g_s and counts."""
+    def scene(
+        self, e: int, overlay: bool = True, extra: Sequence[str] = (), gauge: bool = True
+    ) -> Any:
+        """The renderer's scene of sub-hopper ``e``, with an overlay of tilt, g_s and counts,
+        and (``gauge``) the tilt gauge: a side view of the chamber at the applied tilt, drawn
+        in the lower left corner (:func:`cohesive_hopper.render.scene.tilt_gauge`), so that
+        image observations carry the tilt."""
         st = self.state
         assert st is not None
         lines = None
@@ -525,4 +889,11 @@ class HopperCore:
             ]
         else:
             lines = []
-        return build_scene(self.sim, st, trial=e, color_by=self.color_by, overlay_lines=lines)
+        return build_scene(
+            self.sim,
+            st,
+            trial=e,
+            color_by=self.color_by,
+            overlay_lines=lines,
+            gauge_tilt=float(self.tilt[e]) if gauge else None,
+        )

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import copy
+import dataclasses
+import numbers
 from typing import Any
 
 import gymnasium as gym
@@ -9,9 +12,9 @@ import numpy as np
 from gymnasium import spaces
 
 from cohesive_hopper import Params
-from cohesive_hopper.checks import check_seed
+from cohesive_hopper.checks import _shown, check_seed
 
-from .core import HopperCore, default_backend
+from .core import CoreState, HopperCore, check_env_kwargs, default_backend
 from .scene import default_params
 
 RENDER_MODES = ["human", "rgb_array"]
@@ -36,6 +39,35 @@ def action_space() -> spaces.Box:
 ACTION_TOL = 4 * float(np.finfo(np.float32).eps)
 
 
+def _real_array(actions: Any, want: tuple[int, ...]) -> np.ndarray:
+    """``actions`` as a float64 array if it holds real numbers only (ints or floats, not
+    bools, complex numbers, strings or other objects), else a one-line ValueError."""
+    if isinstance(actions, np.ndarray):
+        raw = actions
+    else:
+        if isinstance(actions, (str, bytes, bool, np.bool_)):
+            raise _not_real(actions, want)
+        try:
+            raw = np.asarray(actions)
+        except (TypeError, ValueError):  # ragged sequences
+            raise _not_real(actions, want) from None
+    kind = raw.dtype.kind
+    if kind == "O":  # Python objects: accepted only if every one is a real number
+        items = raw.reshape(-1).tolist()
+        if not all(isinstance(v, numbers.Real) and not isinstance(v, bool) for v in items):
+            raise _not_real(actions, want)
+    elif kind not in "fiu":  # b (bool), c (complex), U / S (strings), V, M, m
+        raise _not_real(actions, want)
+    return np.asarray(raw, dtype=np.float64)
+
+
+def _not_real(actions: Any, want: tuple[int, ...]) -> ValueError:
+    return ValueError(
+        f"action must be real numbers (a float array of shape {want} in [-1, 1]; not strings, "
+        f"bools or complex numbers), got {_shown(actions)}"
+    )
+
+
 def check_actions(actions: Any, k: int | None) -> np.ndarray:
     """Validate tilt commands and return them as float64 [k] (or [1] for the single env).
 
@@ -44,15 +76,11 @@ def check_actions(actions: Any, k: int | None) -> np.ndarray:
     are clipped onto the box.
 
     Raises:
-        ValueError: wrong shape, non-finite, or outside [-1, 1] by more than ``ACTION_TOL``.
+        ValueError: not real numbers (strings such as ``"0.5"``, bools, complex numbers, other
+            objects), wrong shape, non-finite, or outside [-1, 1] by more than ``ACTION_TOL``.
     """
     want = (1,) if k is None else (k, 1)
-    try:
-        a = np.asarray(actions, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(
-            f"action must be a float array of shape {want} in [-1, 1], got {actions!r}"
-        ) from None
+    a = _real_array(actions, want)
     if k is None and a.shape == ():
         a = a.reshape(1)
     if k is not None and a.shape == (k,):
@@ -60,10 +88,10 @@ def check_actions(actions: Any, k: int | None) -> np.ndarray:
     if a.shape != want:
         raise ValueError(f"action must have shape {want} (tilt in [-1, 1]), got shape {a.shape}")
     if not np.isfinite(a).all():
-        raise ValueError(f"action must be finite (tilt in [-1, 1]), got {actions!r}")
+        raise ValueError(f"action must be finite (tilt in [-1, 1]), got {_shown(actions)}")
     if (a < -1.0 - ACTION_TOL).any() or (a > 1.0 + ACTION_TOL).any():
         raise ValueError(
-            f"action must lie in the action space [-1, 1] (the tilt range), got {actions!r}"
+            f"action must lie in the action space [-1, 1] (the tilt range), got {_shown(actions)}"
         )
     return np.clip(a, -1.0, 1.0).reshape(-1)
 
@@ -88,9 +116,19 @@ class CohesiveHopperEnv(gym.Env):
     [theta_min_deg, theta_max_deg] (default [5, 90] degrees, g_s from 0.0035 to 0.04). With
     ``max_tilt_rate`` (degrees per unit of simulated time) the applied tilt follows the command at
     most that fast (the chamber cannot jump between angles). An action within float32 rounding
-    of the box (4.8e-7) is clipped onto it; one further outside, of the wrong shape or
-    non-finite raises ValueError. Stepping after ``terminated`` warns (once per episode, in
-    Gymnasium's wording) and goes on simulating.
+    of the box (4.8e-7) is clipped onto it; one further outside, of the wrong shape,
+    non-finite, or not real numbers (strings, bools, complex) raises ValueError. Stepping after
+    ``terminated`` warns (once per episode, in Gymnasium's wording) and goes on simulating.
+
+    Optional stochasticity, off by default (then nothing is drawn): ``sticky_actions`` = p
+    repeats the previous applied command instead of the new one with probability p each step
+    (ALE v5's ``repeat_action_probability``; the previous command of a new episode is
+    ``initial_tilt``); ``tilt_noise`` = sigma adds N(0, sigma^2) degrees to the applied tilt
+    each step (after the rate limit), clipped to the tilt range. Each step draws u ~ U[0, 1)
+    for the sticky action, then z ~ N(0, 1) for the noise, from ``np_random`` (the generator
+    ``reset(seed=...)`` seeds, which also draws the trial seeds), so a seed fixes the episode;
+    since the draws advance ``np_random``, the starts of later episodes (after the first of a
+    seed) differ from those of an env without stochasticity.
 
     ## Observation Space
 
@@ -111,7 +149,10 @@ class CohesiveHopperEnv(gym.Env):
     walls. The clog indicator is on when droplets remain and every droplet above the exit moves
     slower than ``clog_speed`` g_s (0.05 g_s; an isolated droplet falls at g_s).
     ``obs_type="rgb"`` gives instead ``Box(0, 255, (H, W, 3), uint8)`` frames of ``image_size``
-    from the renderer (droplets coloured by speed, no text).
+    from the renderer (droplets coloured by speed, no text), with the applied tilt drawn as a
+    gauge in the lower left corner: a side view of the chamber, a red needle at the tilt above
+    a grey horizontal baseline (``cohesive_hopper.render.scene.tilt_gauge``), so a pixel agent
+    sees the tilt (which ``max_tilt_rate`` makes part of the state). Rendered frames show it too.
 
     ## Rewards
 
@@ -124,11 +165,46 @@ class CohesiveHopperEnv(gym.Env):
 
     ## Starting State
 
-    Droplets with radii from the scene's polydispersity are placed at random (non-overlapping)
-    in the closed hopper, from a trial seed drawn from ``np_random``, and settle under
-    g_s = g_max sin(theta_max) until every droplet above the exit is slower than 0.01 g_s. The
-    exit then opens; the tilt is set to ``initial_tilt``. The settled packing is cached per trial
-    seed (it is a deterministic function of it).
+    A settled packing with the exit just opened, and the tilt at ``initial_tilt``. A packing is
+    made by placing droplets with radii from the scene's polydispersity at random
+    (non-overlapping) in the closed hopper from a placement seed, and settling them under
+    g_s = g_max sin(theta_max) until every droplet above the exit is slower than 0.01 g_s (or
+    for ``settle_max_time``); then the exit opens.
+
+    ``start_split`` chooses where starts come from: ``"train"`` (default) a pool of
+    ``packing_pool`` (512) packings, ``"test"`` a held-out pool of ``test_pool`` other
+    packings that no seed of the train split reaches, ``"fresh"`` a new packing per reset. A
+    pool of P packings has 2 P starts: start j is packing ``j // 2``, mirrored left-right if j
+    is odd. A seed maps to a start as follows:
+
+    1. ``reset(seed=s)`` seeds ``np_random`` (Gymnasium's ``seeding.np_random(s)``: a PCG64
+       generator from ``SeedSequence(s)``); a reset without a seed goes on with the generator.
+    2. The trial seed is ``t = np_random.integers(0, 2**62)`` (``info["trial_seed"]``).
+    3. Pool splits: ``w = SeedSequence(t).generate_state(2, uint64)``; packing index
+       ``i = w[0] % P``, mirrored if ``w[1]`` is odd; the start is ``j = 2 i + mirrored``
+       (``info["start"]``; ``cohesive_hopper.packings.start_index(t, P)``).
+    4. Packing i of a split is placed from the seed ``trial_seed(root, i)``
+       (``cohesive_hopper.runner.trial_seed``) with root ``packings.POOL_ROOT`` (train) or
+       ``packings.TEST_POOL_ROOT`` (test); ``"fresh"`` places from t itself (``info["start"]``
+       is -1) and caches the last 256 settled packings per process by trial seed (a packing
+       is a function of the seed, so a cache hit returns what settling would).
+
+    ``reset(options={"start": j})`` starts from start j (0 <= j < 2 P) of the split instead of
+    the seed's (still drawing the trial seed, so later episodes do not depend on it): the
+    evaluation of a policy on every held-out start is ``start_split="test"`` and j = 0 .. 2P - 1.
+    ``options`` takes no other key; the fresh split refuses ``"start"``.
+
+    ## State
+
+    ``env.unwrapped.get_state() -> EnvState`` copies everything the future depends on: the
+    engine state (positions, velocities, exits, time, ...), the applied tilt and the last
+    applied command, the clog and avalanche bookkeeping, ``np_random`` (sticky and noise draws,
+    later trial seeds) and the terminated flag. ``env.unwrapped.set_state(state) -> None`` puts
+    it back (into this env or another of the same scene and backend): the episode continues
+    bit for bit as it did from the snapshot. A state pickles; its arrays are read-only copies
+    and restoring copies them again, so later steps never change it and it can be set again
+    and again. Wrappers keep their own state, which it does not hold: ``gymnasium.make``'s
+    ``TimeLimit`` counts the episode's steps (``env._elapsed_steps``).
 
     ## Episode End
 
@@ -142,7 +218,9 @@ class CohesiveHopperEnv(gym.Env):
     ``discharged`` (this step), ``n_discharged`` (total), ``avalanches`` (int array of avalanches
     completed in this step: droplets discharged between consecutive clogs, or until empty),
     ``clog_formed``, ``clog_cleared``, ``clogged``, ``emptied``, and ``g_s``, ``tilt_deg``,
-    ``delta`` [R], ``delta_over_d``, ``w_over_delta``, ``time`` (since the opening).
+    ``delta`` [R], ``delta_over_d``, ``w_over_delta``, ``time`` (since the opening). At reset
+    also ``trial_seed`` and ``start`` (the start in the split, -1 for a fresh packing; see
+    Starting State).
 
     ## Arguments
 
@@ -152,7 +230,11 @@ class CohesiveHopperEnv(gym.Env):
     ((width, height) of frames, default (480, 360)), ``obs_type``, and the core's arguments
     (:class:`cohesive_hopper_envs.core.HopperCore`): ``step_time`` (25), ``theta_min_deg``,
     ``theta_max_deg``, ``max_tilt_rate``, ``initial_tilt``, ``dose_target``, ``time_cost``,
-    ``tilt_cost``, ``clog_speed``, ``n_bands``, ``band_height``, ``image_size``, ``color_by``.
+    ``tilt_cost``, ``clog_speed``, ``n_bands``, ``band_height``, ``image_size``, ``color_by``,
+    ``settle_max_time``, ``packing_pool``, ``packing_cache``, ``start_split``, ``test_pool``,
+    ``sticky_actions``, ``tilt_noise``. A scene parameter given as an argument (``n=16``,
+    ``phi_c=...``) raises TypeError pointing to ``params=default_params(n=16)``; any other
+    unknown argument raises TypeError listing the valid ones.
 
     ## Version History
 
@@ -170,6 +252,7 @@ class CohesiveHopperEnv(gym.Env):
         render_size: tuple[int, int] = (480, 360),
         **core_kwargs: Any,
     ) -> None:
+        check_env_kwargs(core_kwargs, ENV_ARGUMENTS)
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise ValueError(
                 f"render_mode must be None or one of {', '.join(RENDER_MODES)}; got {render_mode!r}"
@@ -185,6 +268,7 @@ class CohesiveHopperEnv(gym.Env):
         )
         self.observation_space = observation_space(self.core)
         self.action_space = action_space()
+        self._stochastic = bool(self.core.sticky_actions or self.core.tilt_noise)
         self._ready = False
         self._terminated = False  # the episode returned terminated = True
         self._warned = False  # stepping after it was warned about
@@ -194,18 +278,30 @@ class CohesiveHopperEnv(gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
-        """Start an episode from a settled packing drawn with ``np_random``."""
+        """Start an episode from a settled packing drawn with ``np_random`` (see Starting
+        State).
+
+        Args:
+            seed: seeds ``np_random``; ``None`` goes on with the current generator.
+            options: ``None`` or ``{"start": j}``: start from start j of the split.
+
+        Returns:
+            (observation, info); the info also holds ``trial_seed`` and ``start`` (the start
+            in the split, -1 for a fresh packing).
+        """
+        starts = self.core.reset_starts(options, 1)  # before any change: a refusal is clean
         if seed is not None:
             seed = check_seed("seed", seed)  # an int in [0, 2^63): not a bool, not a float
         super().reset(seed=seed)
         trial = int(self.np_random.integers(0, 2**62))
-        self.core.reset([0], [trial])
+        js = self.core.reset([0], [trial], starts)
         self._ready = True
         self._terminated = self._warned = False
         if self.render_mode == "human":
             self.render()
         info = self.core.info(0)
         info["trial_seed"] = trial
+        info["start"] = int(js[0])
         return self.core.observe()[0], info
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -221,12 +317,52 @@ class CohesiveHopperEnv(gym.Env):
                 "'terminated = True' -- any further steps are undefined behavior."
             )
             self._warned = True
+        if self._stochastic:
+            self.core.rngs = (self.np_random,)
         rewards, terms, events = self.core.step(a, np.ones(1, bool))
         term = bool(terms[0])
         self._terminated |= term
         if self.render_mode == "human":
             self.render()
         return self.core.observe()[0], float(rewards[0]), term, False, self.core.info(0, events)
+
+    # -- state ------------------------------------------------------------------------------
+    def get_state(self) -> EnvState:
+        """A snapshot of the episode (see State): copied, read-only, picklable.
+
+        Raises:
+            RuntimeError: before the first reset.
+        """
+        if not self._ready:
+            raise RuntimeError("call reset() before get_state()")
+        return EnvState(
+            core=self.core.get_state([0]),
+            np_random=copy.deepcopy(self.np_random),
+            np_random_seed=getattr(self, "_np_random_seed", None),
+            terminated=self._terminated,
+            warned=self._warned,
+        )
+
+    def set_state(self, state: EnvState) -> None:
+        """Continue from the snapshot ``state`` (of an env of the same scene and backend):
+        the next step gives what the step after :meth:`get_state` gave. The snapshot itself is
+        not changed (it is copied in), so it can be set again.
+
+        Raises:
+            TypeError: not an EnvState. ValueError: another scene or backend.
+        """
+        if not isinstance(state, EnvState):
+            raise TypeError(
+                f"state must be an EnvState (from get_state()), got {type(state).__name__}"
+            )
+        if state.core.k != 1:
+            raise ValueError(f"state must hold one hopper, got {state.core.k}")
+        self.core.set_state(state.core, [0])
+        self._np_random = copy.deepcopy(state.np_random)
+        if hasattr(self, "_np_random_seed"):
+            self._np_random_seed = state.np_random_seed
+        self._terminated, self._warned = state.terminated, state.warned
+        self._ready = True
 
     def render(self) -> np.ndarray | None:
         """``rgb_array``: an [H, W, 3] uint8 frame; ``human``: draw into a pygame window."""
@@ -263,6 +399,32 @@ class CohesiveHopperEnv(gym.Env):
             pygame = import_pygame()
             pygame.display.quit()
             self._window = None
+
+
+@dataclasses.dataclass(frozen=True)
+class EnvState:
+    """A snapshot of a :class:`CohesiveHopperEnv` (``get_state()``), for ``set_state()``.
+
+    Attributes:
+        core: the hopper (:class:`~cohesive_hopper_envs.core.CoreState` of one sub-hopper:
+            engine state, applied tilt, last command, clog and avalanche bookkeeping).
+        np_random: a copy of the env's generator (sticky and noise draws, later trial seeds);
+            set_state copies it again, so the snapshot's copy never advances.
+        np_random_seed: the seed the generator was made from (Gymnasium's
+            ``env.np_random_seed``), or None.
+        terminated: the episode has returned terminated = True.
+        warned: stepping after termination was warned about.
+    """
+
+    core: CoreState
+    np_random: np.random.Generator
+    np_random_seed: int | None
+    terminated: bool
+    warned: bool
+
+
+#: the arguments of the single env besides the core's (see check_env_kwargs)
+ENV_ARGUMENTS = ("task", "params", "backend", "render_mode", "render_size")
 
 
 def _check_size(size: Any) -> tuple[int, int]:

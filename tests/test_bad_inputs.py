@@ -10,7 +10,9 @@ given no chance to do work (the CLI cases would otherwise run trials for minutes
 from __future__ import annotations
 
 import math
+import os
 import sqlite3
+import warnings
 from concurrent.futures import Executor
 
 import numpy as np
@@ -404,6 +406,31 @@ ENV_CTOR_CASES = [
     ("n_bands", {"n_bands": 0}, V, "n_bands"),
     ("image_size", {"image_size": (0, 0), "obs_type": "rgb"}, V, "image_size"),
     ("unknown-kwarg", {"wobble": 1}, T, "wobble"),
+    ("unknown-kwarg-lists-valid", {"wobble": 1}, T, "valid arguments: backend, band_height"),
+    # scene parameters belong in params=: named, with the call that does it
+    (
+        "scene-n",
+        {"n": 16},
+        T,
+        "n is a scene parameter: pass params=cohesive_hopper_envs.default_params(n=16)",
+    ),
+    ("scene-phi_c", {"phi_c": -1}, T, "phi_c is a scene parameter: pass params="),
+    ("scene-g_s", {"g_s": 0.02}, T, "g_s is a scene parameter: pass params="),
+    ("scene-dt", {"dt": 1.0}, T, "dt is a scene parameter"),
+    ("scene-wall_angle", {"wall_angle_deg": 30.0}, T, "wall_angle_deg is a scene parameter"),
+    ("scene-dotted", {"hopper.w_over_d": 4.0}, T, "hopper.w_over_d is a scene parameter"),
+    # held-out starts and stochasticity
+    ("start_split", {"start_split": "holdout"}, V, "start_split"),
+    ("start_split-none", {"start_split": None}, V, "start_split"),
+    ("test_pool-zero", {"start_split": "test", "test_pool": 0}, V, "test_pool"),
+    ("test_pool-float", {"test_pool": 4.0}, T, "test_pool"),
+    ("test_pool-no-pool", {"start_split": "test", "packing_pool": None}, V, "test_pool"),
+    ("sticky_actions-one", {"sticky_actions": 1.0}, V, "sticky_actions"),
+    ("sticky_actions-negative", {"sticky_actions": -0.1}, V, "sticky_actions"),
+    ("sticky_actions-str", {"sticky_actions": "0.25"}, T, "sticky_actions"),
+    ("tilt_noise-negative", {"tilt_noise": -1.0}, V, "tilt_noise"),
+    ("tilt_noise-nan", {"tilt_noise": math.nan}, V, "tilt_noise"),
+    ("packing_cache-int", {"packing_cache": 5}, T, "packing_cache"),
 ]
 
 
@@ -433,15 +460,146 @@ ENV_STEP_CASES = [
     ("action-shape", np.zeros((2, 2), np.float32), "action"),
     ("action-text", "tilt", "action"),
     ("action-none", None, "action"),
+    # real numbers only: nothing converted silently (or with a ComplexWarning)
+    ("action-str-number", "0.5", "action must be real numbers"),
+    ("action-str-array", np.array(["0.5"]), "action must be real numbers"),
+    ("action-bytes", b"0.5", "action must be real numbers"),
+    ("action-bool-array", np.array([True]), "action must be real numbers"),
+    ("action-bool", True, "action must be real numbers"),
+    ("action-numpy-bool", np.bool_(False), "action must be real numbers"),
+    ("action-complex", [0.5 + 1j], "action must be real numbers"),
+    ("action-complex-array", np.array([0.5 + 0j]), "action must be real numbers"),
+    ("action-object", np.array([object()]), "action must be real numbers"),
+    ("action-ragged", [[0.5], 0.1], "action"),
 ]
 
 
 @pytest.mark.parametrize("action, name", _table(ENV_STEP_CASES))
 def test_env_bad_action_names_it(env, action, name):
-    with pytest.raises((ValueError, TypeError)) as e:
-        env.step(action)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # refused, not converted with a warning
+        with pytest.raises((ValueError, TypeError)) as e:
+            env.step(action)
     msg = str(e.value)
     assert name in msg and "\n" not in msg, msg
+
+
+@pytest.fixture(scope="module")
+def venv():
+    e = envs.CohesiveHopperVectorEnv(num_envs=2, **ENV_KW)
+    e.reset(seed=0)
+    return e
+
+
+VEC_STEP_CASES = [
+    ("vec-action-str", "0.5", "action must be real numbers"),
+    ("vec-action-str-array", np.array([["0.5"], ["0.5"]]), "action must be real numbers"),
+    ("vec-action-bool-array", np.array([[True], [False]]), "action must be real numbers"),
+    ("vec-action-bool", True, "action must be real numbers"),
+    ("vec-action-complex", [[0.5 + 1j], [0.1]], "action must be real numbers"),
+    ("vec-action-mixed-objects", [[0.5], ["0.1"]], "action must be real numbers"),
+    ("vec-action-shape", np.zeros((3, 1)), "action must have shape (2, 1)"),
+    ("vec-action-nan", np.array([[0.0], [np.nan]]), "action"),
+]
+
+
+@pytest.mark.parametrize("action, name", _table(VEC_STEP_CASES))
+def test_vector_env_bad_action_names_it(venv, action, name):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises((ValueError, TypeError)) as e:
+            venv.step(action)
+    msg = str(e.value)
+    assert name in msg and "\n" not in msg, msg
+
+
+@pytest.fixture(scope="module")
+def fresh_env():
+    e = envs.CohesiveHopperEnv(start_split="fresh", **ENV_KW)
+    e.reset(seed=0)
+    return e
+
+
+# (id, options, which env, substring); the default pool has 512 packings: starts 0 .. 1023
+ENV_RESET_CASES = [
+    ("options-str", "x", "env", "options must be a dict or None, got 'x' (str)"),
+    ("options-list", [("start", 0)], "env", "options must be a dict"),
+    ("options-unknown-key", {"bogus": 1}, "env", "unknown reset option 'bogus'"),
+    ("options-unknown-key-lists", {"bogus": 1}, "env", "valid keys: start"),
+    ("options-seed-key", {"seed": 1}, "env", "unknown reset option 'seed'"),
+    ("start-negative", {"start": -1}, "env", "options['start'] must be an integer in [0, 1023]"),
+    ("start-too-big", {"start": 1024}, "env", "options['start'] must be an integer in [0, 1023]"),
+    ("start-float", {"start": 1.0}, "env", "options['start']"),
+    ("start-str", {"start": "3"}, "env", "options['start']"),
+    ("start-bool", {"start": True}, "env", "options['start']"),
+    ("start-list-length", {"start": [0, 1]}, "env", "options['start'] must be one int, got 2"),
+    ("start-fresh", {"start": 0}, "fresh_env", "options['start'] picks a start of a packing pool"),
+    ("vec-options-str", "x", "venv", "options must be a dict"),
+    ("vec-options-unknown-key", {"bogus": 1}, "venv", "unknown reset option 'bogus'"),
+    ("vec-start-length", {"start": [0, 1, 2]}, "venv", "one int or 2 ints"),
+    ("vec-start-range", {"start": [0, 5000]}, "venv", "options['start'] must be an integer"),
+]
+
+
+@pytest.mark.parametrize("options, which, name", _table(ENV_RESET_CASES))
+def test_env_bad_reset_options_name_them(request, options, which, name):
+    target = request.getfixturevalue(which)
+    with pytest.raises((ValueError, TypeError)) as e:
+        target.reset(seed=1, options=options)
+    msg = str(e.value)
+    assert name in msg and "\n" not in msg, msg
+
+
+def test_env_reset_options_none_and_empty_are_fine(env, venv):
+    for options in (None, {}, {"start": None}):
+        env.reset(seed=1, options=options)
+        venv.reset(seed=1, options=options)
+    _, info = env.reset(seed=1, options={"start": 1023})
+    assert info["start"] == 1023
+
+
+def _unwritable(tmp_path):
+    if os.geteuid() == 0:
+        pytest.skip("root writes into read-only folders")
+    d = tmp_path / "ro"
+    d.mkdir()
+    d.chmod(0o500)
+    return str(d)
+
+
+# (id, packing_cache from the scratch folder, substring of the message)
+CACHE_CASES = [
+    ("is-a-file", lambda t: str(t / "notes.txt"), "packing_cache must be a folder, but"),
+    ("under-a-file", lambda t: str(t / "notes.txt" / "cache"), "packing_cache: cannot create"),
+    ("unwritable", _unwritable, "packing_cache: cannot write"),
+    ("proc", lambda t: "/proc/cohesive-hopper-cache", "packing_cache: cannot create"),
+]
+
+
+@pytest.mark.parametrize("path, name", _table(CACHE_CASES))
+@pytest.mark.parametrize("how", ["class", "gym.make", "vector"])
+def test_env_packing_cache_is_checked_when_made(path, name, how, tmp_path):
+    (tmp_path / "notes.txt").write_text("a file, not a folder\n")
+    if path(tmp_path).startswith("/proc/") and not os.path.isdir("/proc/self"):
+        pytest.skip("no /proc")
+    args = {**ENV_KW, "packing_cache": path(tmp_path)}
+    with pytest.raises(ValueError) as e:
+        if how == "class":
+            envs.CohesiveHopperEnv(**args)
+        elif how == "gym.make":
+            gym.make(ENV_ID, **args)
+        else:
+            envs.CohesiveHopperVectorEnv(num_envs=2, **args)
+    msg = str(e.value)
+    assert name in msg and "\n" not in msg, msg
+
+
+def test_env_packing_cache_is_created_and_unused_without_a_pool(tmp_path):
+    target = tmp_path / "a" / "b"
+    envs.CohesiveHopperEnv(**{**ENV_KW, "packing_cache": str(target)})
+    assert target.is_dir()  # created at construction
+    # the fresh split uses no pool, so its cache folder is neither needed nor checked
+    envs.CohesiveHopperEnv(**{**ENV_KW, "start_split": "fresh", "packing_cache": "/proc/x/y"})
 
 
 SEED_ERRORS = (ValueError, TypeError, gym.error.Error)
@@ -471,6 +629,22 @@ def test_the_table_is_large():
         + len(SWEEP_CASES)
         + 2 * len(ENV_CTOR_CASES)
         + len(ENV_STEP_CASES)
+        + len(VEC_STEP_CASES)
+        + len(ENV_RESET_CASES)
+        + 3 * len(CACHE_CASES)
         + len(ENV_SEED_CASES)
     )
     assert n >= 150, n
+
+
+def test_env_packing_cache_that_cannot_be_written_fails_when_made(tmp_path, monkeypatch):
+    # as root every folder is writable, so the refusal of the file system is simulated
+    def refuse(*a, **k):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr("cohesive_hopper_envs.core.tempfile.TemporaryFile", refuse)
+    with pytest.raises(ValueError) as e:
+        envs.CohesiveHopperEnv(**{**ENV_KW, "packing_cache": str(tmp_path)})
+    msg = str(e.value)
+    assert "packing_cache: cannot write in the folder" in msg and "Permission denied" in msg
+    assert "\n" not in msg

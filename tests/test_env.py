@@ -281,3 +281,46 @@ def test_env_on_the_compiled_backend_tracks_the_reference() -> None:
         o2, r2, *_ = fast.step(np.array([a], np.float32))
         np.testing.assert_allclose(o2, o1, atol=1e-5)
         assert r2 == pytest.approx(r1, abs=1e-9)
+
+
+def test_image_observations_show_the_applied_tilt_in_the_gauge() -> None:
+    import dataclasses
+
+    from cohesive_hopper.render import rasterize
+    from cohesive_hopper.render.scene import BACKGROUND, gauge_frame, scene_bounds, world_to_pixel
+
+    env = CohesiveHopperEnv(obs_type="rgb", max_tilt_rate=0.5, **tiny())
+    env.reset(seed=0)
+    env.step(np.array([1.0], np.float32))
+    core = env.core
+    h, w = core.image_size
+    assert (h, w) == (72, 96)
+    snap = env.get_state()
+    frames = {}
+    for theta in (10.0, 12.0, 47.5, 85.0):  # same state, only the applied tilt differs
+        arrays = {**snap.core.arrays, "tilt": np.array([theta])}
+        env.set_state(dataclasses.replace(snap, core=dataclasses.replace(snap.core, arrays=arrays)))
+        frames[theta] = core.observe()[0]
+    # the gauge's box in pixels: the quarter disc of the needle, one pixel of margin
+    x, y, ln = gauge_frame(core.sim)
+    s, ox, oy = world_to_pixel(scene_bounds(core.sim), w, h)
+    u0, u1 = int(np.floor(x * s + ox)) - 2, int(np.ceil((x + ln) * s + ox)) + 2
+    v0, v1 = int(np.floor(oy - (y + ln) * s)) - 2, int(np.ceil(oy - y * s)) + 2
+    inside = np.zeros((h, w), bool)
+    inside[max(v0, 0) : v1, max(u0, 0) : u1] = True
+    assert inside.mean() < 0.2
+    thetas = list(frames)
+    for a in range(len(thetas)):
+        for b in range(a + 1, len(thetas)):
+            diff = np.any(frames[thetas[a]] != frames[thetas[b]], axis=-1)
+            assert diff.any(), (thetas[a], thetas[b])  # 2 degrees apart still differ
+            assert not diff[~inside].any()
+    # outside the gauge, the image is the gauge-less picture of the hopper
+    plain = rasterize(core.scene(0, overlay=False, gauge=False), w, h)
+    for f in frames.values():
+        np.testing.assert_array_equal(f[~inside], plain[~inside])
+        assert np.any(f[~inside] != BACKGROUND, axis=-1).mean() > 0.05  # walls and droplets
+    # and the observation of a step carries the gauge of the applied tilt
+    obs, *_ = env.step(np.array([-1.0], np.float32))
+    want = rasterize(core.scene(0, overlay=False), w, h)
+    np.testing.assert_array_equal(obs, want)

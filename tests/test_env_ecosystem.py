@@ -65,7 +65,7 @@ def test_infos_keep_their_type_and_shape_from_step_to_step() -> None:
     # the cause of make_vec("sync") failing: an ndarray info whose length changed between steps
     env = CohesiveHopperEnv(**tiny())
     _, info0 = env.reset(seed=2)
-    kinds = {k: type(v) for k, v in info0.items() if k != "trial_seed"}
+    kinds = {k: type(v) for k, v in info0.items() if k not in ("trial_seed", "start")}
     for _ in range(15):
         _, _, te, _, info = env.step(np.array([1.0], np.float32))
         assert {k: type(v) for k, v in info.items()} == kinds

@@ -45,10 +45,19 @@ def test_make_vec_uses_the_native_vector_env() -> None:
     assert len(out) == 2 and out[0].shape == (48, 64, 3) and out[0].dtype == np.uint8
 
 
-def test_vector_env_reproduces_single_envs_with_autoreset() -> None:
+@pytest.mark.parametrize(
+    "kw",
+    [
+        {},
+        {"sticky_actions": 0.25},
+        {"sticky_actions": 0.25, "tilt_noise": 2.0, "max_tilt_rate": 1.0},
+    ],
+    ids=["plain", "sticky", "sticky-noise-rate"],
+)
+def test_vector_env_reproduces_single_envs_with_autoreset(kw: dict) -> None:
     k, limit, steps = 3, 3, 8
-    venv = CohesiveHopperVectorEnv(num_envs=k, max_episode_steps=limit, **tiny())
-    singles = [gym.make(ENV_ID, max_episode_steps=limit, **tiny()) for _ in range(k)]
+    venv = CohesiveHopperVectorEnv(num_envs=k, max_episode_steps=limit, **tiny(**kw))
+    singles = [gym.make(ENV_ID, max_episode_steps=limit, **tiny(**kw)) for _ in range(k)]
     vobs, vinfo = venv.reset(seed=40)
     for i, env in enumerate(singles):
         obs, info = env.reset(seed=40 + i)  # SyncVectorEnv's seeding: seed + i
@@ -80,6 +89,8 @@ def test_vector_env_reproduces_single_envs_with_autoreset() -> None:
             assert not vtr.any() and not vte.any() and (vrew == 0).all()
             assert vinfo["_trial_seed"].all()
     assert resets >= 2 * k
+    if kw.get("sticky_actions"):  # the draws happened: some commands were repeated
+        assert not np.array_equal(venv.core.command, actions[:, 0])
 
 
 def test_vector_rejects_bad_actions_and_seeds() -> None:
