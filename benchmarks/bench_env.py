@@ -5,7 +5,7 @@
 Measured in this one process, interleaved in rounds so a shared machine's load hits every
 configuration alike:
 
-* ``CohesiveHopper-v0`` single env (``gymnasium.make``) and the native vector env of ``--k``
+* ``CohesiveHopper-v1`` single env (``gymnasium.make``) and the native vector env of ``--k``
   sub-hoppers (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``), random
   actions, autoreset included;
 * ``LunarLanderContinuous-v3`` single and as a ``"sync"`` vector env of ``--k`` (the yardstick of
@@ -28,7 +28,7 @@ import time
 import cohesive_hopper_envs  # noqa: F401  (registers the ids)
 import gymnasium as gym
 
-ENV = "cohesive_hopper_envs:CohesiveHopper-v0"
+ENV = "cohesive_hopper_envs:CohesiveHopper-v1"
 LUNAR = "LunarLanderContinuous-v3"
 
 

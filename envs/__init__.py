@@ -1,18 +1,27 @@
 """Gymnasium environments of the cohesive hopper (import name ``cohesive_hopper_envs``).
 
-Importing this package registers the environments with Gymnasium:
+Importing this package registers the environments with Gymnasium (:data:`ENV_IDS`):
 
-* ``CohesiveHopper-v0``: the ``discharge`` task (empty the hopper fast, tilting costs);
-* ``CohesiveHopperDose-v0``: the ``dose`` task (deliver a target number of droplets).
+* ``CohesiveHopper-v1``: the ``discharge`` task (empty the hopper fast, tilting costs);
+* ``CohesiveHopperDose-v1``: the ``dose`` task (deliver a target number of droplets);
+* ``CohesiveHopperFeed-v1``: the ``feed`` task (deliver droplets at a prescribed rate: clogs
+  are the disturbance, feedback pays);
+* ``CohesiveHopperFeedSticky-v1``: ``feed`` with ALE v5's sticky actions (the previous command
+  repeated with probability 0.25);
+* ``CohesiveHopperFeedHard-v1``: ``feed`` with twice the cohesion (phi_c = 2e-4): clogs form at
+  higher tilts and hold longer.
 
-Both have ``max_episode_steps=200`` and a native vector entry point, so::
+All have ``max_episode_steps=200`` and a native vector entry point, so::
 
     import gymnasium as gym
-    env = gym.make("cohesive_hopper_envs:CohesiveHopper-v0", render_mode="rgb_array")
-    envs = gym.make_vec("cohesive_hopper_envs:CohesiveHopper-v0", num_envs=16)
+    env = gym.make("cohesive_hopper_envs:CohesiveHopperFeed-v1", render_mode="rgb_array")
+    envs = gym.make_vec("cohesive_hopper_envs:CohesiveHopperFeed-v1", num_envs=16)
 
 work without importing the package first (Gymnasium imports the module named before the colon).
-Gymnasium 1.x has no plugin entry points; this import is the registration.
+Gymnasium 1.x has no plugin entry points; this import is the registration. Episodes start from
+the *train* split by default; evaluate with ``start_split="test"`` (see the environment's
+docstring). The ``v0`` ids are no longer registered: ``gym.make`` of one raises Gymnasium's
+``DeprecatedEnv`` naming the ``v1`` id (version history: ``docs/environment.md``).
 """
 
 from __future__ import annotations
@@ -27,10 +36,18 @@ from .vector_env import CohesiveHopperVectorEnv, VectorEnvState
 
 MAX_EPISODE_STEPS = 200
 
-ENV_IDS = {
-    "CohesiveHopper-v0": {"task": "discharge"},
-    "CohesiveHopperDose-v0": {"task": "dose"},
+#: every registered id: its arguments, and the return at which it counts as solved (None where
+#: no threshold means something)
+ENV_IDS: dict[str, dict] = {
+    "CohesiveHopper-v1": {"task": "discharge"},
+    "CohesiveHopperDose-v1": {"task": "dose"},
+    "CohesiveHopperFeed-v1": {"task": "feed"},
+    "CohesiveHopperFeedSticky-v1": {"task": "feed", "sticky_actions": 0.25},
+    "CohesiveHopperFeedHard-v1": {"task": "feed", "params": default_params(phi_c=2e-4)},
 }
+#: reward thresholds (``gymnasium.EnvSpec.reward_threshold``): the return on the test starts of
+#: the best scripted closed-loop controller, where feedback pays (docs/environment.md)
+REWARD_THRESHOLDS: dict[str, float | None] = dict.fromkeys(ENV_IDS)
 
 
 def register_envs() -> None:
@@ -43,6 +60,7 @@ def register_envs() -> None:
             entry_point="cohesive_hopper_envs.hopper_env:CohesiveHopperEnv",
             vector_entry_point="cohesive_hopper_envs.vector_env:CohesiveHopperVectorEnv",
             max_episode_steps=MAX_EPISODE_STEPS,
+            reward_threshold=REWARD_THRESHOLDS[env_id],
             kwargs=dict(kwargs),
         )
 

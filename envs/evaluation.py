@@ -19,6 +19,7 @@ one policy over another on the same starts the paired t interval of the per-star
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -49,8 +50,9 @@ def paired_difference(a: Sequence[float], b: Sequence[float]) -> tuple[float, fl
     """Mean of a - b over the same starts with its 95 % paired t interval: (mean, lo, hi)."""
     from cohesive_hopper.analysis import paired_real
 
-    d = paired_real(np.asarray(a, float), np.asarray(b, float), level=0.95)
-    return d.difference.estimate, d.difference.lo, d.difference.hi
+    # paired_real(x, y) is about y - x
+    d = paired_real(np.asarray(b, float), np.asarray(a, float), level=0.95)
+    return d.difference.value, d.difference.lo, d.difference.hi
 
 
 @dataclass(frozen=True)
@@ -133,6 +135,8 @@ def evaluate(
 
 #: held-out episodes of every evaluation in the docs
 EPISODES = 200
+#: reset seed of episode 0 of an evaluation on the ``"fresh"`` split (episode j: + j)
+FRESH_SEED0 = 3_000_000
 MAX_EPISODE_STEPS = 200
 
 
@@ -150,6 +154,10 @@ def evaluate_policy(
     batches of at most ``batch`` sub-hoppers (one native vector env each; same results for any
     batch, since a sub-hopper's episode does not depend on its batch).
 
+    The ``"fresh"`` split has no starts to pick: episode j is reset with the seed
+    :data:`FRESH_SEED0` + j instead (a new packing placed and settled from the trial seed that
+    the reset seed draws), the same episodes every time.
+
     ``env_kwargs`` go to the environment (e.g. ``sticky_actions``); ``max_episode_steps`` is
     :data:`MAX_EPISODE_STEPS` unless given.
     """
@@ -162,7 +170,11 @@ def evaluate_policy(
         envs = CohesiveHopperVectorEnv(
             num_envs=len(idx), task=task, start_split=split, backend=backend, **env_kwargs
         )
-        parts.append(evaluate(envs, policy, starts=idx))
+        if split == "fresh":
+            ev = evaluate(envs, policy, seed=FRESH_SEED0 + lo)
+            parts.append(dataclasses.replace(ev, starts=idx))
+        else:
+            parts.append(evaluate(envs, policy, starts=idx))
         envs.close()
     return Evaluation(
         returns=np.concatenate([p.returns for p in parts]),

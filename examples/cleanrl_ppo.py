@@ -28,8 +28,8 @@ from typing import Any
 import numpy as np
 
 ENV_IDS = {
-    "discharge": "cohesive_hopper_envs:CohesiveHopper-v0",
-    "dose": "cohesive_hopper_envs:CohesiveHopperDose-v0",
+    "discharge": "cohesive_hopper_envs:CohesiveHopper-v1",
+    "dose": "cohesive_hopper_envs:CohesiveHopperDose-v1",
 }
 
 

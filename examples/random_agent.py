@@ -21,7 +21,7 @@ def main() -> None:
     ap.add_argument("--backend", default=None, help="engine backend (default: fastest available)")
     ap.add_argument("--frame", default=None, help="save the last frame to this PNG")
     a = ap.parse_args()
-    env = gym.make("CohesiveHopper-v0", task=a.task, backend=a.backend, render_mode="rgb_array")
+    env = gym.make("CohesiveHopper-v1", task=a.task, backend=a.backend, render_mode="rgb_array")
     env.action_space.seed(a.seed)
     obs, info = env.reset(seed=a.seed)
     total, steps = 0.0, 0

@@ -103,12 +103,14 @@ def train(a: argparse.Namespace, seed: int) -> Path:
     import cohesive_hopper_envs  # noqa: F401  (registers the environments)
     import gymnasium as gym
     import torch
-    from cohesive_hopper_envs import evaluation
+    from cohesive_hopper_envs import default_params, evaluation
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize
 
     torch.set_num_threads(1)  # small networks: threads cost more than they save on 2 cores
-    kw: dict[str, Any] = {"backend": a.backend, "obs_type": a.obs}
+    kw: dict[str, Any] = {"backend": a.backend, "obs_type": a.obs, **a.env_args}
+    if a.scene:
+        kw["params"] = default_params(**a.scene)
     wrapper = None
     if a.reward_scale != 1.0:
         scale = a.reward_scale
@@ -151,9 +153,7 @@ def train(a: argparse.Namespace, seed: int) -> Path:
     curve = []
     done = 0
     while True:
-        ev = evaluation.evaluate_policy(
-            policy_now(), a.task, a.curve_episodes, "fresh", backend=a.backend, obs_type=a.obs
-        )
+        ev = evaluation.evaluate_policy(policy_now(), a.task, a.curve_episodes, "fresh", **kw)
         done_training()
         curve.append(
             {
@@ -174,9 +174,7 @@ def train(a: argparse.Namespace, seed: int) -> Path:
         model.learn(min(a.eval_every, a.total_steps - done), reset_num_timesteps=False)
         done = int(model.num_timesteps)
     cpu = time.process_time() - cpu0
-    final = evaluation.evaluate_policy(
-        policy_now(), a.task, a.episodes, "test", backend=a.backend, obs_type=a.obs
-    )
+    final = evaluation.evaluate_policy(policy_now(), a.task, a.episodes, "test", **kw)
     probe = gym.make(ENV_IDS[a.task], **kw)
     group = group_name(a)
     run = evaluation.run_from(
@@ -219,6 +217,22 @@ def train(a: argparse.Namespace, seed: int) -> Path:
     return path
 
 
+def _pairs(ap: argparse.ArgumentParser, items: list[str], flag: str) -> dict[str, Any]:
+    """NAME=VALUE items as a dict (values read as JSON where they parse, else as text)."""
+    import json
+
+    out: dict[str, Any] = {}
+    for kv in items:
+        name, sep, value = kv.partition("=")
+        if not sep or not name:
+            ap.error(f"{flag} items must look like NAME=VALUE, got {kv!r}")
+        try:
+            out[name] = json.loads(value)
+        except ValueError:
+            out[name] = value
+    return out
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--task", default="feed", choices=sorted(ENV_IDS))
@@ -237,8 +251,24 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--frame-stack", type=int, default=1)
     ap.add_argument("--reward-scale", type=float, default=1.0)
     ap.add_argument("--backend", default=None)
+    ap.add_argument(
+        "--env-arg",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="an environment argument for training and evaluation (repeatable), e.g. "
+        "packing_pool=64",
+    )
+    ap.add_argument(
+        "--scene",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a scene parameter of default_params (repeatable), e.g. n=12",
+    )
     ap.add_argument("--out", default="studies/env/runs")
     a = ap.parse_args(argv)
+    a.env_args, a.scene = _pairs(ap, a.env_arg, "--env-arg"), _pairs(ap, a.scene, "--scene")
     for name, lo in (
         ("total_steps", 1),
         ("eval_every", 1),

@@ -410,7 +410,7 @@ gym = pytest.importorskip("gymnasium")
 envs = pytest.importorskip("cohesive_hopper_envs")
 ENV_P = envs.default_params(n=10)
 ENV_KW = {"params": ENV_P, "backend": "numpy", "settle_max_time": 60.0, "step_time": 5.0}
-ENV_ID = "cohesive_hopper_envs:CohesiveHopper-v0"
+ENV_ID = "cohesive_hopper_envs:CohesiveHopper-v1"
 
 ENV_CTOR_CASES = [
     ("task", {"task": "juggle"}, V, "task"),

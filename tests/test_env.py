@@ -14,12 +14,12 @@ from cohesive_hopper_envs import CohesiveHopperEnv, default_params, tasks
 from conftest import tiny_env as tiny
 from gymnasium.utils.env_checker import check_env, data_equivalence
 
-ENV_ID = "cohesive_hopper_envs:CohesiveHopper-v0"
-DOSE_ID = "cohesive_hopper_envs:CohesiveHopperDose-v0"
+ENV_ID = "cohesive_hopper_envs:CohesiveHopper-v1"
+DOSE_ID = "cohesive_hopper_envs:CohesiveHopperDose-v1"
 
 
 def test_registered_with_limits_and_vector_entry_point() -> None:
-    for env_id in ("CohesiveHopper-v0", "CohesiveHopperDose-v0"):
+    for env_id in ("CohesiveHopper-v1", "CohesiveHopperDose-v1"):
         spec = gym.spec(env_id)
         assert spec.max_episode_steps == 200
         assert spec.vector_entry_point == "cohesive_hopper_envs.vector_env:CohesiveHopperVectorEnv"

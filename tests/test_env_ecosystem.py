@@ -16,7 +16,7 @@ from cohesive_hopper_envs.hopper_env import ACTION_TOL
 from conftest import tiny_env as tiny
 from gymnasium.utils.env_checker import data_equivalence
 
-ENV_ID = "cohesive_hopper_envs:CohesiveHopper-v0"
+ENV_ID = "cohesive_hopper_envs:CohesiveHopper-v1"
 
 
 def rollout(envs, actions: np.ndarray, seed: int) -> list:

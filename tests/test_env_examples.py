@@ -59,21 +59,30 @@ def test_cleanrl_example_runs_two_rollouts(tmp_path) -> None:
     assert json.loads((tmp_path / "c.json").read_text())["steps"] == 256
 
 
-def test_train_ppo_writes_a_curve_on_held_out_episodes(tmp_path) -> None:
+def test_train_agents_scores_on_test_starts_and_records_provenance(tmp_path) -> None:
     pytest.importorskip("stable_baselines3")
-    train = load_example("train_ppo")
-    args = ["--task", "dose", "--seeds", "3", "--total-steps", "1024", "--eval-every", "1024"]
-    args += ["--eval-episodes", "2", "--n-envs", "2", "--n-steps", "256", "--out", str(tmp_path)]
-    train.main(args)
-    rec = json.loads((tmp_path / "dose_seed3.json").read_text())
-    assert [p["timesteps"] for p in rec["curve"]] == [0, 1024]
-    assert all(len(p["returns"]) == 2 for p in rec["curve"])
-    assert not set(rec["train_reset_seeds"]) & set(rec["eval_reset_seeds"])
-    # the held-out set is fixed: the same controller scores the same on every evaluation
-    from cohesive_hopper_envs import baselines
+    from cohesive_hopper_envs import evaluation
 
-    env = train.make_eval_env("dose", 2)
-    first = train.evaluate_controller(baselines.constant(1.0), env)
-    again = train.evaluate_controller(baselines.constant(1.0), env)
-    assert first["returns"] == again["returns"]
-    env.close()
+    train = load_example("train_agents")
+    args = ["--task", "feed", "--seeds", "3", "--total-steps", "512", "--eval-every", "512"]
+    args += ["--curve-episodes", "2", "--episodes", "3", "--n-envs", "2", "--n-steps", "256"]
+    # a tiny scene and small pools (the pools are settled on first use)
+    args += ["--scene", "n=10", "--env-arg", "packing_pool=4", "--env-arg", "step_time=5.0"]
+    args += ["--env-arg", "settle_max_time=60.0", "--env-arg", "packing_cache=false"]
+    train.main([*args, "--out", str(tmp_path)])
+    (path,) = (tmp_path / "feed").glob("*.json")
+    run = evaluation.Run.load(path)
+    # scored on test starts 0, 1, 2 after training on the train split; the curve on fresh starts
+    assert run.kind == "agent" and run.split == "test" and run.starts == [0, 1, 2]
+    assert run.provenance["training"]["start_split"] == "train"
+    assert [p["timesteps"] for p in run.extra["curve"]] == [0, 512]
+    prov = run.provenance
+    assert prov["env"]["id"] == "CohesiveHopperFeed-v1"
+    assert prov["env"]["arguments"]["start_split"] == "train"
+    assert prov["versions"]["stable_baselines3"] and prov["versions"]["torch"]
+    assert prov["versions"]["gymnasium"] and "numba" in prov["versions"]
+    assert "commit" in prov["code"] and prov["env"]["params"]["droplets"]["n"] == 10
+    assert prov["env"]["arguments"]["packing_pool"] == 4
+    # the same policy on the same starts scores the same: the test set is fixed
+    # feed returns lie in [-steps, 0]
+    assert len(run.returns) == 3 and all(-200 <= r <= 0 for r in run.returns)

@@ -13,7 +13,7 @@ from cohesive_hopper_envs.hopper_env import ACTION_TOL
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-ENV_ID = "cohesive_hopper_envs:CohesiveHopper-v0"
+ENV_ID = "cohesive_hopper_envs:CohesiveHopper-v1"
 ENVS = {
     rate: gym.make(
         ENV_ID,

@@ -17,7 +17,7 @@ from gymnasium.utils.env_checker import data_equivalence
 from cohesive_hopper.packings import POOL_ROOT, TEST_POOL_ROOT, start_index
 from cohesive_hopper.runner import trial_seed
 
-ENV_ID = "cohesive_hopper_envs:CohesiveHopper-v0"
+ENV_ID = "cohesive_hopper_envs:CohesiveHopper-v1"
 TRAIN, TEST = 4, 3  # pool sizes: 8 train starts, 6 test starts
 
 

@@ -10,7 +10,7 @@ from cohesive_hopper_envs import CohesiveHopperVectorEnv
 from conftest import tiny_env as tiny
 from gymnasium.vector import AutoresetMode
 
-ENV_ID = "cohesive_hopper_envs:CohesiveHopper-v0"
+ENV_ID = "cohesive_hopper_envs:CohesiveHopper-v1"
 
 
 def assert_info_row(vinfo: dict, i: int, info: dict) -> None:
