@@ -38,7 +38,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from work_precision import SCENE, _start_state  # noqa: E402
 
-from cohesive_hopper import NumericalInstabilityError, integrators, make_simulator, presets  # noqa: E402
+from cohesive_hopper import (  # noqa: E402
+    NumericalInstabilityError,
+    integrators,
+    make_simulator,
+    presets,
+    tableaux,
+)
 from cohesive_hopper.analysis import observed_order  # noqa: E402
 from cohesive_hopper.geometry import closest_points, hopper_walls  # noqa: E402
 
@@ -109,7 +115,7 @@ def _bs32_fixed(p, s0, h: float, T: float) -> np.ndarray:
     """bs32's tableau at fixed steps h [time] (the engine's bs32 adapts its step) with the
     NumPy simulator's exact velocity field."""
     sim = make_simulator(p, "numpy")
-    tab = integrators.get("bs32")
+    tab = tableaux.get("bs32")
     x, v = s0.pos, s0.vel
     pairs = sim._pairs(s0)
     hv = np.full(1, h)

@@ -4,6 +4,7 @@ An overdamped Durian bubble model with Asakura-Oosawa depletion cohesion, after 
 Weeks and Dalnoki-Veress, "Clogging of cohesive particles in a two-dimensional hopper".
 """
 
+from ._version import __version__
 from .backends import BACKEND_NAMES, BACKENDS, make_simulator, resolve_backend
 from .backends.base import Backend
 from .backends.numpy_backend import NumpySimulator
@@ -15,7 +16,6 @@ from .state import State, TrialResult
 #: the reference engine (the ``"numpy"`` backend)
 Simulator = NumpySimulator
 
-__version__ = "0.1.0"
 
 __all__ = [
     "BACKENDS",

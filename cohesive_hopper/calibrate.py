@@ -52,6 +52,7 @@ import numpy as np
 from scipy import optimize, stats
 
 from . import data
+from ._version import __version__
 from .analysis import FitError, binomial_deviance, fit_sigmoid, sigmoid
 from .backends import resolve_backend
 from .campaign import QUICK_SCALE, QUICK_SCENE, preset_scene, pyplot, save_png, write_csv
@@ -803,8 +804,6 @@ def _report(
     fig: Path | None,
     fig_note: str,
 ) -> None:
-    from . import __version__
-
     txt = ["# Calibration of the depletion parameters (a, kT)", ""]
     txt += [f"> {n}" for n in pl.notes]
     txt += [

@@ -28,7 +28,8 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .calibrations import CALIBRATIONS, DEFAULT_CALIBRATION, Calibration  # noqa: F401
-from .forces import depletion_force, repulsion_force
+from .laws import contact_force as repulsion_force
+from .laws import depletion_force
 from .params import Interactions, Params
 
 RHO = 3.0 / (4.0 * math.pi)  # droplet density: a unit sphere has unit mass

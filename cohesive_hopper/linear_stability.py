@@ -14,7 +14,7 @@ central differences of the forces), and the velocity solve turns forces into vel
 For ``exact`` and ``none`` the eigenvalues lambda of J are real and negative (J is similar to
 the symmetric -A^-1/2 H A^-1/2), and a method with amplification R(z) is stable while
 |R(dt lambda)| <= 1 for all of them: dt_max = x_R / |lambda|_max with x_R the method's real-axis
-limit (:attr:`cohesive_hopper.integrators.Tableau.stability_real`). For every solver,
+limit (:attr:`cohesive_hopper.tableaux.Tableau.stability_real`). For every solver,
 :func:`step_matrix` builds the linear map of one whole step (stages, warm starts and sweeps
 included) and :func:`theory_limit` finds the largest dt with spectral radius <= 1; for ``exact``
 and ``none`` the two agree.
@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from . import integrators
+from . import tableaux
 from .state import State
 
 
@@ -104,7 +104,7 @@ def step_matrix(
     x + dt sum_l a_sl k_l, its velocity solve starts from the previous stage's velocity, and
     the step returns x + dt sum_l b_l k_l with the last stage's velocity.
     """
-    tab = integrators.get(integrator)
+    tab = tableaux.get(integrator)
     n2 = lin.H.shape[0]
     X = np.hstack([np.eye(n2), np.zeros((n2, n2))])
     V = np.hstack([np.zeros((n2, n2)), np.eye(n2)])
@@ -184,7 +184,7 @@ def theory_limit(
     and bisects the first crossing.
     """
     # the uncoupled model is the stiffest: its limit is a safe lower start for every solver
-    guess = integrators.get(integrator).stability_real / _stiffest_uncoupled(lin)
+    guess = tableaux.get(integrator).stability_real / _stiffest_uncoupled(lin)
     lo = 0.5 * guess
     hi = dt_hi if dt_hi is not None else 40.0 * guess
 

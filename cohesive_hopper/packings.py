@@ -23,11 +23,11 @@ from typing import Any
 
 import numpy as np
 
-from . import __version__, protocol
+from . import protocol
+from ._version import MODEL_REVISION, __version__
 from .checks import check_int, check_real, check_seed
 from .runner import trial_seed
 from .state import State
-from .store import MODEL_REVISION
 
 #: the root seed of the packings of every pool (packing i is trial_seed(POOL_ROOT, i))
 POOL_ROOT = 20_260_001
@@ -106,7 +106,7 @@ class PackingPool:
         block: packings settled together in one batch when a missing one is asked for.
         cache_dir: folder to keep the packings in across processes (``None``: memory only).
             Files are keyed by the scene, the backend, the settling, the package version and
-            the model revision (:data:`cohesive_hopper.store.MODEL_REVISION`), written
+            the model revision (:data:`cohesive_hopper._version.MODEL_REVISION`), written
             atomically, and verified on load (a file of another shape is ignored).
     """
 

@@ -23,13 +23,15 @@ import numpy as np
 
 from .calibrations import CALIBRATIONS, DEFAULT_CALIBRATION
 from .checks import InvalidTypeError, check_bool, check_choice, check_int, check_real
-from .integrators import REGISTRY as INTEGRATOR_REGISTRY
 from .laws import WALL_LAW_CODES
-from .velocity import SOLVERS as VELOCITY_SOLVERS
+from .tableaux import REGISTRY as INTEGRATOR_REGISTRY
 
-#: the names of the registries (listed there, once)
+#: the names of the registries (the tableaux and the wall laws are listed there, once)
 INTEGRATORS = tuple(INTEGRATOR_REGISTRY)
-SOLVERS = VELOCITY_SOLVERS
+#: the velocity solvers' names (``Numerics.solver``); the solvers themselves are built by name in
+#: :data:`cohesive_hopper.velocity.REGISTRY`, which implements exactly these (a test holds them
+#: equal): the names are what the model is, the solvers how the engine moves
+SOLVERS = ("exact", "lagged", "jacobi", "none")
 WALL_LAWS = tuple(WALL_LAW_CODES)
 #: allowed mean radius R: it is the length unit (1), other lengths are given in units of it
 RADIUS_RANGE = (0.1, 10.0)

@@ -50,6 +50,7 @@ import numpy as np
 from scipy import stats
 
 from . import data
+from ._version import __version__
 from .analysis import (
     Avalanches,
     FitError,
@@ -736,8 +737,6 @@ def _write_report(
     fig: Path | None,
     fig_note: str,
 ) -> None:
-    from . import __version__
-
     b = pl.base
     n_to = sum(r["timeouts"] for r in rows)
     n_all = sum(r["trials"] for r in rows)

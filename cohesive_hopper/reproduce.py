@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from . import data
+from ._version import __version__
 from .analysis import (
     FitError,
     FitResult,
@@ -787,8 +788,6 @@ def _write_report(
     fig: Path | None,
     fig_note: str,
 ) -> None:
-    from . import __version__
-
     b = pl.base
     n_to = sum(r["timeouts"] for r in rows)
     n_all = sum(r["trials"] for r in rows)

@@ -21,7 +21,8 @@ Integrity. Every row carries a checksum of its columns, verified whenever rows a
 silently wrong value.
 
 Versions. Rows carry :func:`version_tag` (``cohesive_hopper.__version__`` and
-:data:`MODEL_REVISION`); a sweep refuses to add trials to a store holding trials of another
+:data:`MODEL_REVISION`, both defined in :mod:`cohesive_hopper._version`, the revision re-exported
+here); a sweep refuses to add trials to a store holding trials of another
 version unless asked to (:meth:`ResultStore.check_versions`), so that a resume never mixes
 results of different models silently.
 
@@ -60,6 +61,7 @@ from typing import Any
 
 import numpy as np
 
+from ._version import MODEL_REVISION, __version__
 from .params import Params
 from .state import TrialResult
 
@@ -68,14 +70,6 @@ SCHEMA = "cohesive-hopper-results/2"
 #: writing (one transaction), readable as they are
 SCHEMA_V1 = "cohesive-hopper-results/1"
 _MAGIC = b"SQLite format 3\x00"
-
-#: Revision of the model behind the stored numbers. Bump it (in the same commit) whenever a
-#: change makes the same (parameters, backend, seed) give a different trial: forces, walls,
-#: velocity solves, integrators, the protocol (settle / open / clog / removal criteria), the
-#: placement or radii draw, seeding, or a calibration constant that is not a field of Params.
-#: Pure refactors, speed-ups that agree bit for bit, and new options whose default keeps the
-#: old results do not bump it. Stores refuse to mix revisions (see :meth:`check_versions`).
-MODEL_REVISION = 2  # 2: the lens derivative in one division, the redesigned compiled kernel
 
 #: default lease of a claim [s]: a sweep that stops renewing its claims for this long (killed,
 #: crashed, hung) loses them to the next sweep; its heartbeat renews them every lease / 4
@@ -177,8 +171,6 @@ def point_key(params: Params) -> str:
 
 def version_tag() -> str:
     """The version stored with each row: ``"<__version__>/model-<MODEL_REVISION>"``."""
-    from . import __version__
-
     return f"{__version__}/model-{MODEL_REVISION}"
 
 

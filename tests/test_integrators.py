@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from cohesive_hopper import integrators, make_simulator, presets
+from cohesive_hopper import integrators, make_simulator, presets, tableaux
 
 NOMINAL = {"euler": 1, "heun": 2, "rk4": 4, "bs32": 3}
 
@@ -27,7 +27,7 @@ def _cluster(solver: str):
 
 def _fixed(sim, s, name: str, h: float, T: float) -> np.ndarray:
     """Positions after time T with fixed steps h of the method ``name`` (no error control)."""
-    tab = integrators.get(name)
+    tab = tableaux.get(name)
     x = s.pos
     v = s.vel
     pairs = sim.pair_list(s)
@@ -53,13 +53,13 @@ def test_order_by_refinement(name, solver):
     err = [np.max(np.abs(_fixed(sim, s, name, h, T) - ref)) for h in hs]
     orders = [math.log2(err[i] / err[i + 1]) for i in range(len(hs) - 1)]
     assert abs(orders[-1] - NOMINAL[name]) < 0.25, (err, orders)
-    assert integrators.get(name).order == NOMINAL[name]
+    assert tableaux.get(name).order == NOMINAL[name]
 
 
-@pytest.mark.parametrize("name", list(integrators.REGISTRY))
+@pytest.mark.parametrize("name", list(tableaux.REGISTRY))
 def test_documented_stability_limit(name):
     """The documented real-axis limit is where |R(-x)| = 1 for the tableau's polynomial."""
-    tab = integrators.get(name)
+    tab = tableaux.get(name)
     x = brentq(lambda z: abs(complex(tab.amplification(-z))) - 1.0, 0.5, 4.0, xtol=1e-13)
     assert x == pytest.approx(tab.stability_real, rel=1e-9)
     # and R is the Taylor polynomial of exp up to the order

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from conftest import tiny
 
-from cohesive_hopper import Simulator, neighbors
+from cohesive_hopper import Simulator, neighbors, params, velocity
 from cohesive_hopper.velocity import make_solver
 
 
@@ -19,6 +19,14 @@ def packing():
     pairs = neighbors.build(st.pos, st.alive, sim.range, sim.skin)
     F, cp = sim.forces(st.pos, st.radius, st.alive, st.floor, st.g, pairs)
     return F, cp
+
+
+def test_the_model_names_exactly_the_solvers_the_engine_builds():
+    """``Numerics.solver`` is checked against the model's names (params.SOLVERS); the engine
+    builds each solver by name (velocity.REGISTRY): the two lists are one, in the same order."""
+    assert params.SOLVERS == velocity.SOLVERS == tuple(velocity.REGISTRY)
+    for name in params.SOLVERS:
+        assert callable(make_solver(name))
 
 
 def dense_solve(F, cp):

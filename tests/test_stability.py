@@ -7,7 +7,7 @@ import pytest
 
 from cohesive_hopper import NumericalInstabilityError, make_simulator, presets, run_trials
 from cohesive_hopper import stability as S
-from cohesive_hopper.integrators import get
+from cohesive_hopper.tableaux import get
 
 pytest.importorskip("numba")
 

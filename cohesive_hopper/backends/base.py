@@ -18,7 +18,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from .. import diagnostics, forces, geometry, integrators, neighbors, protocol
+from .. import diagnostics, forces, geometry, neighbors, protocol, tableaux
 from ..params import Params
 from ..state import State, TrialResult, band_profile, initial_state
 from ..velocity import Coupling, make_solver
@@ -95,7 +95,7 @@ class SimulatorBase(ProtocolMethods):
         self.params = params
         self.walls = geometry.hopper_walls(params)
         num = params.numerics
-        self.tableau = integrators.get(num.integrator)
+        self.tableau = tableaux.get(num.integrator)
         self.solver = make_solver(num.solver, num.sweeps, num.cg_tol)
         inter = params.interactions
         self.pressure = inter.osmotic_pressure

@@ -3,7 +3,7 @@
 :class:`NumbaSimulator` has the contract of every backend (same :class:`~cohesive_hopper.State`
 in and out, same protocol); it runs the same model with the same code for the physics: the force
 laws are the functions of :mod:`cohesive_hopper.laws` compiled as they are, the tableau's padded
-coefficient arrays and step-control constants come from :mod:`cohesive_hopper.integrators`, and
+coefficient arrays and step-control constants come from :mod:`cohesive_hopper.tableaux`, and
 the choices (wall law, wall attraction, solver, sweeps) are resolved once when the simulator is
 built into the integer codes the kernel takes. One call integrates every trial of the batch, the
 trials in parallel (``numba.prange``); each trial has its own Verlet list (cutoff = interaction
