@@ -18,7 +18,7 @@ same size detect (5 % level, 80 % power).
 
 The grid: euler, heun, rk4 with the exact, lagged and jacobi (3 sweeps) solves at 25, 50 and 90 %
 of the pair's linear stability limit on a settled packing of the scene
-(``cohesive_hopper.stability.theory_limit``), the solve ``none`` (no viscous coupling: a
+(``cohesive_hopper.engine.stability.theory_limit``), the solve ``none`` (no viscous coupling: a
 different model, not an approximation; labelled so) at 50 and 90 %, bs32 (adaptive) at
 rtol = 1e-9 (its residual speed ~260 rtol g_s must fall below the clog criterion 1e-6 g_s), and
 at 110 % of every fixed-step limit a few trials to see what happens beyond it (bs32 runs on an
@@ -26,11 +26,11 @@ eighth of the seeds, ``paper_early`` and the trials beyond the limit on a quarte
 setting settles at its own dt and declares a clog at 1e-6 g_s, the shortcut checked on its own
 in ``benchmarks/early_clog_check.py``.
 
-Every finished trial is stored in a SQLite result store (``cohesive_hopper.store.ResultStore``,
-keyed by the full parameters, backend and seed index), a trial stopped by
-``NumericalInstabilityError`` in a JSON-lines file beside it: a killed atlas resumes where it
-stopped. The cost axis is measured apart, in one process, interleaved (``atlas_cost``).
-Writes ``benchmarks/results/atlas*.{txt,png}``.
+Every finished trial is stored in a SQLite result store
+(``cohesive_hopper.campaigns.store.ResultStore``, keyed by the full parameters, backend and seed
+index), a trial stopped by ``NumericalInstabilityError`` in a JSON-lines file beside it: a killed
+atlas resumes where it stopped. The cost axis is measured apart, in one process, interleaved
+(``atlas_cost``). Writes ``benchmarks/results/atlas*.{txt,png}``.
 """
 
 from __future__ import annotations
@@ -60,7 +60,6 @@ from cohesive_hopper import (  # noqa: E402
     run_trials,
     trial_seed,
 )
-from cohesive_hopper import stability as S  # noqa: E402
 from cohesive_hopper.analysis import (  # noqa: E402
     detectable_difference_independent,
     detectable_difference_paired,
@@ -69,7 +68,8 @@ from cohesive_hopper.analysis import (  # noqa: E402
     paired_binary,
     paired_real,
 )
-from cohesive_hopper.store import ResultStore, canonical_params_json, point_key  # noqa: E402
+from cohesive_hopper.campaigns.store import ResultStore, canonical_params_json, point_key  # noqa: E402
+from cohesive_hopper.engine import stability as S  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 BACKEND = "numba"  # the campaign backend

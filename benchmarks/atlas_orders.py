@@ -38,15 +38,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from work_precision import SCENE, _start_state  # noqa: E402
 
-from cohesive_hopper import (  # noqa: E402
-    NumericalInstabilityError,
-    integrators,
-    make_simulator,
-    presets,
-    tableaux,
-)
+from cohesive_hopper import NumericalInstabilityError, make_simulator, presets  # noqa: E402
 from cohesive_hopper.analysis import observed_order  # noqa: E402
-from cohesive_hopper.geometry import closest_points, hopper_walls  # noqa: E402
+from cohesive_hopper.engine import integrators  # noqa: E402
+from cohesive_hopper.model import tableaux  # noqa: E402
+from cohesive_hopper.model.geometry import closest_points, hopper_walls  # noqa: E402
 
 METHODS = ("euler", "heun", "rk4")
 SOLVERS = ("exact", "lagged", "jacobi")

@@ -14,8 +14,8 @@
 3. The margin dt / limit of every shipped preset on a settled packing of its own scene:
    ``paper`` and ``fast`` at the standard point (N = 190, w/d = 3, phi_c = 1e-4, g_s = 0.01),
    ``rl`` (its N = 40 scene at g_s = g_max = 0.04), the interactive program
-   (``cohesive_hopper.app.default_params`` with the compiled backend, N = 190, at its initial
-   tilt of 30 degrees, g_s = 0.02) and the soft-droplet side of the pymunk cross-check
+   (``cohesive_hopper.interactive.app.default_params`` with the compiled backend, N = 190, at its
+   initial tilt of 30 degrees, g_s = 0.02) and the soft-droplet side of the pymunk cross-check
    (``benchmarks/compare_pymunk.py``: Euler + lagged at 1 t0, N = 30, w/d = 3, g_s = 0.03, here
    with phi_c = 1e-4). Chipmunk's own solver is outside this theory.
 
@@ -36,7 +36,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from reduced_campaign import SCENES  # noqa: E402
 
 from cohesive_hopper import NumericalInstabilityError, make_simulator, presets  # noqa: E402
-from cohesive_hopper import stability as S  # noqa: E402
+from cohesive_hopper.engine import stability as S  # noqa: E402
 
 METHODS = ("euler", "heun", "rk4")
 SOLVERS = ("exact", "lagged", "jacobi", "none")
@@ -120,7 +120,7 @@ def main() -> None:
     if not a.no_full:
         from compare_pymunk import scene as pymunk_scene
 
-        from cohesive_hopper.app import default_params
+        from cohesive_hopper.interactive.app import default_params
 
         std = {"n": 190, "w_over_d": 3.0, "phi_c": 1e-4, "g_s": 0.01}
         cases = (

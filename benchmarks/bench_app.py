@@ -35,8 +35,8 @@ t0 = time.perf_counter()
 import os
 os.environ["SDL_VIDEODRIVER"] = "dummy"
 from cohesive_hopper import resolve_backend
-from cohesive_hopper.app import HopperApp
-from cohesive_hopper.session import default_params
+from cohesive_hopper.interactive.app import HopperApp
+from cohesive_hopper.interactive.session import default_params
 t_import = time.perf_counter()
 backend = resolve_backend({backend!r})
 app = HopperApp(params=default_params(backend, n={n}), backend=backend, seed=0)
@@ -71,8 +71,8 @@ def startup(backend: str, n: int) -> dict:
 def frame_rates(backend: str, n: int, seconds: float) -> list[dict]:
     """Frames per second and simulated time per second in the three modes (see module doc)."""
     from cohesive_hopper import resolve_backend
-    from cohesive_hopper.app import HopperApp
-    from cohesive_hopper.session import SETTLING, default_params
+    from cohesive_hopper.interactive.app import HopperApp
+    from cohesive_hopper.interactive.session import SETTLING, default_params
 
     backend = resolve_backend(backend)
     app = HopperApp(params=default_params(backend, n=n), backend=backend, seed=0)

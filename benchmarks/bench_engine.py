@@ -18,7 +18,7 @@ import time
 import numpy as np
 
 from cohesive_hopper import make_simulator, presets, run_trials, trial_seed
-from cohesive_hopper.state import DONE, drop_removed
+from cohesive_hopper.engine.state import DONE, drop_removed
 
 
 def bench_steps(backend: str, n_steps: int) -> list[dict]:

@@ -33,7 +33,7 @@ from cohesive_hopper.analysis.observables import (
     discharge_rate,
     two_proportion_p,
 )
-from cohesive_hopper.runner import settled_piles as settled
+from cohesive_hopper.engine.runner import settled_piles as settled
 
 
 def scene(**kw):

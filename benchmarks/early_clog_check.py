@@ -17,7 +17,7 @@ import numpy as np
 from reduced_campaign import SCENES  # the comparison scenes, from the script beside this one
 
 from cohesive_hopper import make_simulator, presets, trial_seed
-from cohesive_hopper.state import DISCHARGING, DONE
+from cohesive_hopper.engine.state import DISCHARGING, DONE
 
 
 def run_to_done(sim, state, max_checks=20_000):

@@ -5,9 +5,9 @@
         --store rows.sqlite
 
 At each micelle radius a, kT is set so that the equilibrium pair force F_c equals that of the
-default calibration at phi_c = 1e-4 (:func:`cohesive_hopper.cohesion.kT_for_force`), or that
+default calibration at phi_c = 1e-4 (:func:`cohesive_hopper.model.cohesion.kT_for_force`), or that
 times ``--force-factor``. The trials run at Fig. 2's g_s points for phi_c = 1e-4 (w/d = 3,
-the g_s of Supplemental Table 2) through :func:`cohesive_hopper.sweep.run_sweep`, so a run
+the g_s of Supplemental Table 2) through :func:`cohesive_hopper.campaigns.sweep.run_sweep`, so a run
 resumes from its store. ``--placement rows`` uses the original code's placement (jittered rows,
 pitch 2.3 R, jitter +-0.15 R, settled on a floor at y = 0.5; ``geometry.ORIGINAL_PLACEMENT``).
 Prints, per a, the clog counts, the Eq. 1 fit (g0, b, b/g0 with standard errors) and the
@@ -23,10 +23,10 @@ import numpy as np
 
 from cohesive_hopper import presets
 from cohesive_hopper.analysis import FitError, fit_sigmoid
-from cohesive_hopper.cohesion import cohesion_force, kT_for_force
-from cohesive_hopper.geometry import ORIGINAL_PLACEMENT
-from cohesive_hopper.store import ResultStore
-from cohesive_hopper.sweep import expand_grid, run_sweep
+from cohesive_hopper.campaigns.store import ResultStore
+from cohesive_hopper.campaigns.sweep import expand_grid, run_sweep
+from cohesive_hopper.model.cohesion import cohesion_force, kT_for_force
+from cohesive_hopper.model.geometry import ORIGINAL_PLACEMENT
 
 G_POINTS = (0.0075, 0.009, 0.01, 0.015, 0.02, 0.03)
 

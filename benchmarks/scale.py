@@ -33,8 +33,8 @@ from pathlib import Path
 import numpy as np
 
 from cohesive_hopper import State, make_simulator, presets
-from cohesive_hopper.geometry import draw_radii
-from cohesive_hopper.state import at_rest
+from cohesive_hopper.engine.state import at_rest
+from cohesive_hopper.model.geometry import draw_radii
 
 PEER = Path(__file__).resolve().parents[2] / "shared" / "peers" / "lammps_hopper.py"
 

@@ -5,7 +5,7 @@
 
 Settles one cohesive packing (w/d = 3, phi_c = 1e-4) on the closed floor to 1e-7 g_s, linearises
 the velocity field (finite-difference Hessian of the forces, viscous matrix of the packing), and
-prints dt_max from the spectral radius of the whole-step map (cohesive_hopper.stability), and
+prints dt_max from the spectral radius of the whole-step map (cohesive_hopper.engine.stability), and
 with --measure the engine's largest stable dt found by bisection (compiled backend).
 
 --campaign prints the theory limit of euler + jacobi (1 and 3 sweeps, the ``fast`` family) for
@@ -20,7 +20,7 @@ import math
 import time
 
 from cohesive_hopper import make_simulator, presets
-from cohesive_hopper import stability as S
+from cohesive_hopper.engine import stability as S
 
 #: (w/d, phi_c, g_s) corners of the paper's Fig. 2b and Fig. 3b points, and the standard point
 CAMPAIGN_CORNERS = (

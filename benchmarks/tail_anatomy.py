@@ -26,12 +26,13 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from cohesive_hopper import geometry, make_simulator, presets, trial_seed
+from cohesive_hopper import make_simulator, presets, trial_seed
 from cohesive_hopper.analysis import paired_binary, wilson_interval
 from cohesive_hopper.analysis.arches import bond_gap, clusters, find_arch
-from cohesive_hopper.laws import segment_offset
-from cohesive_hopper.protocol import check_runnable, result, update
-from cohesive_hopper.state import DONE
+from cohesive_hopper.engine.protocol import check_runnable, result, update
+from cohesive_hopper.engine.state import DONE
+from cohesive_hopper.model import geometry
+from cohesive_hopper.model.laws import segment_offset
 
 VARIANTS = {
     "default": {},
@@ -193,8 +194,8 @@ def _picture(a: argparse.Namespace, clogs: list[dict]) -> None:
     import os
 
     from cohesive_hopper.analysis.arches import bond_gap, find_arch
+    from cohesive_hopper.engine.state import State
     from cohesive_hopper.render import build_scene, rasterize
-    from cohesive_hopper.state import State
 
     if not clogs:
         return

@@ -1,9 +1,9 @@
 """The versions of the code and of the model: the bottom of the package, it imports nothing.
 
 :data:`__version__` is re-exported as ``cohesive_hopper.__version__``; :data:`MODEL_REVISION` as
-``cohesive_hopper.store.MODEL_REVISION``. Both are stored with every trial
-(:func:`cohesive_hopper.store.version_tag`) and key the cached packings
-(:class:`cohesive_hopper.packings.PackingPool`), so modules low in the package read them here
+``cohesive_hopper.campaigns.store.MODEL_REVISION``. Both are stored with every trial
+(:func:`cohesive_hopper.campaigns.store.version_tag`) and key the cached packings
+(:class:`cohesive_hopper.engine.packings.PackingPool`), so modules low in the package read them here
 rather than from the package root or the store above them.
 """
 
@@ -15,5 +15,5 @@ __version__ = "0.1.0"
 #: placement or radii draw, seeding, or a calibration constant that is not a field of Params.
 #: Pure refactors, speed-ups that agree bit for bit, and new options whose default keeps the
 #: old results do not bump it. Stores refuse to mix revisions (see
-#: :meth:`cohesive_hopper.store.ResultStore.check_versions`).
+#: :meth:`cohesive_hopper.campaigns.store.ResultStore.check_versions`).
 MODEL_REVISION = 2  # 2: the lens derivative in one division, the redesigned compiled kernel

@@ -16,12 +16,13 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from . import NumericalInstabilityError, TrialResult, presets, run_trials, trial_seed
-from .backends import BACKEND_NAMES, resolve_backend
-from .checks import InvalidTypeError, check_int, check_seed
-from .cohesion import delta_over_d
-from .protocol import check_runnable
-from .store import atomic_write, check_output_file
+from . import NumericalInstabilityError, TrialResult, run_trials, trial_seed
+from .campaigns.store import atomic_write, check_output_file
+from .engine.backends import BACKEND_NAMES, resolve_backend
+from .engine.protocol import check_runnable
+from .model import presets
+from .model.checks import InvalidTypeError, check_int, check_seed
+from .model.cohesion import delta_over_d
 
 #: errors that are the user's input or environment, answered with one line and status 2
 USER_ERRORS: tuple[type[BaseException], ...] = (
@@ -142,7 +143,7 @@ def reproduce_preset(target: str, preset: str | None) -> str:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from .reproduce import reproduce
+    from .campaigns.reproduce import reproduce
 
     targets = ("fig2", "fig3", "supp") if args.target == "all" else (args.target,)
     command = "cohesive-hopper " + " ".join(args.raw_argv)
@@ -185,7 +186,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             f"{out.timeouts} timeouts, {s.wall_time:.0f} s; report {out.report}"
         )
     if args.target == "all" and not args.quick:
-        from .reproduce import write_goals
+        from .campaigns.reproduce import write_goals
 
         path, met = write_goals(args.out)
         print(f"goals of the reproduction {'met' if met else 'not met'}: {path}")
@@ -227,7 +228,7 @@ def _check_executor_args(args: argparse.Namespace) -> None:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from .sweep import run_sweep
+    from .campaigns.sweep import run_sweep
 
     _check_executor_args(args)
     check_int("--trials", args.trials, 1, 1_000_000)
@@ -263,7 +264,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_export(args: argparse.Namespace) -> int:
-    from .store import ResultStore
+    from .campaigns.store import ResultStore
 
     with ResultStore(args.store, readonly=True) as db:  # an export never writes its input
         n = db.export_csv(args.csv)
@@ -311,12 +312,13 @@ def _size(text: str) -> tuple[int, int]:
 
 
 def cmd_play(args: argparse.Namespace) -> int:
-    """The interactive hopper (``cohesive_hopper.app``); prints the loop statistics at exit."""
+    """The interactive hopper (``cohesive_hopper.interactive.app``); prints the loop statistics at
+    exit."""
     import os
 
     if args.headless:
         os.environ["SDL_VIDEODRIVER"] = "dummy"
-    from . import app
+    from .interactive import app
 
     backend = resolve_backend(args.backend)
     params = app.default_params(
@@ -362,8 +364,8 @@ def cmd_play(args: argparse.Namespace) -> int:
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
-    """Fit a and kT to Supp. Tables 1 and 2 (``cohesive_hopper.calibrate``); resumable."""
-    from .calibrate import calibrate
+    """Fit a and kT to Supp. Tables 1 and 2 (``cohesive_hopper.campaigns.calibrate``); resumable."""
+    from .campaigns.calibrate import calibrate
 
     def floats(text: str | None, what: str) -> list[float] | None:
         if text is None:
@@ -586,7 +588,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as e:  # --help (0) or a one-line usage error (2)
         return e.code if isinstance(e.code, int) else 0 if e.code is None else 2
     args.raw_argv = raw
-    from .sweep import SweepError
+    from .campaigns.sweep import SweepError
 
     try:
         return args.func(args)

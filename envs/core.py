@@ -20,10 +20,10 @@ from typing import Any
 import numpy as np
 
 from cohesive_hopper import Params, State, make_simulator, resolve_backend
-from cohesive_hopper.checks import check_choice, check_int, check_real
-from cohesive_hopper.cohesion import RHO, cohesion_force
-from cohesive_hopper.packings import PackingPool, concat
-from cohesive_hopper.params import g_from_tilt
+from cohesive_hopper.engine.packings import PackingPool, concat
+from cohesive_hopper.model.checks import check_choice, check_int, check_real
+from cohesive_hopper.model.cohesion import RHO, cohesion_force
+from cohesive_hopper.model.params import g_from_tilt
 from cohesive_hopper.render import build_scene, rasterize
 
 from . import tasks
@@ -143,8 +143,8 @@ class HopperCore:
         image_size: (height, width) of image observations [pixels].
         color_by: droplet colouring of frames (``"speed"``, ``"cluster"``, ``"plain"``).
         packing_pool: episodes start from a pool of this many settled packings of the scene
-            (:class:`cohesive_hopper.packings.PackingPool`: made in blocks on first use, drawn
-            by the episode's seed, mirrored for half of the seeds, so ``2 * packing_pool``
+            (:class:`cohesive_hopper.engine.packings.PackingPool`: made in blocks on first use,
+            drawn by the episode's seed, mirrored for half of the seeds, so ``2 * packing_pool``
             distinct starts); ``None`` settles a fresh random packing for every seed (the
             protocol's own start, about 1,500 engine steps per reset).
         packing_cache: folder that keeps the pool's packings across processes (vector-env
@@ -297,7 +297,7 @@ class HopperCore:
         )
 
     def g_of(self, theta: np.ndarray) -> np.ndarray:
-        """g_s = g_max sin(theta) [k] (:func:`cohesive_hopper.params.g_from_tilt`)."""
+        """g_s = g_max sin(theta) [k] (:func:`cohesive_hopper.model.params.g_from_tilt`)."""
         return g_from_tilt(np.asarray(theta, float), self.g_max)
 
     # -- reset ----------------------------------------------------------------------------

@@ -293,7 +293,7 @@ class Run:
 
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write as JSON (atomically)."""
-        from cohesive_hopper.store import atomic_write
+        from cohesive_hopper.campaigns.store import atomic_write
 
         p = Path(path)
         p.parent.mkdir(parents=True, exist_ok=True)

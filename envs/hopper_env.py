@@ -9,7 +9,7 @@ import numpy as np
 from gymnasium import spaces
 
 from cohesive_hopper import Params
-from cohesive_hopper.checks import check_seed
+from cohesive_hopper.model.checks import check_seed
 
 from .core import HopperCore, default_backend
 from .scene import default_params

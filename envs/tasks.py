@@ -51,7 +51,7 @@ from typing import Any
 
 import numpy as np
 
-from cohesive_hopper.checks import check_int, check_real
+from cohesive_hopper.model.checks import check_int, check_real
 
 Num = Any  # a Python number, or an array [k] of them
 

@@ -10,7 +10,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from cohesive_hopper import Params
-from cohesive_hopper.checks import check_seed
+from cohesive_hopper.model.checks import check_seed
 
 from .core import HopperCore, default_backend
 from .hopper_env import RENDER_FPS, _check_size, action_space, check_actions, observation_space

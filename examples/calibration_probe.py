@@ -16,8 +16,8 @@ import sys
 
 from cohesive_hopper import presets
 from cohesive_hopper.analysis import wilson_interval
-from cohesive_hopper.store import ResultStore, point_key
-from cohesive_hopper.sweep import run_sweep
+from cohesive_hopper.campaigns.store import ResultStore, point_key
+from cohesive_hopper.campaigns.sweep import run_sweep
 
 # the paper's g0 of each phi_c (Supp. Table 1, right)
 POINTS = {

@@ -26,7 +26,7 @@ from cohesive_hopper.analysis import (
     life_table,
     nelson_aalen,
 )
-from cohesive_hopper.store import ResultStore
+from cohesive_hopper.campaigns.store import ResultStore
 
 
 def _label(params: dict) -> str:

@@ -13,7 +13,7 @@ import argparse
 import numpy as np
 
 from cohesive_hopper import presets, run_trials, trial_seed
-from cohesive_hopper.cohesion import delta_over_d
+from cohesive_hopper.model.cohesion import delta_over_d
 
 
 def main() -> None:

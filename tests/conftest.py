@@ -11,7 +11,7 @@ os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 from cohesive_hopper import presets  # noqa: E402
-from cohesive_hopper.params import Params  # noqa: E402
+from cohesive_hopper.model.params import Params  # noqa: E402
 
 
 def tiny(**over) -> Params:

@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from cohesive_hopper import data, presets
+from cohesive_hopper import presets
 from cohesive_hopper.analysis import (
     FitError,
     binomial_stderr,
@@ -28,6 +28,7 @@ from cohesive_hopper.analysis import (
     simulation_delta_over_d,
     wilson_interval,
 )
+from cohesive_hopper.model import data
 
 R = 300
 ONE_SIGMA = math.erf(1 / math.sqrt(2))  # 0.6827

@@ -15,8 +15,8 @@ import pytest
 from test_session import clogged_session, session
 
 from cohesive_hopper import cli
-from cohesive_hopper.app import INSTALL_HINT, HopperApp
-from cohesive_hopper.session import (
+from cohesive_hopper.interactive.app import INSTALL_HINT, HopperApp
+from cohesive_hopper.interactive.session import (
     CLEARED,
     CLOGGED,
     DISCHARGING,
@@ -282,7 +282,7 @@ def test_module_entry_point_runs_headless(tmp_path) -> None:
     cmd = [
         sys.executable,
         "-m",
-        "cohesive_hopper.app",
+        "cohesive_hopper.interactive.app",
         "--headless",
         "--backend",
         "numpy",

@@ -8,8 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from cohesive_hopper import geometry, presets
+from cohesive_hopper import presets
 from cohesive_hopper.analysis.arches import bond_gap, bonds, clusters, find_arch
+from cohesive_hopper.model import geometry
 
 SQ2 = math.sqrt(2.0)
 
@@ -28,7 +29,7 @@ def row(k: int, y0: float, spacing: float = 2.0) -> np.ndarray:
 def wall_distances(p: np.ndarray, w: float) -> tuple[np.ndarray, np.ndarray]:
     """Distance [c] of centres p [c, 2] to the left and the right wall object of a 45-degree
     hopper with exit corners (+-w/2, 0): slanted wall above y = 0, corner, channel below
-    (written from the geometry, independently of :mod:`cohesive_hopper.geometry`)."""
+    (written from the geometry, independently of :mod:`cohesive_hopper.model.geometry`)."""
 
     def left(q: np.ndarray) -> np.ndarray:
         x, y = q[:, 0] + w / 2, q[:, 1]  # corner at the origin, slanted wall along (-1, 1)

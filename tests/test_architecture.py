@@ -17,9 +17,9 @@ PACKAGES = {"cohesive_hopper": ROOT / "cohesive_hopper", "cohesive_hopper_envs":
 #: third-party imports allowed only in these modules (prefixes of dotted module names)
 CONFINED = {
     "gymnasium": ("cohesive_hopper_envs",),
-    "pygame": ("cohesive_hopper.render.pygame_draw", "cohesive_hopper.app"),
-    "numba": ("cohesive_hopper.backends.numba_backend",),
-    "pymunk": ("cohesive_hopper.backends.pymunk_backend",),
+    "pygame": ("cohesive_hopper.render.pygame_draw", "cohesive_hopper.interactive.app"),
+    "numba": ("cohesive_hopper.engine.backends.numba_backend",),
+    "pymunk": ("cohesive_hopper.engine.backends.pymunk_backend",),
     "stable_baselines3": ("cohesive_hopper_envs",),
     "torch": ("cohesive_hopper_envs",),
 }
@@ -112,8 +112,8 @@ def test_cycle_finder_finds_a_cycle_and_accepts_a_tree():
 
 def test_the_import_graph_is_read_from_the_source():
     g = _graph()
-    assert "cohesive_hopper.laws" in g["cohesive_hopper.backends.numba_backend"]
-    assert "cohesive_hopper.state" in g["cohesive_hopper.protocol"]
+    assert "cohesive_hopper.model.laws" in g["cohesive_hopper.engine.backends.numba_backend"]
+    assert "cohesive_hopper.engine.state" in g["cohesive_hopper.engine.protocol"]
     assert "cohesive_hopper" in g["cohesive_hopper_envs.core"]
 
 

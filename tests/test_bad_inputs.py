@@ -17,10 +17,10 @@ import numpy as np
 import pytest
 
 from cohesive_hopper import Params, presets, run_trials
+from cohesive_hopper.campaigns.store import ResultStore
+from cohesive_hopper.campaigns.sweep import run_sweep, sweep_seed
 from cohesive_hopper.cli import main
-from cohesive_hopper.params import Droplets, Gravity, Hopper, Interactions, Numerics, Protocol
-from cohesive_hopper.store import ResultStore
-from cohesive_hopper.sweep import run_sweep, sweep_seed
+from cohesive_hopper.model.params import Droplets, Gravity, Hopper, Interactions, Numerics, Protocol
 
 TRIAL = ["trial", "--n", "6", "--dt", "1.0", "--solver", "jacobi", "--trials", "1"]
 # a tiny scene, so that a case that slipped through validation would cost seconds, not hours

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from cohesive_hopper import calibrate as cal
 from cohesive_hopper.analysis import sigmoid
+from cohesive_hopper.campaigns import calibrate as cal
 
 PHI = (7.5e-5, 1e-4, 1.5e-4, 2e-4)
 G = {p: sorted(g for q, g in cal.plan(a_values=[0.046]).fig2 if q == p) for p in PHI}
@@ -124,8 +124,8 @@ def test_quick_plan_and_validation():
     assert "NOT the calibration" in pl.notes[0]
     free = cal.plan(a_values=[0.1], kt="free", force_factors=[0.6, 1.0])
     assert [c.factor for c in free.candidates] == [0.6, 1.0]
-    from cohesive_hopper.cohesion import cohesion_force
-    from cohesive_hopper.params import Interactions
+    from cohesive_hopper.model.cohesion import cohesion_force
+    from cohesive_hopper.model.params import Interactions
 
     f = [
         cohesion_force(Interactions(a=c.a, kT=c.kT, phi_c=1e-4, calibration="custom"))
@@ -142,8 +142,8 @@ def test_quick_plan_and_validation():
 
 def test_collect_reads_each_candidate_point_from_the_store(tmp_path):
     from cohesive_hopper import TrialResult
-    from cohesive_hopper.store import ResultStore
-    from cohesive_hopper.sweep import expand_grid
+    from cohesive_hopper.campaigns.store import ResultStore
+    from cohesive_hopper.campaigns.sweep import expand_grid
 
     pl = cal.plan(a_values=[0.046, 0.1], quick=True, trials=3)
     pts = expand_grid(pl.base, pl.points())
@@ -182,7 +182,7 @@ def test_cli_calibrate_refuses_bad_input_before_any_work(tmp_path, capsys):
 
 
 def test_table2_fit_calibration_is_the_table2_minimum():
-    from cohesive_hopper.cohesion import CALIBRATIONS
+    from cohesive_hopper.model.cohesion import CALIBRATIONS
 
     a, kT, chi2, dof = cal.table2_minimum()
     named = CALIBRATIONS["table2-fit-diameter-equilibrium"]

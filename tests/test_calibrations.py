@@ -5,15 +5,15 @@ from __future__ import annotations
 import pytest
 
 from cohesive_hopper import presets
-from cohesive_hopper.cohesion import (
+from cohesive_hopper.campaigns.store import canonical_params_json, point_key
+from cohesive_hopper.model.cohesion import (
     CALIBRATIONS,
     cohesion_force,
     delta_over_d,
     kT_for_force,
     use_calibration,
 )
-from cohesive_hopper.params import DEFAULT_CALIBRATION, Params
-from cohesive_hopper.store import canonical_params_json, point_key
+from cohesive_hopper.model.params import DEFAULT_CALIBRATION, Params
 
 
 def test_default_calibration_is_named_and_matches_the_defaults():

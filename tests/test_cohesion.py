@@ -6,8 +6,9 @@ import math
 
 import pytest
 
-from cohesive_hopper import cohesion, forces
-from cohesive_hopper.params import Interactions
+from cohesive_hopper.engine import forces
+from cohesive_hopper.model import cohesion
+from cohesive_hopper.model.params import Interactions
 
 # Supplemental Table 2 (right): delta at g_s = 0.01, in units of the diameter
 TABLE = {7.5e-5: 0.898, 1e-4: 1.04, 1.5e-4: 1.30, 2e-4: 1.53}

@@ -7,8 +7,9 @@ import pytest
 from conftest import tiny
 from test_protocol import results_equal
 
-from cohesive_hopper import make_simulator, protocol, run_trials, state, trial_seed
-from cohesive_hopper.state import DISCHARGING
+from cohesive_hopper import make_simulator, run_trials, trial_seed
+from cohesive_hopper.engine import protocol, state
+from cohesive_hopper.engine.state import DISCHARGING
 
 SOLVERS = ["exact", "lagged", "jacobi", "none"]
 

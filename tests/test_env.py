@@ -94,7 +94,7 @@ def test_step_types_bounds_and_physics_info() -> None:
         assert info["g_s"] == pytest.approx(0.04 * math.sin(math.radians(theta)), rel=1e-12)
         assert obs[0] == pytest.approx(a)
     # delta = sqrt(F_c / (rho g pi R)): F_c from the library, the rest by hand
-    from cohesive_hopper.cohesion import delta_over_d
+    from cohesive_hopper.model.cohesion import delta_over_d
 
     inter = core.params.interactions
     assert info["delta_over_d"] == pytest.approx(delta_over_d(inter, 0.04), rel=1e-9)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from cohesive_hopper import make_simulator, presets, run_trials, trial_seed
-from cohesive_hopper.state import DISCHARGING, DONE
+from cohesive_hopper.engine.state import DISCHARGING, DONE
 
 pytest.importorskip("numba")
 

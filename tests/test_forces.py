@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from cohesive_hopper import forces
-from cohesive_hopper.params import Interactions
+from cohesive_hopper.engine import forces
+from cohesive_hopper.model.params import Interactions
 
 INTER = Interactions(phi_c=2e-4)
 P = INTER.osmotic_pressure

@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from cohesive_hopper import integrators, make_simulator, presets, tableaux
+from cohesive_hopper import make_simulator, presets
+from cohesive_hopper.engine import integrators
+from cohesive_hopper.model import tableaux
 
 NOMINAL = {"euler": 1, "heun": 2, "rk4": 4, "bs32": 3}
 

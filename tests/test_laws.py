@@ -1,4 +1,4 @@
-"""Each force law is written once (cohesive_hopper.laws): its three evaluations agree.
+"""Each force law is written once (cohesive_hopper.model.laws): its three evaluations agree.
 
 The NumPy reference evaluates a law on whole arrays, the pymunk callbacks on Python floats one
 pair at a time, and the compiled backend compiles the same source for scalars. All three must
@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cohesive_hopper import laws
+from cohesive_hopper.model import laws
 
 RNG = np.random.default_rng(7)
 N = 400
@@ -51,7 +51,7 @@ def test_array_evaluation_equals_scalar_evaluation(name):
 
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_compiled_evaluation_equals_numpy(name):
-    nb = pytest.importorskip("cohesive_hopper.backends.numba_backend")
+    nb = pytest.importorskip("cohesive_hopper.engine.backends.numba_backend")
     compiled = nb._LAWS[name]
     args = CASES[name]
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
@@ -77,13 +77,13 @@ def test_segment_offset_three_ways():
     for i in range(0, N, 37):
         one = laws.segment_offset(float(px[i]), float(py[i]), *seg)
         assert tuple(float(v) for v in one) == (sx[i], sy[i], d2[i])
-    nb = pytest.importorskip("cohesive_hopper.backends.numba_backend")
+    nb = pytest.importorskip("cohesive_hopper.engine.backends.numba_backend")
     for i in range(0, N, 37):
         assert nb._segment_offset(px[i], py[i], *seg) == (sx[i], sy[i], d2[i])
 
 
 def test_compiled_elementwise_operations_propagate_nan_like_numpy():
-    nb = pytest.importorskip("cohesive_hopper.backends.numba_backend")
+    nb = pytest.importorskip("cohesive_hopper.engine.backends.numba_backend")
     nan = float("nan")
     for x, y in [(nan, 1.0), (1.0, nan), (2.0, 1.0), (1.0, 2.0)]:
         for ours, theirs in [(nb._maximum, np.maximum), (nb._minimum, np.minimum)]:

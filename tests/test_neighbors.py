@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 from conftest import tiny
 
-from cohesive_hopper import Simulator, neighbors
+from cohesive_hopper import Simulator
+from cohesive_hopper.engine import neighbors
 
 
 def same_pairs(pos, alive, cutoff):

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from cohesive_hopper import make_simulator, presets, run_trials, trial_seed
-from cohesive_hopper.params import INTEGRATORS, SOLVERS
-from cohesive_hopper.state import DISCHARGING
+from cohesive_hopper.engine.state import DISCHARGING
+from cohesive_hopper.model.params import INTEGRATORS, SOLVERS
 
 pytest.importorskip("numba")
 
@@ -86,7 +86,7 @@ def test_trials_with_removed_droplets_match_reference(discharging_state):
     np.testing.assert_array_equal(b.pos[gone], s1.pos[gone])
     # the list handed back is in droplet numbers: the pairs a build at its reference positions
     # gives
-    from cohesive_hopper.backends import numba_backend as nbb
+    from cohesive_hopper.engine.backends import numba_backend as nbb
 
     for k in range(b.k):
         cap = b.pairs.i.shape[1]
@@ -105,7 +105,7 @@ def test_wall_segments_skipped_between_list_builds(integrator):
     in between (here: the fill, droplets falling from their random places onto the walls and
     the floor): the trajectory must still match the reference (which evaluates every wall for
     every droplet at every stage) to rounding."""
-    from cohesive_hopper import geometry
+    from cohesive_hopper.model import geometry
 
     p = _scene(solver="jacobi", integrator=integrator, skin=1.5)
     ref, fast = make_simulator(p, "numpy"), make_simulator(p, "numba")
@@ -193,7 +193,7 @@ def test_same_seeds_same_results_as_reference():
 
 
 def test_missing_numba_gives_install_hint(monkeypatch):
-    for mod in [m for m in sys.modules if m.startswith("cohesive_hopper.backends.numba")]:
+    for mod in [m for m in sys.modules if m.startswith("cohesive_hopper.engine.backends.numba")]:
         monkeypatch.delitem(sys.modules, mod)
     monkeypatch.setitem(sys.modules, "numba", None)
     with pytest.raises(ImportError, match=r"pip install cohesive-hopper\[fast\]"):

@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cohesive_hopper import make_simulator, presets, protocol
-from cohesive_hopper.packings import PackingPool, _index, mirrored, settle
-from cohesive_hopper.state import DISCHARGING
+from cohesive_hopper import make_simulator, presets
+from cohesive_hopper.engine import protocol
+from cohesive_hopper.engine.packings import PackingPool, _index, mirrored, settle
+from cohesive_hopper.engine.state import DISCHARGING
 
 
 def _sim():
@@ -34,7 +35,7 @@ def test_pool_draws_are_a_function_of_the_seed_and_cached_on_disk(tmp_path, monk
     def no_settling(*a, **k):
         raise AssertionError("the packings should come from disk")
 
-    monkeypatch.setattr("cohesive_hopper.packings.settle", no_settling)
+    monkeypatch.setattr("cohesive_hopper.engine.packings.settle", no_settling)
     again = b.draw([13, 11, 12])  # other order, other pool object, from disk
     for s, t in ((0, 1), (1, 2), (2, 0)):
         np.testing.assert_array_equal(first.pos[s], again.pos[t])

@@ -7,7 +7,7 @@ import math
 import pytest
 
 from cohesive_hopper import presets
-from cohesive_hopper.params import Droplets, Gravity, Interactions, Numerics, Params
+from cohesive_hopper.model.params import Droplets, Gravity, Interactions, Numerics, Params
 
 
 @pytest.mark.parametrize(
@@ -101,7 +101,7 @@ def test_strict_types_and_ranges(change, name, exc):
 
 def test_numbers_spelled_differently_are_one_value():
     np = pytest.importorskip("numpy")
-    from cohesive_hopper.store import point_key
+    from cohesive_hopper.campaigns.store import point_key
 
     p = presets.paper(n=8)
     spellings = [3, 3.0, np.float32(3.0), np.float64(3.0), np.int64(3)]
@@ -142,7 +142,7 @@ def test_max_time_must_outlast_the_first_check():
     # bs32's steps adapt: it has no fixed interval, and no bound
     assert p.updated(integrator="bs32", max_time=1e-3).protocol.max_time == 1e-3
     # every preset, and the reduced scene of the campaigns, keep their max_time
-    from cohesive_hopper.campaign import QUICK_SCENE
+    from cohesive_hopper.campaigns.campaign import QUICK_SCENE
 
     for name in presets.PRESETS:
         assert presets.get(name).updated(QUICK_SCENE).protocol.max_time == 5000.0

@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cohesive_hopper import Params, presets
-from cohesive_hopper.store import canonical_params_json, point_key
+from cohesive_hopper.campaigns.store import canonical_params_json, point_key
 
 SECTIONS = {f.name: f.default_factory for f in fields(Params)}  # type: ignore[misc]
 FIELDS = {f.name: (sec, f) for sec, cls in SECTIONS.items() for f in fields(cls())}

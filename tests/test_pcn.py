@@ -12,10 +12,11 @@ import math
 import numpy as np
 import pytest
 
-from cohesive_hopper import TrialResult, cli, pcn
+from cohesive_hopper import TrialResult, cli
 from cohesive_hopper.analysis import binned_hazard, sigmoid, simulate_avalanches
-from cohesive_hopper.store import ResultStore
-from cohesive_hopper.sweep import expand_grid
+from cohesive_hopper.campaigns import pcn
+from cohesive_hopper.campaigns.store import ResultStore
+from cohesive_hopper.campaigns.sweep import expand_grid
 
 
 def _trial(seed: int, clogged: bool, s: int, n: int) -> TrialResult:

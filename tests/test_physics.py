@@ -7,7 +7,9 @@ import pytest
 from conftest import tiny
 from scipy.optimize import brentq
 
-from cohesive_hopper import Simulator, cohesion, forces, neighbors
+from cohesive_hopper import Simulator
+from cohesive_hopper.engine import forces, neighbors
+from cohesive_hopper.model import cohesion
 
 
 def single(sim, pos, floor=False, g=None):
@@ -78,7 +80,7 @@ def total_energy(x, radius, inter, walls, g, floor=True):
             rs = radius[a] + radius[b]
             u += float(forces.repulsion_energy(np.array(r), rs, inter.f0))
             u += float(forces.depletion_energy(np.array(r), radius[a], radius[b], inter.a, P))
-    from cohesive_hopper.geometry import closest_points
+    from cohesive_hopper.model.geometry import closest_points
 
     _, dist = closest_points(x, walls, floor=floor)
     for o in range(dist.shape[1]):
@@ -95,7 +97,7 @@ def test_engine_forces_are_minus_grad_of_total_energy(law):
     st = sim.init([5])
     # a compressed configuration: droplets overlapping each other, the walls and the floor
     rng = np.random.default_rng(1)
-    from cohesive_hopper.geometry import closest_points
+    from cohesive_hopper.model.geometry import closest_points
 
     pts = []
     while len(pts) < st.n:

@@ -7,8 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from cohesive_hopper import geometry, make_simulator, presets
-from cohesive_hopper.geometry import (
+from cohesive_hopper import make_simulator, presets
+from cohesive_hopper.engine.state import initial_state
+from cohesive_hopper.model import geometry
+from cohesive_hopper.model.geometry import (
     FLOOR,
     ORIGINAL_PLACEMENT,
     draw_radii,
@@ -16,8 +18,7 @@ from cohesive_hopper.geometry import (
     place_droplets,
     row_slots,
 )
-from cohesive_hopper.params import PLACEMENT_GAP
-from cohesive_hopper.state import initial_state
+from cohesive_hopper.model.params import PLACEMENT_GAP
 
 GAP = PLACEMENT_GAP
 
@@ -225,7 +226,7 @@ def _brute_rows(params, radii, rng, gap=GAP):
 
 
 def _compiled_fit():
-    numba_backend = pytest.importorskip("cohesive_hopper.backends.numba_backend")
+    numba_backend = pytest.importorskip("cohesive_hopper.engine.backends.numba_backend")
     return numba_backend._fit_attempts
 
 

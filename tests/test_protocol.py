@@ -9,7 +9,7 @@ import pytest
 from conftest import tiny
 
 from cohesive_hopper import NumericalInstabilityError, Simulator, run_trials, trial_seed
-from cohesive_hopper.state import DONE
+from cohesive_hopper.engine.state import DONE
 
 
 def test_wide_cohesionless_hopper_empties():
@@ -158,7 +158,7 @@ def test_adaptive_integrator_is_refused_by_the_protocol_before_any_work():
     """bs32's error control locks onto the stability limit near rest, where a residual speed of
     ~260 rtol g_s remains: unless that is below the clog threshold a clog could never be
     declared, so the runner refuses it, naming rtol, its bound and the other integrators."""
-    from cohesive_hopper.protocol import BS32_RESIDUAL, check_runnable
+    from cohesive_hopper.engine.protocol import BS32_RESIDUAL, check_runnable
 
     p = tiny(integrator="bs32")
     bound = p.protocol.clog_speed / BS32_RESIDUAL

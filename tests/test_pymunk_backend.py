@@ -23,15 +23,15 @@ from cohesive_hopper.analysis.observables import (
     discharge_rate,
     two_proportion_p,
 )
-from cohesive_hopper.cohesion import cohesion_force, equilibrium_distance
-from cohesive_hopper.forces import (
+from cohesive_hopper.engine.forces import (
     depletion_force,
     repulsion_force,
 )
-from cohesive_hopper.runner import settled_piles as settled
+from cohesive_hopper.engine.runner import settled_piles as settled
+from cohesive_hopper.model.cohesion import cohesion_force, equilibrium_distance
 
 pytest.importorskip("pymunk")
-from cohesive_hopper.backends import pymunk_backend as pb  # noqa: E402
+from cohesive_hopper.engine.backends import pymunk_backend as pb  # noqa: E402
 
 MODES = ("callback", "batched")
 SLOW = pytest.mark.skipif(
@@ -54,7 +54,7 @@ def tiny(**kw):
 
 
 def test_the_callbacks_use_the_reference_laws():
-    """The callbacks call cohesive_hopper.laws (whose scalar and array evaluations agree, see
+    """The callbacks call cohesive_hopper.model.laws (whose scalar and array evaluations agree, see
     test_laws.py), not a copy: the module has no force law of its own."""
     import inspect
 

@@ -13,11 +13,12 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from cohesive_hopper import TrialResult, cli, data
+from cohesive_hopper import TrialResult, cli
 from cohesive_hopper.analysis import master_pc, sigmoid, simulation_w_over_delta
-from cohesive_hopper.reproduce import plan
-from cohesive_hopper.store import ResultStore
-from cohesive_hopper.sweep import expand_grid
+from cohesive_hopper.campaigns.reproduce import plan
+from cohesive_hopper.campaigns.store import ResultStore
+from cohesive_hopper.campaigns.sweep import expand_grid
+from cohesive_hopper.model import data
 
 
 def _trial(seed: int, clogged: bool, s: int, n: int) -> TrialResult:
@@ -171,7 +172,7 @@ def test_sweep_and_export_commands(tmp_path, capsys):
 
 
 def test_published_check_uses_the_printed_numbers():
-    from cohesive_hopper.reproduce import published_check
+    from cohesive_hopper.campaigns.reproduce import published_check
 
     row = published_check()[2].split("|")
     # phi_c = 7.5e-5: delta(g0 = 0.008) from the printed delta(0.01) = 0.898 by delta ~ g^-1/2
@@ -218,7 +219,7 @@ def test_master_curve_sigmoid_is_eq6_at_its_midpoint_and_slope(C, w):
     from scipy import optimize
 
     from cohesive_hopper.analysis.fits import master_pc
-    from cohesive_hopper.reproduce import master_curve_sigmoid
+    from cohesive_hopper.campaigns.reproduce import master_curve_sigmoid
 
     d2g = 0.0108
 
@@ -237,7 +238,7 @@ def test_master_curve_sigmoid_is_eq6_at_its_midpoint_and_slope(C, w):
 
 
 def test_master_curve_table1_sets_table1_beside_the_master_curve():
-    from cohesive_hopper.reproduce import master_curve_table1
+    from cohesive_hopper.campaigns.reproduce import master_curve_table1
 
     rows = [r.split("|") for r in master_curve_table1()[2:]]
     assert len(rows) == 4
@@ -254,7 +255,7 @@ def test_master_curve_table1_sets_table1_beside_the_master_curve():
 
 
 def _fits_rows(shift_g0: float = 0.0, nan_b: bool = False):
-    from cohesive_hopper import data
+    from cohesive_hopper.model import data
 
     t1 = data.load("table1_simulation")
     f2 = []
@@ -284,7 +285,7 @@ def _fits_rows(shift_g0: float = 0.0, nan_b: bool = False):
 
 
 def test_goal_check_counts_numbers_within_two_combined_errors():
-    from cohesive_hopper.reproduce import goal_check
+    from cohesive_hopper.campaigns.reproduce import goal_check
 
     lines, ok = goal_check(*_fits_rows())
     assert ok and "g0 within 2 s.e.: 4 of 4; b: 4 of 4" in lines[-1]
@@ -304,7 +305,7 @@ def test_goal_check_counts_numbers_within_two_combined_errors():
 def test_write_goals_reads_the_fits_csvs_of_a_reproduction_folder(tmp_path):
     import csv
 
-    from cohesive_hopper.reproduce import write_goals
+    from cohesive_hopper.campaigns.reproduce import write_goals
 
     f2, f3 = _fits_rows(shift_g0=3.0)
     for name, rows in (("fig2", f2), ("fig3", f3)):

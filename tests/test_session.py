@@ -11,7 +11,7 @@ import pytest
 from test_arches import wall_distances
 
 from cohesive_hopper.analysis.arches import bond_gap
-from cohesive_hopper.session import (
+from cohesive_hopper.interactive.session import (
     CLEARED,
     CLOGGED,
     DISCHARGING,
@@ -139,7 +139,7 @@ def test_auto_backend_falls_back_to_numpy(monkeypatch) -> None:
 
     import importlib.util
 
-    from cohesive_hopper import backends
+    from cohesive_hopper.engine import backends
 
     real = importlib.util.find_spec
     monkeypatch.setattr(

@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 from conftest import tiny
 
-from cohesive_hopper import Simulator, neighbors, params, velocity
-from cohesive_hopper.velocity import make_solver
+from cohesive_hopper import Simulator
+from cohesive_hopper.engine import neighbors, velocity
+from cohesive_hopper.engine.velocity import make_solver
+from cohesive_hopper.model import params
 
 
 @pytest.fixture(scope="module")

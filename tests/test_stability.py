@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from cohesive_hopper import NumericalInstabilityError, make_simulator, presets, run_trials
-from cohesive_hopper import stability as S
-from cohesive_hopper.tableaux import get
+from cohesive_hopper.engine import stability as S
+from cohesive_hopper.model.tableaux import get
 
 pytest.importorskip("numba")
 

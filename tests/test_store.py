@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from cohesive_hopper import TrialResult, presets
-from cohesive_hopper.store import SCHEMA, ResultStore, point_key
+from cohesive_hopper.campaigns.store import SCHEMA, ResultStore, point_key
 
 
 def _res(seed: int, clogged: bool = True) -> TrialResult:

@@ -24,15 +24,15 @@ import pytest
 from test_sweep import BASE_KW  # the tiny scene of test_sweep: trials of a fraction of a second
 
 from cohesive_hopper import TrialResult, presets
-from cohesive_hopper import store as store_mod
-from cohesive_hopper.store import (
+from cohesive_hopper.campaigns import store as store_mod
+from cohesive_hopper.campaigns.store import (
     CorruptStoreError,
     ResultStore,
     StoreWriteError,
     point_key,
     version_tag,
 )
-from cohesive_hopper.sweep import expand_grid, run_sweep, sweep_seed
+from cohesive_hopper.campaigns.sweep import expand_grid, run_sweep, sweep_seed
 
 
 def _base():
@@ -192,7 +192,7 @@ def test_a_failed_export_leaves_the_previous_csv(tmp_path, monkeypatch):
 def _stored_calibration(out: Path) -> dict:
     """Keyword arguments of a quick calibration into ``out`` whose trials are all stored
     already (made-up outcomes), so that a call runs no trial and only analyses and writes."""
-    from cohesive_hopper import calibrate as cal
+    from cohesive_hopper.campaigns import calibrate as cal
 
     kw = {"a_values": [0.046], "quick": True, "trials": 3, "backend": "numpy"}
     pl = cal.plan(**{k: v for k, v in kw.items() if k != "backend"})
@@ -210,7 +210,7 @@ def test_a_failed_calibration_figure_leaves_the_previous_one(tmp_path, monkeypat
     matplotlib = pytest.importorskip("matplotlib")
     from matplotlib.figure import Figure
 
-    from cohesive_hopper import calibrate as cal
+    from cohesive_hopper.campaigns import calibrate as cal
 
     out = tmp_path / "cal"
     kw = _stored_calibration(out)
@@ -342,7 +342,7 @@ def _unshare_ok() -> bool:
 READONLY_SCRIPT = textwrap.dedent(
     """
     import sys
-    from cohesive_hopper.store import ResultStore
+    from cohesive_hopper.campaigns.store import ResultStore
     from cohesive_hopper.cli import main
     db, out = sys.argv[1], sys.argv[2]
     with ResultStore(db, readonly=True) as s:
@@ -448,7 +448,7 @@ def test_claims_of_a_dead_process_on_this_host_are_taken_at_once(tmp_path):
 
 def test_an_unreachable_scheduler_is_one_line_not_a_traceback():
     pytest.importorskip("distributed")
-    from cohesive_hopper.sweep import dask_executor
+    from cohesive_hopper.campaigns.sweep import dask_executor
 
     with pytest.raises(ValueError, match=r"scheduler: no Dask scheduler answers at") as e:
         dask_executor("tcp://127.0.0.1:1", timeout=1.0)
@@ -459,7 +459,7 @@ def test_an_unreachable_scheduler_leaves_no_store_file(tmp_path, monkeypatch, ca
     """The sweep once created its store before it reached the scheduler, and an unreachable
     one left an empty store file behind; the scheduler is now reached first."""
     pytest.importorskip("distributed")
-    from cohesive_hopper import sweep as sweep_mod
+    from cohesive_hopper.campaigns import sweep as sweep_mod
     from cohesive_hopper.cli import main
 
     real = sweep_mod.dask_executor
@@ -481,7 +481,7 @@ LONG_SCRIPT = textwrap.dedent(
     """
     import sys
     from cohesive_hopper import presets
-    from cohesive_hopper.sweep import run_sweep
+    from cohesive_hopper.campaigns.sweep import run_sweep
     if __name__ == "__main__":
         # a trial that runs for minutes: it is killed long before it ends
         base = presets.paper(n=60, phi_c=0.0, g_s=0.01, dt=0.5, solver="exact", max_time=1e6)

@@ -11,8 +11,8 @@ from concurrent.futures import Executor, ThreadPoolExecutor
 import pytest
 
 from cohesive_hopper import presets
-from cohesive_hopper.store import ResultStore, point_key
-from cohesive_hopper.sweep import expand_grid, run_sweep, sweep_seed
+from cohesive_hopper.campaigns.store import ResultStore, point_key
+from cohesive_hopper.campaigns.sweep import expand_grid, run_sweep, sweep_seed
 
 # A tiny scene: 8 droplets, big steps, quick opening; trials end by timeout after ~200 steps
 # of discharge with a few droplets out, so rows carry real exit times.
@@ -129,7 +129,7 @@ SCRIPT = textwrap.dedent(
     """
     import sys
     from cohesive_hopper import presets
-    from cohesive_hopper.sweep import run_sweep
+    from cohesive_hopper.campaigns.sweep import run_sweep
     if __name__ == "__main__":
         base = presets.paper().updated({base!r})
         run_sweep(base, {grid!r}, {trials}, sys.argv[1], root_seed=7, batch_size=1,
@@ -193,7 +193,7 @@ def test_dask_local_cluster_gives_the_same_table(tmp_path, reference, dask_clust
 
 
 def test_a_failing_task_does_not_lose_the_others(tmp_path):
-    from cohesive_hopper.sweep import SweepError
+    from cohesive_hopper.campaigns.sweep import SweepError
 
     db = tmp_path / "r.sqlite"
     # dt = 40 t0 is far beyond the RK4 stability limit (~3 t0): that point raises

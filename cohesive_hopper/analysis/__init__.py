@@ -5,6 +5,10 @@ Pure functions on arrays; results are typed (:class:`FitResult`: value, stderr, 
 model; :class:`Arch`). They never reach into a simulator: feed them the counts and sizes a sweep
 stored, or the centres and radii of a packing (:mod:`~cohesive_hopper.analysis.arches`: bonds,
 cohesive clusters and the clogging arch, shared by the renderer and the interactive program).
+
+May import: :mod:`cohesive_hopper.model` and :mod:`cohesive_hopper.engine` (it needs only the
+model today); never campaigns, render, interactive or the command line, which build on it
+(``tests/test_architecture.py``). lifelines and matplotlib are imported lazily, where used.
 """
 
 from .arches import Arch, bond_gap, bonds, clusters, find_arch

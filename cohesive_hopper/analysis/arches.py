@@ -5,8 +5,8 @@ Two droplets i, j are *bonded* when their surfaces are closer than a gap,
     |r_i - r_j| < R_i + R_j + gap,
 
 and a droplet touches a wall object (left or right: slanted wall, exit corner and channel wall,
-:mod:`cohesive_hopper.geometry`) when its centre is closer than R_i + gap to it. With the gap set
-to the depletion range 2a the excluded layers of bonded droplets overlap, so they attract
+:mod:`cohesive_hopper.model.geometry`) when its centre is closer than R_i + gap to it. With the gap
+set to the depletion range 2a the excluded layers of bonded droplets overlap, so they attract
 (:func:`bond_gap`). On that bond graph:
 
 * :func:`clusters` labels its connected components: the cohesive clusters the renderer colours;
@@ -27,9 +27,9 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 from scipy.spatial import cKDTree
 
-from .. import geometry
-from ..checks import check_real
-from ..params import Params
+from ..model import geometry
+from ..model.checks import check_real
+from ..model.params import Params
 
 #: contact tolerance without cohesion, in units of R (see :func:`bond_gap`)
 CONTACT_TOLERANCE = 0.02

@@ -1,7 +1,7 @@
 """Cohesive lengths delta for simulations and experiments, and the master-curve abscissa.
 
 Simulation (paper): delta = sqrt(F_c / (rho g_s pi R)), rho = 3 / (4 pi), F_c the force to pull a
-pair apart from equilibrium (:mod:`cohesive_hopper.cohesion` for the readings of F_c).
+pair apart from equilibrium (:mod:`cohesive_hopper.model.cohesion` for the readings of F_c).
 Experiment (paper, after Ono-dit-Biot et al. 2020): delta = sqrt(A / (delta_rho g sin(theta))),
 with A = F_c / (pi R) the cohesive force per unit length, proportional to the micelle
 concentration C_m.
@@ -13,8 +13,8 @@ import math
 
 import numpy as np
 
-from .. import cohesion
-from ..params import Params
+from ..model import cohesion
+from ..model.params import Params
 
 
 def simulation_delta_over_d(params: Params, reading: str = "equilibrium") -> float:

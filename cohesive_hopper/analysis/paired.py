@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
-from ..checks import check_int, check_real
+from ..model.checks import check_int, check_real
 
 
 @dataclass(frozen=True)

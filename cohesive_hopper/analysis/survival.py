@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import optimize, stats
 
-from ..checks import check_int, check_real, check_seed
+from ..model.checks import check_int, check_real, check_seed
 
 
 def _lifelines():

@@ -6,7 +6,7 @@ micelle radius a or kT. Clogging depends on the range a at a fixed F_c, so a and
 to Table 2 *and* to Supplemental Table 1 (right: g0 and b of Eq. 1 at the four phi_c):
 
 * **Table 2.** delta = sqrt(F_c / (rho g_s pi R)) / 2 with F_c the calibration's reading of the
-  pair force (:mod:`cohesive_hopper.cohesion`). The table prints three significant figures, so
+  pair force (:mod:`cohesive_hopper.model.cohesion`). The table prints three significant figures, so
   each entry carries a rounding error, uniform over +-half a unit of its last digit (standard
   deviation u / sqrt(3)); chi2_T2 = sum ((delta_model - delta_table) / sd)^2 over the 19 entries.
   At a given a the kT that minimises chi2_T2 (:func:`kT_from_table2`, Brent's method in log kT)
@@ -25,14 +25,14 @@ to Table 2 *and* to Supplemental Table 1 (right: g0 and b of Eq. 1 at the four p
   Delta chi2 = 1) comes from a parabola in log a through the lowest grid points, fitted with
   :func:`scipy.optimize.curve_fit`. An estimate at the edge of the grid is reported as a bound.
 
-The trials run through :func:`cohesive_hopper.sweep.run_sweep` into one result store, so a killed
-calibration resumes where it stopped and runs on a Dask cluster unchanged (``scheduler``). Every
-candidate's parameters carry ``interactions.calibration = "custom"`` and their own a and kT, so
-each candidate is its own point in the store.
+The trials run through :func:`cohesive_hopper.campaigns.sweep.run_sweep` into one result store, so a
+killed calibration resumes where it stopped and runs on a Dask cluster unchanged (``scheduler``).
+Every candidate's parameters carry ``interactions.calibration = "custom"`` and their own a and kT,
+so each candidate is its own point in the store.
 
-``quick=True`` runs the reduced scene of :mod:`cohesive_hopper.reproduce` (N = 16, g_s and phi_c
-scaled by 3, the paper's g0 and b scaled with them) with few trials: it exercises the machinery
-in minutes and is *not* the calibration; its report says so.
+``quick=True`` runs the reduced scene of :mod:`cohesive_hopper.campaigns.reproduce` (N = 16, g_s and
+phi_c scaled by 3, the paper's g0 and b scaled with them) with few trials: it exercises the
+machinery in minutes and is *not* the calibration; its report says so.
 """
 
 from __future__ import annotations
@@ -51,14 +51,14 @@ from typing import Any
 import numpy as np
 from scipy import optimize, stats
 
-from . import data
-from ._version import __version__
-from .analysis import FitError, binomial_deviance, fit_sigmoid, sigmoid
-from .backends import resolve_backend
+from .._version import __version__
+from ..analysis import FitError, binomial_deviance, fit_sigmoid, sigmoid
+from ..engine.backends import resolve_backend
+from ..model import data
+from ..model.checks import check_choice, check_int, check_real
+from ..model.cohesion import READINGS, cohesion_force, delta_over_d, kT_for_force
+from ..model.params import Interactions, Params
 from .campaign import QUICK_SCALE, QUICK_SCENE, preset_scene, pyplot, save_png, write_csv
-from .checks import check_choice, check_int, check_real
-from .cohesion import READINGS, cohesion_force, delta_over_d, kT_for_force
-from .params import Interactions, Params
 from .store import ResultStore, atomic_write
 from .sweep import SweepSummary, expand_grid, run_sweep
 
@@ -425,7 +425,7 @@ def plan(
         trials: trials per point (default 100, :data:`QUICK_TRIALS` if quick).
         quick: the reduced scene (module doc).
         preset: parameter preset of the trials.
-        reading: which pair force F_c is (:data:`cohesive_hopper.cohesion.READINGS`).
+        reading: which pair force F_c is (:data:`cohesive_hopper.model.cohesion.READINGS`).
         overrides: parameters set on the preset for every point.
     """
     check_choice("kt", kt, KT_MODES)
@@ -645,7 +645,7 @@ def calibrate(
     ``calibration.png`` (the profile over a and g0, b against phi_c; extra ``plot``) and
     ``calibration_report.md``; the last three each through a temporary file renamed over it,
     so a kill or a full disk leaves the previous file, never a truncated one. Arguments as in
-    :func:`plan` and :func:`cohesive_hopper.sweep.run_sweep`.
+    :func:`plan` and :func:`cohesive_hopper.campaigns.sweep.run_sweep`.
     """
     pl = plan(a_values, kt, force_factors, trials, quick, preset, reading, overrides)
     backend = resolve_backend(backend)
@@ -710,8 +710,8 @@ def calibrate(
 
 def plot(results: Sequence[CandidateResult], pl: CalibrationPlan, path: Path) -> None:
     """The chi2 profile over a (left) and g0, b against phi_c beside Table 1 (right), written
-    atomically (:func:`cohesive_hopper.campaign.save_png`): a failed write keeps the previous
-    figure."""
+    atomically (:func:`cohesive_hopper.campaigns.campaign.save_png`): a failed write keeps the
+    previous figure."""
     plt = pyplot()
     fig, (ax, bx, cx) = plt.subplots(1, 3, figsize=(14, 4))
     table_kt = all(r.candidate.factor == 1.0 for r in results)

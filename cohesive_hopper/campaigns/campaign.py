@@ -1,10 +1,12 @@
 """What the campaign targets share: the reduced scene of ``--quick``, the output folder, CSV
 tables, numbers with their errors, figures.
 
-Used by the reproduction targets (:mod:`cohesive_hopper.reproduce`, :mod:`cohesive_hopper.pcn`)
-and the calibration (:mod:`cohesive_hopper.calibrate`), so that each starts from the same scene
-and writes its files the same way: atomically (:func:`cohesive_hopper.store.atomic_write`),
-floats in CSV at full precision, a value with its error in one format.
+Used by the reproduction targets (:mod:`cohesive_hopper.campaigns.reproduce`,
+:mod:`cohesive_hopper.campaigns.pcn`) and the calibration
+(:mod:`cohesive_hopper.campaigns.calibrate`), so that each starts from the same scene
+and writes its files the same way: atomically
+(:func:`cohesive_hopper.campaigns.store.atomic_write`), floats in CSV at full precision, a value
+with its error in one format.
 
 ``quick`` runs a *reduced scene* so a whole campaign finishes in minutes: N = 16 droplets, RK4 at
 dt = 2 t0 with 3 Jacobi sweeps, a denser start (fill fraction 0.5), the exit opened at max speed
@@ -23,9 +25,9 @@ from typing import Any
 
 import numpy as np
 
-from . import presets
-from .analysis import z_score
-from .params import Params
+from ..analysis import z_score
+from ..model import presets
+from ..model.params import Params
 from .store import atomic_write, check_output_file
 from .sweep import SweepSummary
 

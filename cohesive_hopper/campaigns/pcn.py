@@ -32,8 +32,8 @@ The analysis (:func:`analyse`):
   1 - prod_L (1 - h(L));
 * Eq. 1 at each sigmoid size, b beside Table 1's.
 
-``quick=True`` runs the reduced scene of :mod:`cohesive_hopper.reproduce` at N = 8, 16, 32 with
-8 trials per point: it tests the machinery, and its report says so.
+``quick=True`` runs the reduced scene of :mod:`cohesive_hopper.campaigns.reproduce` at N = 8, 16,
+32 with 8 trials per point: it tests the machinery, and its report says so.
 """
 
 from __future__ import annotations
@@ -49,9 +49,8 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from . import data
-from ._version import __version__
-from .analysis import (
+from .._version import __version__
+from ..analysis import (
     Avalanches,
     FitError,
     FitResult,
@@ -64,7 +63,10 @@ from .analysis import (
     wilson_interval,
     z_score,
 )
-from .backends import resolve_backend
+from ..engine.backends import resolve_backend
+from ..model import data
+from ..model.checks import check_int
+from ..model.params import Params
 from .campaign import (
     Reproduction,
     fmt,
@@ -75,8 +77,6 @@ from .campaign import (
     wilson_bars,
     write_csv,
 )
-from .checks import check_int
-from .params import Params
 from .store import ResultStore, atomic_write
 from .sweep import SweepSummary, expand_grid, run_sweep
 
@@ -137,7 +137,7 @@ def plan(
     Args:
         trials: trials per scan point (default :data:`SCAN_TRIALS`, 8 if quick); the sigmoid
             points the scan does not hold get half as many (at least 1).
-        quick: the reduced scene of :mod:`cohesive_hopper.reproduce`.
+        quick: the reduced scene of :mod:`cohesive_hopper.campaigns.reproduce`.
         preset: the numerics (``fast``: the campaign's; the paper's RK4 at 0.1 t0 costs 1000x).
         overrides: parameters set on the preset for every point (not n, g_s, phi_c, w_over_d).
         sizes: droplets of the scan (default :data:`SIZES`); the sigmoids run at N = 190 (or
@@ -647,9 +647,9 @@ def reproduce_pcn(
 ) -> Reproduction:
     """Run (or resume) the P_c(N) sweep into ``out``, analyse, draw and write the report.
 
-    Arguments as :func:`cohesive_hopper.reproduce.reproduce`, and ``sizes`` (:func:`plan`).
-    Writes ``pcn_points.csv``, ``pcn_fits.csv``, ``pcn.png`` and ``pcn_report.md`` beside the
-    shared store ``results.sqlite``.
+    Arguments as :func:`cohesive_hopper.campaigns.reproduce.reproduce`, and ``sizes``
+    (:func:`plan`). Writes ``pcn_points.csv``, ``pcn_fits.csv``, ``pcn.png`` and ``pcn_report.md``
+    beside the shared store ``results.sqlite``.
     """
     pl = plan(trials, quick, preset, overrides, sizes)
     backend = resolve_backend(backend)

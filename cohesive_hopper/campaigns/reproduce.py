@@ -38,9 +38,8 @@ from typing import Any
 
 import numpy as np
 
-from . import data
-from ._version import __version__
-from .analysis import (
+from .._version import __version__
+from ..analysis import (
     FitError,
     FitResult,
     fit_line_origin,
@@ -54,7 +53,9 @@ from .analysis import (
     simulation_delta_over_d,
     wilson_interval,
 )
-from .backends import resolve_backend
+from ..engine.backends import resolve_backend
+from ..model import data
+from ..model.params import Params
 from .campaign import (
     QUICK_SCALE,
     QUICK_SCENE,
@@ -69,7 +70,6 @@ from .campaign import (
     wilson_bars,
     write_csv,
 )
-from .params import Params
 from .pcn import reproduce_pcn
 from .store import ResultStore, atomic_write
 from .sweep import SweepSummary, expand_grid, run_sweep
@@ -696,16 +696,17 @@ def reproduce(
 
     Args:
         target: ``"fig2"``, ``"fig3"``, ``"supp"``, or ``"pcn"`` (P_c(N), beyond the paper:
-            :func:`cohesive_hopper.pcn.reproduce_pcn`, which takes ``sizes``).
+            :func:`cohesive_hopper.campaigns.pcn.reproduce_pcn`, which takes ``sizes``).
         out: output folder (created if missing; its parent must exist).
         trials: trials per point (default 100, as in the paper; 8 with ``quick``).
         quick: the reduced scene (module doc).
         backend, preset, scheduler, root_seed, batch_size, max_workers, progress: as in
-            :func:`cohesive_hopper.sweep.run_sweep` / :func:`cohesive_hopper.presets.get`.
+            :func:`cohesive_hopper.campaigns.sweep.run_sweep` /
+            :func:`cohesive_hopper.model.presets.get`.
         command: the command line to quote in the report.
         overrides: parameters set on the preset for every point (see :func:`plan`).
         allow_version_mix: resume a store holding trials of another code version (see
-            :meth:`~cohesive_hopper.store.ResultStore.check_versions`).
+            :meth:`~cohesive_hopper.campaigns.store.ResultStore.check_versions`).
 
     Raises:
         ValueError: before any work, for a bad argument or an ``out`` that is a file, has no
@@ -815,7 +816,7 @@ def _write_report(
         f"- timeouts (neither emptied nor clogged by max_time, left out of P_c, counted per "
         f"point below): {n_to} of {n_all} trials",
         "- delta from the equilibrium reading of F_c, in units of d "
-        "(cohesive_hopper.cohesion.delta_over_d)",
+        "(cohesive_hopper.model.cohesion.delta_over_d)",
         "",
         "## Fitted numbers beside the paper's",
         "",

@@ -1,11 +1,11 @@
 """A result store that loses nothing: one SQLite row per finished trial.
 
 Every finished trial is one row of the table ``trials``, keyed by the canonical key of its
-parameter point (:func:`point_key`, a hash of the full :class:`~cohesive_hopper.params.Params`),
-the engine backend and the trial index. The row holds the trial's seed, outcome (status, clogged,
-avalanche size s, droplets left), its exit times (JSON), simulated times and step counts, the
-version of the code that produced it (:func:`version_tag`), the parameters as JSON, and a
-SHA-256 checksum of all of these.
+parameter point (:func:`point_key`, a hash of the full
+:class:`~cohesive_hopper.model.params.Params`), the engine backend and the trial index. The row
+holds the trial's seed, outcome (status, clogged, avalanche size s, droplets left), its exit times
+(JSON), simulated times and step counts, the version of the code that produced it
+(:func:`version_tag`), the parameters as JSON, and a SHA-256 checksum of all of these.
 
 Durability. The database runs in write-ahead-log mode with ``synchronous=FULL``; the trials of one
 task are written in one transaction with ``INSERT OR IGNORE`` against the primary key. Killing
@@ -61,9 +61,9 @@ from typing import Any
 
 import numpy as np
 
-from ._version import MODEL_REVISION, __version__
-from .params import Params
-from .state import TrialResult
+from .._version import MODEL_REVISION, __version__
+from ..engine.state import TrialResult
+from ..model.params import Params
 
 SCHEMA = "cohesive-hopper-results/2"
 #: schema of stores written before rows carried checksums; upgraded in place when opened for
@@ -188,7 +188,7 @@ class StoredTrial:
         point: the swept values of the point, {name: value}.
         params: the full parameters as a nested dict (:meth:`Params.to_dict`).
         code_version: ``cohesive_hopper.__version__`` of the code that ran it.
-        result: the :class:`~cohesive_hopper.state.TrialResult`.
+        result: the :class:`~cohesive_hopper.engine.state.TrialResult`.
     """
 
     point_key: str

@@ -7,8 +7,8 @@ is derived from the root seed and the trial's key (:func:`sweep_seed`: the point
 sweep gives the same stored table whatever the executor, the order of the tasks or the batching.
 
 Trials of one point are grouped into tasks of ``batch_size`` (a task shares one :class:`Params`
-and is integrated as one batch by :func:`~cohesive_hopper.runner.run_trials`), which keeps the
-per-task overhead small. Each task's trials are written to the :class:`~.store.ResultStore` in
+and is integrated as one batch by :func:`~cohesive_hopper.engine.runner.run_trials`), which keeps
+the per-task overhead small. Each task's trials are written to the :class:`~.store.ResultStore` in
 one transaction as soon as it finishes; re-running a sweep skips the stored trials.
 
 Executors:
@@ -37,12 +37,12 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from .backends import make_simulator, resolve_backend
-from .checks import check_bool, check_int, check_path, check_real, check_seed
-from .params import Params
-from .protocol import check_runnable
-from .runner import run_trials, trial_seed
-from .state import TrialResult
+from ..engine.backends import make_simulator, resolve_backend
+from ..engine.protocol import check_runnable
+from ..engine.runner import run_trials, trial_seed
+from ..engine.state import TrialResult
+from ..model.checks import check_bool, check_int, check_path, check_real, check_seed
+from ..model.params import Params
 from .store import CLAIM_LEASE, ResultStore, canonical_params_json, point_key
 
 

@@ -5,7 +5,7 @@ velocities become non-finite or run away (:func:`check_finite`) or a droplet jum
 radius in one step; just beyond it a packing that should come to rest chatters forever in a
 bounded oscillation and flows too fast (:func:`check_chatter`). Every check raises
 :class:`NumericalInstabilityError` naming dt, the integrator and solver, and the linear stability
-limit estimated for the packing (:mod:`cohesive_hopper.linear_stability`), so an unstable run
+limit estimated for the packing (:mod:`cohesive_hopper.engine.linear_stability`), so an unstable run
 stops with an error that says so and never returns garbage.
 
 The functions take the simulator (any backend) for its parameters, tableau and thresholds.

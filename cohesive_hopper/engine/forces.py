@@ -1,7 +1,7 @@
 """Energies of the force laws, the laws lifted to a batch, and the interaction range.
 
 The laws themselves (contact, depletion, walls, closest points) are written once, in
-:mod:`cohesive_hopper.laws`; this module adds what the reference and the tests build on them,
+:mod:`cohesive_hopper.model.laws`; this module adds what the reference and the tests build on them,
 in tiers as in JAX-MD's ``energy.py``:
 
 * the energy of each law (for the force-energy tests, F = -dU/dr by central differences);
@@ -9,7 +9,7 @@ in tiers as in JAX-MD's ``energy.py``:
   used by the NumPy backend and by pymunk's batched forces;
 * :func:`interaction_range`, the cutoff of the neighbour lists.
 
-References: see :mod:`cohesive_hopper.laws`.
+References: see :mod:`cohesive_hopper.model.laws`.
 """
 
 from __future__ import annotations
@@ -19,8 +19,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from . import laws
-from .params import Interactions
+from ..model import laws
+from ..model.params import Interactions
 
 #: the laws, re-exported under the names the tests and the cohesion module use
 repulsion_force = laws.contact_force

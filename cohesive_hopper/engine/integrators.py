@@ -1,5 +1,6 @@
-"""Stepping dx/dt = v(x) with an explicit Runge-Kutta tableau (:mod:`cohesive_hopper.tableaux`).
+"""Explicit Runge-Kutta steps of dx/dt = v(x), with any tableau of the model.
 
+The methods are data, their Butcher tableaux in :mod:`cohesive_hopper.model.tableaux`; here
 :func:`rk_step` takes a fixed step with any tableau; :func:`embedded_step` an attempted step of an
 embedded pair with its error control. The velocity field may use the last evaluated velocity as
 a warm start (the ``lagged`` and ``jacobi`` solvers do), so the field is called as
@@ -16,7 +17,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .tableaux import Tableau
+from ..model.tableaux import Tableau
 
 Field = Callable[[np.ndarray, np.ndarray], np.ndarray]
 

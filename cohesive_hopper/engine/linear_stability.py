@@ -14,14 +14,14 @@ central differences of the forces), and the velocity solve turns forces into vel
 For ``exact`` and ``none`` the eigenvalues lambda of J are real and negative (J is similar to
 the symmetric -A^-1/2 H A^-1/2), and a method with amplification R(z) is stable while
 |R(dt lambda)| <= 1 for all of them: dt_max = x_R / |lambda|_max with x_R the method's real-axis
-limit (:attr:`cohesive_hopper.tableaux.Tableau.stability_real`). For every solver,
+limit (:attr:`cohesive_hopper.model.tableaux.Tableau.stability_real`). For every solver,
 :func:`step_matrix` builds the linear map of one whole step (stages, warm starts and sweeps
 included) and :func:`theory_limit` finds the largest dt with spectral radius <= 1; for ``exact``
 and ``none`` the two agree.
 
-The measured limits (the engine itself, by bisection) are in :mod:`cohesive_hopper.stability`.
-This module needs only a simulator's reference force evaluation (``sim.forces``), so the
-instability errors of every backend can quote the estimate.
+The measured limits (the engine itself, by bisection) are in
+:mod:`cohesive_hopper.engine.stability`. This module needs only a simulator's reference force
+evaluation (``sim.forces``), so the instability errors of every backend can quote the estimate.
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from . import tableaux
+from ..model import tableaux
 from .state import State
 
 

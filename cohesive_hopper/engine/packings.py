@@ -23,9 +23,9 @@ from typing import Any
 
 import numpy as np
 
+from .._version import MODEL_REVISION, __version__
+from ..model.checks import check_int, check_real, check_seed
 from . import protocol
-from ._version import MODEL_REVISION, __version__
-from .checks import check_int, check_real, check_seed
 from .runner import trial_seed
 from .state import State
 

@@ -3,7 +3,7 @@
 Protocol of one trial (the paper's simulation section):
 
 1. draw radii and place the droplets, without overlap, in the hopper closed by a floor
-   (:func:`cohesive_hopper.state.initial_state`);
+   (:func:`cohesive_hopper.engine.state.initial_state`);
 2. let them settle until every droplet above the exit moves slower than ``settle_speed * g_s``;
 3. open the exit; a droplet is *discharged* when its centre first crosses y = 0 (its exit time is
    interpolated within the step; the backends record it) and *removed* below
@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from .params import Params
+from ..model.params import Params
 from .state import DISCHARGING, DONE, SETTLING, State, TrialResult, drop_removed
 
 #: shrink a batch's arrays once the droplets left in its fullest trial fall to this fraction of n
@@ -146,9 +146,9 @@ def run_batch_on(
 
     Trials leave the batch as they finish (so finished trials cost nothing), and with ``drop``
     discharged droplets leave the arrays once they are removed below the channel (see
-    :func:`~cohesive_hopper.state.drop_removed`; results are the same bit for bit, only cheaper;
-    backends that keep their own bodies, like pymunk, keep every droplet). ``progress(result)``
-    is called for each trial as it ends. Results come back in seed order.
+    :func:`~cohesive_hopper.engine.state.drop_removed`; results are the same bit for bit, only
+    cheaper; backends that keep their own bodies, like pymunk, keep every droplet).
+    ``progress(result)`` is called for each trial as it ends. Results come back in seed order.
     """
     params = sim.params
     check_runnable(params)

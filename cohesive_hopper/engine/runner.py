@@ -1,9 +1,9 @@
 """The trial runner: the whole protocol for a list of seeds, on any backend.
 
 :func:`run_trials` runs trials ``batch_size`` at a time through :func:`run_batch`, which uses
-only the backend contract (:class:`cohesive_hopper.backends.base.Backend`: ``init`` and
-``advance``) and the protocol's decisions (:mod:`cohesive_hopper.protocol`). Each trial's seed
-fixes its whole history (:func:`trial_seed`), so the results do not depend on the batch size,
+only the backend contract (:class:`cohesive_hopper.engine.backends.base.Backend`: ``init`` and
+``advance``) and the protocol's decisions (:mod:`cohesive_hopper.engine.protocol`). Each trial's
+seed fixes its whole history (:func:`trial_seed`), so the results do not depend on the batch size,
 the order or the executor that runs them.
 """
 
@@ -13,9 +13,9 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from ..model.checks import InvalidTypeError, check_int, check_seed
+from ..model.params import Params
 from .backends import make_simulator
-from .checks import InvalidTypeError, check_int, check_seed
-from .params import Params
 from .protocol import check_runnable, run_batch_on, settled_piles
 from .state import TrialResult
 

@@ -1,5 +1,5 @@
 """Linear stability of the time step on a settled packing: the measurement, and the theory
-re-exported from :mod:`cohesive_hopper.linear_stability` (the linearised velocity field, the
+re-exported from :mod:`cohesive_hopper.engine.linear_stability` (the linearised velocity field, the
 linear map of one step, the limit where its spectral radius reaches 1; see that module).
 
 :func:`settle` makes a static packing to linearise about; :func:`is_stable` asks the engine
@@ -15,6 +15,7 @@ import math
 
 import numpy as np
 
+from ..model.params import Params
 from .backends import make_simulator
 from .diagnostics import NumericalInstabilityError
 from .linear_stability import (  # noqa: F401  (the theory, re-exported for users of this module)
@@ -26,7 +27,6 @@ from .linear_stability import (  # noqa: F401  (the theory, re-exported for user
     step_matrix,
     theory_limit,
 )
-from .params import Params
 from .state import State
 
 

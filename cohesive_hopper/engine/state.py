@@ -3,8 +3,8 @@
 The state carries a leading trial axis: positions are ``[k, n, 2]`` for k independent trials of
 n droplets each. It is immutable: a backend's ``advance`` returns a new one. Every backend starts
 from :func:`initial_state` and hands back the same :class:`State`, so the protocol
-(:mod:`cohesive_hopper.protocol`) and the trial runner (:mod:`cohesive_hopper.runner`) work with
-any of them.
+(:mod:`cohesive_hopper.engine.protocol`) and the trial runner (:mod:`cohesive_hopper.engine.runner`)
+work with any of them.
 """
 
 from __future__ import annotations
@@ -16,9 +16,9 @@ from typing import Any
 
 import numpy as np
 
-from . import geometry
-from .checks import check_seed
-from .params import Params
+from ..model import geometry
+from ..model.checks import check_seed
+from ..model.params import Params
 
 #: phases of a trial: settling with the exit closed, discharging, finished
 SETTLING, DISCHARGING, DONE = 0, 1, 2

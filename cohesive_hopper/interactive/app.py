@@ -1,9 +1,9 @@
 """The interactive hopper: tilt the chamber and tune the cohesion live (``cohesive-hopper play``).
 
-The window around a :class:`~cohesive_hopper.session.Session`, the experiment without a window
-(state, fixed-step clock, tilt, cohesion, refill, clog detection; see :mod:`cohesive_hopper.session`
-for the physics it controls and its phases). The window turns keys, mouse drags and slider moves
-into calls of the session, and draws:
+The window around a :class:`~cohesive_hopper.interactive.session.Session`, the experiment without a
+window (state, fixed-step clock, tilt, cohesion, refill, clog detection; see
+:mod:`cohesive_hopper.interactive.session` for the physics it controls and its phases). The window
+turns keys, mouse drags and slider moves into calls of the session, and draws:
 
 * the hopper through the shared renderer (:func:`cohesive_hopper.render.scene.build_scene`, drawn
   by :func:`cohesive_hopper.render.pygame_draw.draw`), with the clogging arch red and the rest of
@@ -11,8 +11,8 @@ into calls of the session, and draws:
   :func:`cohesive_hopper.analysis.arches.find_arch`'s);
 * a panel: the heads-up display (:meth:`Session.hud`: tilt, g_s, delta/d, w/delta, phase,
   discharged, avalanche, clog, tally, rates), a side view of the tilt, and the sliders
-  (:class:`~cohesive_hopper.app_widgets.Slider`);
-* screenshots and recordings (:class:`~cohesive_hopper.app_widgets.Recorder`).
+  (:class:`~cohesive_hopper.interactive.widgets.Slider`);
+* screenshots and recordings (:class:`~cohesive_hopper.interactive.widgets.Recorder`).
 
 The frame rate and the physics are decoupled (fixed dt, see :meth:`Session.update`); with
 ``min_fps`` the window gives the physics what is left of each frame after drawing.
@@ -20,7 +20,7 @@ The frame rate and the physics are decoupled (fixed dt, see :meth:`Session.updat
 pygame is imported lazily, when a :class:`HopperApp` is built, through
 :func:`cohesive_hopper.render.pygame_draw.import_pygame`: without it the session works and
 :class:`HopperApp` raises ImportError with the hint ``pip install cohesive-hopper[render]``.
-``python -m cohesive_hopper.app ARGS`` is ``cohesive-hopper play ARGS``.
+``python -m cohesive_hopper.interactive.app ARGS`` is ``cohesive-hopper play ARGS``.
 """
 
 from __future__ import annotations
@@ -33,10 +33,9 @@ from typing import Any
 
 import numpy as np
 
-from .app_widgets import Recorder, Slider
-from .checks import check_choice, check_int, check_real
-from .render.pygame_draw import INSTALL_HINT, draw, import_pygame
-from .render.scene import COLOR_BY, build_scene
+from ..model.checks import check_choice, check_int, check_real
+from ..render.pygame_draw import INSTALL_HINT, draw, import_pygame
+from ..render.scene import COLOR_BY, build_scene
 from .session import (
     CLEAR_TILT,
     N_STEPS,
@@ -49,6 +48,7 @@ from .session import (
     default_params,
     phase_value,
 )
+from .widgets import Recorder, Slider
 
 __all__ = ["INSTALL_HINT", "KEYS", "HopperApp", "Session", "default_params", "play"]
 
@@ -87,8 +87,8 @@ MIN_BUDGET, MAX_BUDGET = 0.002, 0.04  # [s] physics per frame when the window ad
 
 
 class HopperApp:
-    """The pygame window around a :class:`~cohesive_hopper.session.Session`: events, drawing,
-    screenshots, recording.
+    """The pygame window around a :class:`~cohesive_hopper.interactive.session.Session`: events,
+    drawing, screenshots, recording.
 
     Args:
         session: the experiment (default: a new :class:`Session` from ``session_kw``).
@@ -307,8 +307,8 @@ class HopperApp:
         self, max_frames: int | None = None, until: int | str | None = None
     ) -> dict[str, float]:
         """The main loop, capped at ``fps``; ``max_frames`` ends it early, and so does reaching
-        the phase ``until`` (a phase constant of :mod:`cohesive_hopper.session` or its name,
-        e.g. ``"clogged"``; headless runs).
+        the phase ``until`` (a phase constant of :mod:`cohesive_hopper.interactive.session` or its
+        name, e.g. ``"clogged"``; headless runs).
 
         Returns:
             frames drawn, wall seconds, mean frames per second, simulated time per second.
@@ -505,7 +505,7 @@ def play(
     return stats
 
 
-if __name__ == "__main__":  # pragma: no cover - ``python -m cohesive_hopper.app ARGS``
+if __name__ == "__main__":  # pragma: no cover - ``python -m cohesive_hopper.interactive.app ARGS``
     import runpy
     import sys
 

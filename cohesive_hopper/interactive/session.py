@@ -1,18 +1,18 @@
 """The interactive experiment without a window: a simulator, one trial's state, the tilt, a clock.
 
-A :class:`Session` is the interactive hopper (:mod:`cohesive_hopper.app`) minus its window: the
-window only turns events into calls of its methods and draws, so a session can be driven and
-tested without pygame. It follows the experiment of Hoggarth et al.: droplets fill the hopper with
-the exit closed, settle, the exit opens, they discharge until the hopper empties or an arch clogs
-it, and rotating the chamber past 90 degrees clears it for the next trial.
+A :class:`Session` is the interactive hopper (:mod:`cohesive_hopper.interactive.app`) minus its
+window: the window only turns events into calls of its methods and draws, so a session can be driven
+and tested without pygame. It follows the experiment of Hoggarth et al.: droplets fill the hopper
+with the exit closed, settle, the exit opens, they discharge until the hopper empties or an arch
+clogs it, and rotating the chamber past 90 degrees clears it for the next trial.
 
 Physics under control:
 
 * tilt theta in [0, 120] degrees sets the effective gravity g_s = g_max sin(theta)
-  (:func:`cohesive_hopper.params.g_from_tilt`; in the experiment the tilt of the chamber sets
+  (:func:`cohesive_hopper.model.params.g_from_tilt`; in the experiment the tilt of the chamber sets
   the in-plane buoyancy); it is written into the running state with ``state.replace(g=...)``, so
   it acts at once;
-* cohesion phi_c: :class:`~cohesive_hopper.params.Params` are frozen, so a change rebuilds the
+* cohesion phi_c: :class:`~cohesive_hopper.model.params.Params` are frozen, so a change rebuilds the
   simulator from the new parameters and carries the state (positions, velocities, exits, time)
   over; only the pair list is rebuilt, because the interaction range 2a is part of it;
 * opening w and droplet count N change the scene itself: the hopper is rebuilt and refilled.
@@ -53,15 +53,16 @@ from typing import Any
 
 import numpy as np
 
-from . import presets, protocol
-from .analysis.arches import Arch, bond_gap, find_arch
-from .backends import make_simulator, resolve_backend
-from .checks import check_bool, check_real, check_seed
-from .cohesion import delta_over_d
-from .diagnostics import NumericalInstabilityError
-from .params import Params, g_from_tilt
-from .runner import trial_seed
-from .state import DISCHARGING, DONE, SETTLING
+from ..analysis.arches import Arch, bond_gap, find_arch
+from ..engine import protocol
+from ..engine.backends import make_simulator, resolve_backend
+from ..engine.diagnostics import NumericalInstabilityError
+from ..engine.runner import trial_seed
+from ..engine.state import DISCHARGING, DONE, SETTLING
+from ..model import presets
+from ..model.checks import check_bool, check_real, check_seed
+from ..model.cohesion import delta_over_d
+from ..model.params import Params, g_from_tilt
 
 #: the session's own phases, numbered after the engine's so that no two phases share a value
 CLOGGED = max(SETTLING, DISCHARGING, DONE) + 1

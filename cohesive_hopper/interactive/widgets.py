@@ -2,7 +2,7 @@
 
 Neither imports pygame: a :class:`Slider` is pure geometry and values (its track is a
 ``pygame.Rect`` the window assigns), and :class:`Recorder` receives the pygame module from the
-window (:mod:`cohesive_hopper.app`), which imported it through
+window (:mod:`cohesive_hopper.interactive.app`), which imported it through
 :func:`cohesive_hopper.render.pygame_draw.import_pygame`. Pillow, for GIFs, is imported when a
 recording is written; without it the frames are written as numbered PNGs.
 """
@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from .checks import check_int, check_real
+from ..model.checks import check_int, check_real
 from .session import nearest_index
 
 

@@ -3,7 +3,7 @@
 The paper gives neither the micelle radius a nor kT; a calibration is a named choice of both
 (and of the force that F_c means), recorded in every stored trial's parameters
 (``Interactions.calibration``), so stores of different calibrations never mix. The physics that
-uses them is in :mod:`cohesive_hopper.cohesion`; this module holds only the data, so that the
+uses them is in :mod:`cohesive_hopper.model.cohesion`; this module holds only the data, so that the
 parameter dataclasses can check a name without importing the physics.
 """
 
@@ -61,8 +61,8 @@ CALIBRATIONS: dict[str, Calibration] = {
             "The least-squares fit of the 19 deltas of Supplemental Table 2 (right) against "
             "their rounding error (three significant figures), diameter reading, equilibrium "
             "F_c: a = 0.0488 +- 0.0006 R, kT = 0.477, chi2 = 14.7 for 17 degrees of freedom "
-            "(the default gives 567); cohesive_hopper.calibrate.table2_minimum. Table 1 is not "
-            "used: not a calibration of the clogging."
+            "(the default gives 567); cohesive_hopper.campaigns.calibrate.table2_minimum. Table 1 "
+            "is not used: not a calibration of the clogging."
         ),
     ),
 }

@@ -3,8 +3,8 @@
 Every check raises :class:`ValueError` (or :class:`TypeError` for a value of the wrong type) with
 one line that names the parameter, the value given and what is allowed, e.g.
 ``phi_c must be a real number in [0, 0.1], got '1e-4' (str)``. The parameter dataclasses
-(:mod:`cohesive_hopper.params`), the Gymnasium layer and the command line all use these, so a bad
-value reads the same wherever it enters.
+(:mod:`cohesive_hopper.model.params`), the Gymnasium layer and the command line all use these, so a
+bad value reads the same wherever it enters.
 
 Types are strict: a bool is not a number (``dt=True`` is refused), a string is not a number,
 numpy scalars are accepted and normalised to Python ``int`` / ``float``, and a seed is an integer

@@ -14,8 +14,8 @@ diameter d = 2R: with the default a = 0.046, kT = 0.42 the equilibrium reading r
 within 1 % as ``delta(...) / 2`` (see :func:`delta_over_d`).
 
 Calibrations (a, kT and the reading of F_c) are named choices in :data:`CALIBRATIONS`; the name
-is a field of :class:`~cohesive_hopper.params.Interactions` (``interactions.calibration``), so it
-is stored with every trial and stores of different calibrations get different point keys.
+is a field of :class:`~cohesive_hopper.model.params.Interactions` (``interactions.calibration``), so
+it is stored with every trial and stores of different calibrations get different point keys.
 :func:`use_calibration` selects one by name; any other (a, kT) is ``"custom"``.
 """
 

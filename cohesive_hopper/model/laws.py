@@ -6,13 +6,13 @@ the elementwise operations :func:`where`, :func:`maximum`, :func:`minimum` and :
 
 * the NumPy reference evaluates them on whole pair lists at once (arrays broadcast elementwise);
 * the compiled backend compiles these same functions for scalars
-  (:mod:`cohesive_hopper.backends.numba_backend` compiles them with ``numba.njit``, with the four
-  elementwise operations bound to their scalar forms, which give the same values: NaN
+  (:mod:`cohesive_hopper.engine.backends.numba_backend` compiles them with ``numba.njit``, with the
+  four elementwise operations bound to their scalar forms, which give the same values: NaN
   propagates as in NumPy);
 * the pymunk cross-check calls them from its collision callbacks, one pair at a time.
 
 ``tests/test_laws.py`` checks that the three evaluations agree and that each force is minus the
-derivative of its energy (:mod:`cohesive_hopper.forces`).
+derivative of its energy (:mod:`cohesive_hopper.engine.forces`).
 
 Conventions: a force along the separation is positive when repulsive; ``r`` is a centre
 distance, ``s`` a centre-to-wall distance [length]; radii [length]; ``f0`` the spring constant

@@ -29,8 +29,8 @@ from .tableaux import REGISTRY as INTEGRATOR_REGISTRY
 #: the names of the registries (the tableaux and the wall laws are listed there, once)
 INTEGRATORS = tuple(INTEGRATOR_REGISTRY)
 #: the velocity solvers' names (``Numerics.solver``); the solvers themselves are built by name in
-#: :data:`cohesive_hopper.velocity.REGISTRY`, which implements exactly these (a test holds them
-#: equal): the names are what the model is, the solvers how the engine moves
+#: :data:`cohesive_hopper.engine.velocity.REGISTRY`, which implements exactly these (a test holds
+#: them equal): the names are what the model is, the solvers how the engine moves
 SOLVERS = ("exact", "lagged", "jacobi", "none")
 WALL_LAWS = tuple(WALL_LAW_CODES)
 #: allowed mean radius R: it is the length unit (1), other lengths are given in units of it
@@ -109,15 +109,15 @@ class Interactions:
         visc_range: viscous coupling acts between droplets with centre distance
             < visc_range (R_i + R_j), and with a wall for s < visc_range R_i (original code: 1.1).
         calibration: name of the depletion calibration (a, kT and the reading of F_c) in
-            :data:`cohesive_hopper.cohesion.CALIBRATIONS`, or ``"custom"`` for any other a, kT.
-            A named calibration fixes a and kT: other values are refused, so a stored trial's
+            :data:`cohesive_hopper.model.cohesion.CALIBRATIONS`, or ``"custom"`` for any other
+            a, kT. A named calibration fixes a and kT: other values are refused, so a stored trial's
             parameters always say which calibration ran (select one with
-            :func:`cohesive_hopper.cohesion.use_calibration`).
+            :func:`cohesive_hopper.model.cohesion.use_calibration`).
 
     The defaults a = 0.046, kT = 0.42 (calibration ``"table2-diameter-equilibrium"``) make the
     depletion force at the equilibrium overlap of a free pair reproduce the paper's Supplemental
     Table 2 (right) when its delta is read in units of the diameter d (see
-    :mod:`cohesive_hopper.cohesion`).
+    :mod:`cohesive_hopper.model.cohesion`).
     """
 
     f0: float = 10.0
@@ -240,7 +240,7 @@ class Protocol:
             so a trial capped by the first check can only time out.
         check_every: the settle / clog / empty criteria are evaluated every this many steps.
         fill_fraction: area fraction of the region the droplets are placed in at random.
-        placement: initial placement (:mod:`cohesive_hopper.geometry`): ``"random"``, random
+        placement: initial placement (:mod:`cohesive_hopper.model.geometry`): ``"random"``, random
             sequential addition at ``fill_fraction``; ``"rows"``, jittered rows from the bottom
             (the original code's, with ``floor_height`` 0.5).
         row_pitch: distance between neighbouring row slots, in x and in y [R] (original: 2.3).
@@ -282,7 +282,7 @@ class Numerics:
             the paper's), ``"bs32"`` (Bogacki-Shampine 3(2), adaptive).
         dt: time step in units of t0 = B R / f0 [-]. Paper: 0.1. For ``bs32`` it is the first
             step; later steps follow ``rtol``.
-        solver: overdamped velocity solve (see :mod:`cohesive_hopper.velocity`): ``"exact"``
+        solver: overdamped velocity solve (see :mod:`cohesive_hopper.engine.velocity`): ``"exact"``
             (warm-started conjugate gradients to ``cg_tol``), ``"lagged"`` (one Jacobi pass per
             force evaluation from the previous evaluation's velocities, as in the original code),
             ``"jacobi"`` (``sweeps`` warm-started Jacobi sweeps), ``"none"`` (no viscous coupling:
@@ -293,7 +293,7 @@ class Numerics:
         skin: Verlet-list skin [R]; the list is rebuilt when a droplet has moved > skin / 2.
         settle_dt: time step of the settling phase (exit closed) in units of t0; ``None``
             uses ``dt``. Settling only has to reach rest, so it may run near the stability
-            limit (see :mod:`cohesive_hopper.stability`).
+            limit (see :mod:`cohesive_hopper.engine.stability`).
     """
 
     integrator: str = "rk4"
@@ -326,7 +326,7 @@ _SECTIONS = ("droplets", "interactions", "hopper", "gravity", "protocol", "numer
 class Params:
     """All parameters of one scene.
 
-    Build one from a preset (:func:`cohesive_hopper.presets.paper`) and change fields with
+    Build one from a preset (:func:`cohesive_hopper.model.presets.paper`) and change fields with
     :meth:`updated`, which takes dotted names (``"interactions.phi_c"``) or unique short names
     (``phi_c``).
     """

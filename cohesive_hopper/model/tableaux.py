@@ -1,7 +1,7 @@
 """The explicit Runge-Kutta methods of dx/dt = v(x) as data: their Butcher tableaux, by name.
 
 Each method is its Butcher tableau as class data (as in scipy's ``integrate/_ivp/rk.py``); one
-function (:func:`cohesive_hopper.integrators.rk_step`) takes a step with any of them. A new
+function (:func:`cohesive_hopper.engine.integrators.rk_step`) takes a step with any of them. A new
 explicit method is one :class:`Tableau` constant here, listed in :data:`REGISTRY`: the parameters
 accept its name (``Numerics.integrator``), and the backends that step with tableaux (numpy, numba)
 run it.
@@ -19,9 +19,9 @@ bs32      3      1 + z + z^2/2 + z^3/6                   2.512745327
 ========  =====  ======================================  ==============================
 
 The stiffest mode of a packing has lambda ~ f0 / (c R) times a geometric factor, so the limits
-scale with t0; :mod:`cohesive_hopper.stability` computes them from the Jacobian of the velocity
-field. ``bs32`` (Bogacki & Shampine 1989, doi:10.1016/0893-9659(89)90079-7) is adaptive: each
-trial's step follows the error estimate of its embedded second-order solution, so that the
+scale with t0; :mod:`cohesive_hopper.engine.stability` computes them from the Jacobian of the
+velocity field. ``bs32`` (Bogacki & Shampine 1989, doi:10.1016/0893-9659(89)90079-7) is adaptive:
+each trial's step follows the error estimate of its embedded second-order solution, so that the
 largest local position error of a step stays below ``numerics.rtol * R``; near the stability
 limit the error control, not the user, keeps the step stable.
 

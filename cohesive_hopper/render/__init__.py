@@ -12,6 +12,11 @@ every caller (the Gymnasium environment and the interactive program):
 
 The physics library itself never imports this package. ``clusters`` is
 :func:`cohesive_hopper.analysis.arches.clusters`, re-exported.
+
+May import: :mod:`cohesive_hopper.model`, :mod:`cohesive_hopper.engine` and
+:mod:`cohesive_hopper.analysis`; never campaigns, interactive or the command line
+(``tests/test_architecture.py``). pygame is imported only in
+:mod:`~cohesive_hopper.render.pygame_draw`, lazily.
 """
 
 from .raster import rasterize

@@ -1,8 +1,8 @@
 """Engine backends, found by name: the one registry of the package.
 
-Every backend builds a simulator for one :class:`~cohesive_hopper.params.Params` with the same
-few methods (``init``, ``advance``; the contract is :class:`cohesive_hopper.backends.base.Backend`).
-The names:
+Every backend builds a simulator for one :class:`~cohesive_hopper.model.params.Params` with the same
+few methods (``init``, ``advance``; the contract is
+:class:`cohesive_hopper.engine.backends.base.Backend`). The names:
 
 * ``"numpy"``: the reference, plain NumPy, batched over trials;
 * ``"numba"``: the same model compiled (extra ``fast``);
@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import importlib.util
 
-from ..params import Params
+from ...model.params import Params
 from .base import Backend
 from .numpy_backend import NumpySimulator
 

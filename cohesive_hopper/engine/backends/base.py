@@ -1,9 +1,9 @@
 """The backend contract, and what every engine backend decides once when it is built.
 
-A backend turns one :class:`~cohesive_hopper.params.Params` into a simulator with the methods of
-:class:`Backend`. The trial runner (:mod:`cohesive_hopper.runner`), the sweeps, the Gymnasium
-layer and the interactive program use only these; the protocol's decisions are functions of
-(Params, State) in :mod:`cohesive_hopper.protocol`, shared by every backend.
+A backend turns one :class:`~cohesive_hopper.model.params.Params` into a simulator with the methods
+of :class:`Backend`. The trial runner (:mod:`cohesive_hopper.engine.runner`), the sweeps, the
+Gymnasium layer and the interactive program use only these; the protocol's decisions are functions
+of (Params, State) in :mod:`cohesive_hopper.engine.protocol`, shared by every backend.
 
 :class:`SimulatorBase` holds what the backends of this model share, chosen once at build time
 (as JAX-MD's factories do): the walls, the integrator's tableau, the wall law, the velocity
@@ -18,8 +18,9 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from .. import diagnostics, forces, geometry, neighbors, protocol, tableaux
-from ..params import Params
+from ...model import geometry, tableaux
+from ...model.params import Params
+from .. import diagnostics, forces, neighbors, protocol
 from ..state import State, TrialResult, band_profile, initial_state
 from ..velocity import Coupling, make_solver
 
@@ -32,7 +33,7 @@ class Backend(Protocol):
         params: the scene it was built for.
         backend: its registry name.
         drops_removed: whether the droplet axis of its states may shrink between calls (see
-            :func:`cohesive_hopper.state.drop_removed`); backends that keep their own bodies
+            :func:`cohesive_hopper.engine.state.drop_removed`); backends that keep their own bodies
             (pymunk) keep every droplet.
     """
 
@@ -51,30 +52,30 @@ class Backend(Protocol):
 
 class ProtocolMethods:
     """The protocol's functions as methods, for callers that hold a simulator (the env, the
-    interactive session): the same functions as :mod:`cohesive_hopper.protocol`."""
+    interactive session): the same functions as :mod:`cohesive_hopper.engine.protocol`."""
 
     params: Params
 
     def max_speed_in_hopper(self, state: State) -> np.ndarray:
-        """:func:`cohesive_hopper.protocol.max_speed_in_hopper`."""
+        """:func:`cohesive_hopper.engine.protocol.max_speed_in_hopper`."""
         return protocol.max_speed_in_hopper(state)
 
     def band_profile(
         self, state: State, edges: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """:func:`cohesive_hopper.state.band_profile` (count, area, vertical velocity)."""
+        """:func:`cohesive_hopper.engine.state.band_profile` (count, area, vertical velocity)."""
         return band_profile(state, edges)
 
     def open_exit(self, state: State, which: np.ndarray) -> State:
-        """:func:`cohesive_hopper.protocol.open_exit`."""
+        """:func:`cohesive_hopper.engine.protocol.open_exit`."""
         return protocol.open_exit(state, which)
 
     def update_protocol(self, state: State) -> State:
-        """:func:`cohesive_hopper.protocol.update` with this simulator's params."""
+        """:func:`cohesive_hopper.engine.protocol.update` with this simulator's params."""
         return protocol.update(self.params, state)
 
     def result(self, state: State, t: int, wall_time: float = 0.0) -> TrialResult:
-        """:func:`cohesive_hopper.protocol.result`."""
+        """:func:`cohesive_hopper.engine.protocol.result`."""
         return protocol.result(state, t, wall_time)
 
 
@@ -130,9 +131,9 @@ class SimulatorBase(ProtocolMethods):
     ) -> tuple[np.ndarray, Coupling]:
         """Conservative forces and the viscous coupling at positions ``pos`` [k, n, 2].
 
-        The laws of :mod:`cohesive_hopper.laws` lifted over the pair list and the wall objects:
-        pair forces are summed per droplet with :func:`numpy.bincount` in pair order, the three
-        wall objects left to right, then gravity -g_s R^3 along y.
+        The laws of :mod:`cohesive_hopper.model.laws` lifted over the pair list and the wall
+        objects: pair forces are summed per droplet with :func:`numpy.bincount` in pair order, the
+        three wall objects left to right, then gravity -g_s R^3 along y.
 
         Returns:
             (F, coupling): F flat [k * n, 2]; the coupling for the velocity solve.

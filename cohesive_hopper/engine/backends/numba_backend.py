@@ -2,14 +2,15 @@
 
 :class:`NumbaSimulator` has the contract of every backend (same :class:`~cohesive_hopper.State`
 in and out, same protocol); it runs the same model with the same code for the physics: the force
-laws are the functions of :mod:`cohesive_hopper.laws` compiled as they are, the tableau's padded
-coefficient arrays and step-control constants come from :mod:`cohesive_hopper.tableaux`, and
-the choices (wall law, wall attraction, solver, sweeps) are resolved once when the simulator is
-built into the integer codes the kernel takes. One call integrates every trial of the batch, the
-trials in parallel (``numba.prange``); each trial has its own Verlet list (cutoff = interaction
-range + skin, rebuilt when a droplet has moved more than skin / 2; built by a cell list, so a
-20,000-droplet silo costs O(N) per rebuild), and is integrated exactly as if it were alone, so the
-results are bit for bit the same on any number of threads and in any batch.
+laws are the functions of :mod:`cohesive_hopper.model.laws` compiled as they are, the tableau's
+padded coefficient arrays and step-control constants come from
+:mod:`cohesive_hopper.model.tableaux`, and the choices (wall law, wall attraction, solver, sweeps)
+are resolved once when the simulator is built into the integer codes the kernel takes. One call
+integrates every trial of the batch, the trials in parallel (``numba.prange``); each trial has its
+own Verlet list (cutoff = interaction range + skin, rebuilt when a droplet has moved more than
+skin / 2; built by a cell list, so a 20,000-droplet silo costs O(N) per rebuild), and is
+integrated exactly as if it were alone, so the results are bit for bit the same on any number of
+threads and in any batch.
 
 Agreement with the reference. Every sum is taken in the reference's order: pair forces accumulated
 in the (i, j)-sorted pair order exactly as :func:`numpy.bincount` does (the cell list emits the
@@ -23,9 +24,10 @@ relative over 100 steps for every integrator and solver); over whole trials the 
 the two agree in distribution.
 
 What the kernel writes itself, and why: the velocity solvers (Jacobi sweeps, conjugate gradients)
-and the Runge-Kutta stage loop are the algorithms of :mod:`cohesive_hopper.velocity` and
-:mod:`cohesive_hopper.integrators` as loops over one trial's arrays, since the reference's versions
-are whole-batch array expressions; ``tests/test_numba_backend.py`` holds them to the reference.
+and the Runge-Kutta stage loop are the algorithms of :mod:`cohesive_hopper.engine.velocity` and
+:mod:`cohesive_hopper.engine.integrators` as loops over one trial's arrays, since the reference's
+versions are whole-batch array expressions; ``tests/test_numba_backend.py`` holds them to the
+reference.
 
 numba is an optional dependency (``pip install cohesive-hopper[fast]``); it is imported here only.
 """
@@ -38,8 +40,9 @@ import types
 
 import numpy as np
 
-from .. import diagnostics, geometry, laws
-from ..params import Params
+from ...model import geometry, laws
+from ...model.params import Params
+from .. import diagnostics
 from ..state import DONE, State
 from ..velocity import CG_MAX_ITER
 from .base import SimulatorBase
@@ -85,7 +88,7 @@ def _absolute(x):  # pragma: no cover - compiled
 
 
 def _compile_laws() -> dict[str, object]:
-    """Every function of :mod:`cohesive_hopper.laws`, compiled from its one definition.
+    """Every function of :mod:`cohesive_hopper.model.laws`, compiled from its one definition.
 
     The laws call one another (``pair_force`` calls ``contact_force``...), so each is compiled
     as a copy of itself whose globals are those of ``laws`` with every law replaced by its
@@ -1003,7 +1006,7 @@ def _batch_loop(
 
 @njit
 def _motion(old_pos, old_vel, old_alive, pos, vel, alive, path, out):  # pragma: no cover
-    """:func:`cohesive_hopper.diagnostics.hopper_motion` and the largest |velocity component|
+    """:func:`cohesive_hopper.engine.diagnostics.hopper_motion` and the largest |velocity component|
     of every trial, in one pass: ``out`` [k, 6] gets (paths, net, v_start, v_end, counted,
     vmax), vmax NaN if a position or velocity is not finite. Sums run in droplet order (the
     reference's NumPy sums agree to rounding)."""
@@ -1050,7 +1053,7 @@ def _motion(old_pos, old_vel, old_alive, pos, vel, alive, path, out):  # pragma:
 
 @njit
 def _speed_in_hopper(pos, vel, alive, out):  # pragma: no cover - compiled
-    """:func:`cohesive_hopper.protocol.max_speed_in_hopper` into ``out`` [k]."""
+    """:func:`cohesive_hopper.engine.protocol.max_speed_in_hopper` into ``out`` [k]."""
     for k in range(pos.shape[0]):
         v = 0.0
         for q in range(pos.shape[1]):
@@ -1063,7 +1066,7 @@ def _speed_in_hopper(pos, vel, alive, out):  # pragma: no cover - compiled
 
 @njit
 def _band_profile(pos, vel, rad, alive, edges, count, area, vy):  # pragma: no cover
-    """:func:`cohesive_hopper.state.band_profile` into count, area, vy [k, nb] (zeroed)."""
+    """:func:`cohesive_hopper.engine.state.band_profile` into count, area, vy [k, nb] (zeroed)."""
     nb = edges.shape[0] - 1
     for k in range(pos.shape[0]):
         for q in range(pos.shape[1]):
@@ -1284,7 +1287,7 @@ class NumbaSimulator(SimulatorBase):
     def band_profile(
         self, state: State, edges: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """:func:`cohesive_hopper.state.band_profile`, compiled (the same sums, in the same
+        """:func:`cohesive_hopper.engine.state.band_profile`, compiled (the same sums, in the same
         order)."""
         nb = len(edges) - 1
         count = np.zeros((state.k, nb), np.int64)
@@ -1303,7 +1306,7 @@ class NumbaSimulator(SimulatorBase):
         return count, area, vy
 
     def max_speed_in_hopper(self, state: State) -> np.ndarray:
-        """:func:`cohesive_hopper.protocol.max_speed_in_hopper`, compiled."""
+        """:func:`cohesive_hopper.engine.protocol.max_speed_in_hopper`, compiled."""
         out = np.empty(state.k)
         _speed_in_hopper(
             np.ascontiguousarray(state.pos, float),

@@ -1,9 +1,9 @@
 """The reference backend: the model in plain NumPy, batched over independent trials.
 
-:class:`NumpySimulator` evaluates the laws of :mod:`cohesive_hopper.laws` on whole pair lists at
-once (:meth:`~cohesive_hopper.backends.base.SimulatorBase.forces`), solves the overdamped
-velocities (:mod:`cohesive_hopper.velocity`) and steps with the Runge-Kutta tableau of
-:mod:`cohesive_hopper.integrators`. Every trial of a batch evolves as if it were alone: pair
+:class:`NumpySimulator` evaluates the laws of :mod:`cohesive_hopper.model.laws` on whole pair lists
+at once (:meth:`~cohesive_hopper.engine.backends.base.SimulatorBase.forces`), solves the overdamped
+velocities (:mod:`cohesive_hopper.engine.velocity`) and steps with the Runge-Kutta tableau of
+:mod:`cohesive_hopper.engine.integrators`. Every trial of a batch evolves as if it were alone: pair
 lists never mix trials, a trial's forces are summed in a fixed order, the velocity solve stops on
 each trial's own residual, so k trials in one batch equal the same trials run one by one, bit for
 bit.
@@ -22,15 +22,16 @@ from .base import SimulatorBase
 
 
 class NumpySimulator(SimulatorBase):
-    """The reference (NumPy) engine for one :class:`~cohesive_hopper.params.Params`.
+    """The reference (NumPy) engine for one :class:`~cohesive_hopper.model.params.Params`.
 
     Choices (solver, integrator, wall law) are bound when the simulator is built; the step only
     runs them. Use :meth:`init` for a new batch, :meth:`advance` to integrate, and
-    :func:`cohesive_hopper.runner.run_trials` for the whole protocol.
+    :func:`cohesive_hopper.engine.runner.run_trials` for the whole protocol.
     """
 
     backend = "numpy"
-    #: the droplet axis may shrink between calls (see :func:`~cohesive_hopper.state.drop_removed`)
+    #: the droplet axis may shrink between calls (see
+    #: :func:`~cohesive_hopper.engine.state.drop_removed`)
     drops_removed = True
 
     def advance(self, state: State, n_steps: int, dt: float | None = None) -> State:

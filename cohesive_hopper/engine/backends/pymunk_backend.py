@@ -4,11 +4,11 @@ A second, independent physics engine for the cohesive hopper. Droplets are pymun
 hopper walls static segments, and the exit is closed by a removable floor segment while the
 droplets settle. The protocol (settle, open, discharge until empty, clogged or timed out), the
 parameters (:class:`cohesive_hopper.Params`), the radii and the initial placement
-(:func:`cohesive_hopper.geometry.draw_radii`, :func:`~cohesive_hopper.geometry.place_droplets` from
-each trial's seed) and the outputs (:class:`cohesive_hopper.State`,
-:class:`cohesive_hopper.TrialResult`) are those of the NumPy reference
-(:class:`cohesive_hopper.NumpySimulator`); the protocol decisions are the shared functions of
-:mod:`cohesive_hopper.protocol`. What differs is the mechanics of contact.
+(:func:`cohesive_hopper.model.geometry.draw_radii`,
+:func:`~cohesive_hopper.model.geometry.place_droplets` from each trial's seed) and the outputs
+(:class:`cohesive_hopper.State`, :class:`cohesive_hopper.TrialResult`) are those of the NumPy
+reference (:class:`cohesive_hopper.NumpySimulator`); the protocol decisions are the shared functions
+of :mod:`cohesive_hopper.engine.protocol`. What differs is the mechanics of contact.
 
 Overdamped motion in an inertial engine
 ---------------------------------------
@@ -27,13 +27,13 @@ warm-started from the previous step's impulses. Velocities are never written by 
 written before ``space.step`` would be overwritten by the update above, and one written after it
 would discard the solver's correction (droplets then collapse into each other).
 
-Forces (the reference's laws, :mod:`cohesive_hopper.laws`, called from the callbacks):
+Forces (the reference's laws, :mod:`cohesive_hopper.model.laws`, called from the callbacks):
 
 * weight g_s R_i^3 toward -y; plate drag gamma_i = c R_i^2 (a free droplet falls at g_s R_i);
 * Asakura-Oosawa depletion between droplets, F = Pi dV_lens/dr for r < R_i + R_j + 2a
-  (:func:`~cohesive_hopper.laws.depletion_force`), and toward the walls,
+  (:func:`~cohesive_hopper.model.laws.depletion_force`), and toward the walls,
   F = -Pi pi h (2 (R + a) - h), h = R + 2a - s
-  (:func:`~cohesive_hopper.laws.wall_depletion_force`);
+  (:func:`~cohesive_hopper.model.laws.wall_depletion_force`);
 * contact viscosity, the reference's ``lagged`` Jacobi pass done once per step: droplets closer
   than ``visc_range (R_i + R_j)`` (walls: s < ``visc_range`` R_i) are viscous neighbours, and
 
@@ -57,8 +57,8 @@ acts through its single closest point: the channel segment counts for droplets b
 
 Batched attraction (``attraction="batched"``, backend ``"pymunk-batched"``): the same forces
 computed with NumPy by the reference's kernels over a Verlet list
-(:mod:`cohesive_hopper.neighbors`), at the positions the next step's position update will reach
-(x + v dt), and written to the bodies in one call through :mod:`pymunk.batch`
+(:mod:`cohesive_hopper.engine.neighbors`), at the positions the next step's position update will
+reach (x + v dt), and written to the bodies in one call through :mod:`pymunk.batch`
 (``set_space_bodies`` with ``BodyFields.FORCE``). Only the friction coefficients D_i whose
 neighbour count changed are written one by one (``pymunk.batch`` cannot set masses).
 
@@ -101,9 +101,10 @@ from typing import Any
 
 import numpy as np
 
-from .. import forces, geometry, laws, neighbors, protocol
+from ...model import geometry, laws
+from ...model.params import Params
+from .. import forces, neighbors, protocol
 from ..diagnostics import NumericalInstabilityError
-from ..params import Params
 from ..state import DONE, State, TrialResult, initial_state
 from .base import ProtocolMethods
 

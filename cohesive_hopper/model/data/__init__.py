@@ -11,7 +11,7 @@ name                      columns
 ``table1_simulation``     phi_c, g0, g0_err, b, b_err [simulation units]
 ``table2_experiment``     C_m_mM, g_e [m s^-2], delta_um [micrometre]
 ``table2_simulation``     phi_c, g_s, delta (in units of the droplet diameter d, see
-                          :mod:`cohesive_hopper.cohesion`)
+                          :mod:`cohesive_hopper.model.cohesion`)
 ``table3_experiment``     C_m_mM, C, C_err (the table's "C for Eq. 5")
 ``table3_simulation``     phi_c, C, C_err
 ``master_curve``          side, C, C_err, N, alpha: the master-curve fits of the main text

@@ -1,0 +1,15 @@
+"""Many trials: the result store, sweeps, and the paper's reproduction and calibration targets.
+
+* :mod:`~cohesive_hopper.campaigns.store`: the SQLite result store (checksums, claims, versions);
+* :mod:`~cohesive_hopper.campaigns.sweep`: parameter sweeps on any executor into a store;
+* :mod:`~cohesive_hopper.campaigns.campaign`: what the targets share (scenes, figures, CSV and
+  PNG writing);
+* :mod:`~cohesive_hopper.campaigns.reproduce`: the fig2 / fig3 / supp targets and their reports;
+* :mod:`~cohesive_hopper.campaigns.pcn`: P_c(N), clogging against the number of droplets;
+* :mod:`~cohesive_hopper.campaigns.calibrate`: the depletion parameters (a, kT) against the
+  paper's Supplemental Tables 1 and 2.
+
+May import: :mod:`cohesive_hopper.model`, :mod:`cohesive_hopper.engine`,
+:mod:`cohesive_hopper.analysis` and :mod:`cohesive_hopper._version` (matplotlib, dask and tqdm
+lazily); never render, interactive or the command line (``tests/test_architecture.py``).
+"""
