@@ -1,7 +1,9 @@
-"""The package's structure: no import circles, and optional dependencies where they belong.
+"""The package's structure: layers in order, no import circles, optional dependencies where they
+belong.
 
 The import graph is read from the source (``ast``), counting every import, at module level or
-inside a function: an import inside a function that closes a circle is still a circle.
+inside a function: an import inside a function that closes a circle is still a circle, and one
+that reaches up a layer still reaches up.
 """
 
 from __future__ import annotations
@@ -23,6 +25,52 @@ CONFINED = {
     "stable_baselines3": ("cohesive_hopper_envs",),
     "torch": ("cohesive_hopper_envs",),
 }
+
+#: The layers and what each stands on directly (a layer may import itself and every layer below it,
+#: the closure of this table; nothing else). Bottom up: the versions, the model (what the world
+#: is), the engine (how it moves), the analysis (arrays in, typed results out), then two wings:
+#: campaigns (many trials), and render -> interactive (the picture and the window); the public API
+#: (the package root's re-exports) stands on the engine; the command line and the env layer
+#: (cohesive_hopper_envs) on top of all, and nothing but ``__main__`` imports the command line.
+BELOW = {
+    "version": (),
+    "model": ("version",),
+    "engine": ("model",),
+    "analysis": ("engine",),
+    "campaigns": ("analysis",),
+    "render": ("analysis",),
+    "interactive": ("render",),
+    "api": ("engine",),
+    "cli": ("api", "campaigns", "interactive"),
+    "envs": ("api", "campaigns", "interactive"),
+}
+#: the layers that are subpackages of cohesive_hopper (each ``__init__`` says what it may import)
+SUBPACKAGES = ("model", "engine", "analysis", "campaigns", "render", "interactive")
+#: the modules at the top of cohesive_hopper, by layer
+TOP_MODULES = {"_version": "version", "cli": "cli", "__main__": "cli"}
+
+
+def layer(module: str) -> str | None:
+    """The layer of a dotted module name, or None for a module placed in no layer."""
+    parts = module.split(".")
+    if parts[0] == "cohesive_hopper_envs":
+        return "envs"
+    if module == "cohesive_hopper":
+        return "api"
+    if parts[1] in SUBPACKAGES:
+        return parts[1]
+    return TOP_MODULES.get(parts[1]) if len(parts) == 2 else None
+
+
+def allowed(name: str) -> set[str]:
+    """The layers a module of layer ``name`` may import: itself and all below it."""
+    out, todo = {name}, [name]
+    while todo:
+        for lower in BELOW[todo.pop()]:
+            if lower not in out:
+                out.add(lower)
+                todo.append(lower)
+    return out
 
 
 def _modules() -> dict[str, Path]:
@@ -121,6 +169,43 @@ def test_no_import_cycles():
     """No module imports, directly or through others, a module that imports it."""
     cycle = find_cycle(_graph())
     assert cycle is None, "import cycle: " + " -> ".join(cycle)
+
+
+def test_the_layer_order_is_a_partial_order_with_the_intended_walls():
+    for name in BELOW:
+        for lower in allowed(name) - {name}:
+            assert name not in allowed(lower), (name, lower)  # no two layers under each other
+    assert allowed("model") == {"model", "version"}
+    assert allowed("engine") == {"engine", "model", "version"}
+    assert allowed("campaigns") == {"campaigns", "analysis", "engine", "model", "version"}
+    assert allowed("interactive") == {"interactive", "render"} | allowed("analysis")
+    assert "cli" not in allowed("envs") and "envs" not in allowed("cli")
+
+
+def test_every_module_is_in_a_layer():
+    """A new module goes into a layer's subpackage (or is named in TOP_MODULES)."""
+    unplaced = sorted(m for m in _modules() if layer(m) is None)
+    assert not unplaced, f"modules in no layer: {unplaced}"
+
+
+def test_imports_only_run_down_the_layers():
+    """No module imports a module of a layer above its own or beside it (campaigns and the
+    render / interactive wing do not import each other); the package root is imported only by the
+    command line and the env layer."""
+    wrong = [
+        f"{mod} ({layer(mod)}) imports {t} ({layer(t)})"
+        for mod, targets in sorted(_graph().items())
+        for t in sorted(targets)
+        if layer(t) not in allowed(layer(mod))
+    ]
+    assert not wrong, "imports against the layer order:\n" + "\n".join(wrong)
+
+
+def test_each_layer_says_what_it_may_import():
+    for sub in SUBPACKAGES:
+        init = ROOT / "cohesive_hopper" / sub / "__init__.py"
+        doc = ast.get_docstring(ast.parse(init.read_text())) or ""
+        assert "May import" in doc, f"{init.relative_to(ROOT)}: the docstring names no imports"
 
 
 def test_the_library_never_imports_the_env_layer():
