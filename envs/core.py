@@ -22,10 +22,16 @@ from typing import Any
 import numpy as np
 
 from cohesive_hopper import Params, State, make_simulator, resolve_backend
-from cohesive_hopper.checks import _shown, check_choice, check_int, check_real
-from cohesive_hopper.cohesion import RHO, cohesion_force
-from cohesive_hopper.packings import POOL_ROOT, TEST_POOL_ROOT, PackingPool, concat, start_index
-from cohesive_hopper.params import _SECTIONS, g_from_tilt
+from cohesive_hopper.engine.packings import (
+    POOL_ROOT,
+    TEST_POOL_ROOT,
+    PackingPool,
+    concat,
+    start_index,
+)
+from cohesive_hopper.model.checks import _shown, check_choice, check_int, check_real
+from cohesive_hopper.model.cohesion import RHO, cohesion_force
+from cohesive_hopper.model.params import _SECTIONS, g_from_tilt
 from cohesive_hopper.render import build_scene, rasterize
 
 from . import tasks
@@ -257,7 +263,7 @@ class HopperCore:
         image_size: (height, width) of image observations [pixels].
         color_by: droplet colouring of frames (``"speed"``, ``"cluster"``, ``"plain"``).
         packing_pool: episodes of the ``"train"`` split start from a pool of this many settled
-            packings of the scene (:class:`cohesive_hopper.packings.PackingPool`: made in
+            packings of the scene (:class:`cohesive_hopper.engine.packings.PackingPool`: made in
             blocks on first use, drawn by the episode's seed, mirrored for half of the seeds,
             so ``2 * packing_pool`` distinct starts); ``None`` settles a fresh random packing
             for every seed (the protocol's own start, about 1,500 engine steps per reset).
@@ -266,10 +272,10 @@ class HopperCore:
             ``~/.cache/cohesive_hopper``, ``None`` keeps them in memory only. When a pool is
             used, the folder is created and checked for writing here (ValueError otherwise).
         start_split: where episodes start. ``"train"``: the training pool (``packing_pool``
-            packings, root :data:`cohesive_hopper.packings.POOL_ROOT`). ``"test"``: a
+            packings, root :data:`cohesive_hopper.engine.packings.POOL_ROOT`). ``"test"``: a
             held-out pool of ``test_pool`` other packings (root
-            :data:`~cohesive_hopper.packings.TEST_POOL_ROOT`), which no seed of the train split
-            reaches. ``"fresh"``: a new packing placed and settled from each episode's trial
+            :data:`~cohesive_hopper.engine.packings.TEST_POOL_ROOT`), which no seed of the train
+            split reaches. ``"fresh"``: a new packing placed and settled from each episode's trial
             seed, never from a pool (as ``packing_pool=None``).
         test_pool: packings in the test split's pool, >= 1; ``None`` is ``packing_pool``.
         sticky_actions: probability in [0, 1) that a sub-hopper repeats its previous applied
@@ -454,7 +460,7 @@ class HopperCore:
         )
 
     def g_of(self, theta: np.ndarray) -> np.ndarray:
-        """g_s = g_max sin(theta) [k] (:func:`cohesive_hopper.params.g_from_tilt`)."""
+        """g_s = g_max sin(theta) [k] (:func:`cohesive_hopper.model.params.g_from_tilt`)."""
         return g_from_tilt(np.asarray(theta, float), self.g_max)
 
     # -- reset ----------------------------------------------------------------------------
@@ -481,7 +487,7 @@ class HopperCore:
         self, seeds: Sequence[int], starts: Sequence[int | None] | None = None
     ) -> np.ndarray:
         """The start of each trial seed in the split [len(seeds)] int64: ``starts[t]`` where
-        given, else the seed's own (:func:`cohesive_hopper.packings.start_index`); -1 for
+        given, else the seed's own (:func:`cohesive_hopper.engine.packings.start_index`); -1 for
         fresh packings."""
         if self.pool_size is None:
             return np.full(len(seeds), -1, np.int64)

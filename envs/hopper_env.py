@@ -12,7 +12,7 @@ import numpy as np
 from gymnasium import spaces
 
 from cohesive_hopper import Params
-from cohesive_hopper.checks import _shown, check_seed
+from cohesive_hopper.model.checks import _shown, check_seed
 
 from .core import CoreState, HopperCore, check_env_kwargs, default_backend
 from .scene import default_params
@@ -182,9 +182,9 @@ class CohesiveHopperEnv(gym.Env):
     2. The trial seed is ``t = np_random.integers(0, 2**62)`` (``info["trial_seed"]``).
     3. Pool splits: ``w = SeedSequence(t).generate_state(2, uint64)``; packing index
        ``i = w[0] % P``, mirrored if ``w[1]`` is odd; the start is ``j = 2 i + mirrored``
-       (``info["start"]``; ``cohesive_hopper.packings.start_index(t, P)``).
+       (``info["start"]``; ``cohesive_hopper.engine.packings.start_index(t, P)``).
     4. Packing i of a split is placed from the seed ``trial_seed(root, i)``
-       (``cohesive_hopper.runner.trial_seed``) with root ``packings.POOL_ROOT`` (train) or
+       (``cohesive_hopper.engine.runner.trial_seed``) with root ``packings.POOL_ROOT`` (train) or
        ``packings.TEST_POOL_ROOT`` (test); ``"fresh"`` places from t itself (``info["start"]``
        is -1) and caches the last 256 settled packings per process by trial seed (a packing
        is a function of the seed, so a cache hit returns what settling would).

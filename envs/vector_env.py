@@ -13,7 +13,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from cohesive_hopper import Params
-from cohesive_hopper.checks import check_seed
+from cohesive_hopper.model.checks import check_seed
 
 from .core import CoreState, HopperCore, check_env_kwargs, default_backend
 from .hopper_env import (

@@ -11,7 +11,7 @@ os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 from cohesive_hopper import presets  # noqa: E402
-from cohesive_hopper.params import Params  # noqa: E402
+from cohesive_hopper.model.params import Params  # noqa: E402
 
 
 def tiny(**over) -> Params:
@@ -35,6 +35,27 @@ def tiny_env(**kw) -> dict:
         "settle_max_time": 60.0,
         **kw,
     }
+
+
+def stored_trial(seed: int, clogged: bool, s: int, n: int):
+    """A synthetic TrialResult of a hopper of n droplets that clogged after s droplets (or
+    emptied: s = n), for filling result stores with outcomes drawn from a known law."""
+    import numpy as np
+
+    from cohesive_hopper import TrialResult
+
+    return TrialResult(
+        seed=seed,
+        status="clogged" if clogged else "empty",
+        clogged=clogged,
+        avalanche=s,
+        left=n - s,
+        exit_times=np.arange(s, dtype=float),
+        settle_time=1.0,
+        discharge_time=2.0,
+        settle_steps=10,
+        discharge_steps=20,
+    )
 
 
 @pytest.fixture

@@ -14,8 +14,8 @@ from conftest import tiny_env
 from gymnasium.utils import seeding
 from gymnasium.utils.env_checker import data_equivalence
 
-from cohesive_hopper.packings import POOL_ROOT, TEST_POOL_ROOT, start_index
-from cohesive_hopper.runner import trial_seed
+from cohesive_hopper.engine.packings import POOL_ROOT, TEST_POOL_ROOT, start_index
+from cohesive_hopper.engine.runner import trial_seed
 
 ENV_ID = "cohesive_hopper_envs:CohesiveHopper-v1"
 TRAIN, TEST = 4, 3  # pool sizes: 8 train starts, 6 test starts
@@ -149,7 +149,7 @@ def test_train_split_is_the_default_and_unchanged() -> None:
     for s in (0, 3):
         assert data_equivalence(a.reset(seed=s), b.reset(seed=s), exact=True)
     # a packing of the train pool is the settled packing of trial_seed(POOL_ROOT, i)
-    from cohesive_hopper.packings import settle
+    from cohesive_hopper.engine.packings import settle
 
     pool = a.core.pool()
     direct = settle(a.core.sim, [trial_seed(POOL_ROOT, 1)], a.core.g_settle, a.core.settle_max_time)

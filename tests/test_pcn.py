@@ -11,26 +11,15 @@ import math
 
 import numpy as np
 import pytest
+from conftest import stored_trial
 
-from cohesive_hopper import TrialResult, cli, pcn
+from cohesive_hopper import cli
 from cohesive_hopper.analysis import binned_hazard, sigmoid, simulate_avalanches
-from cohesive_hopper.store import ResultStore
-from cohesive_hopper.sweep import expand_grid
+from cohesive_hopper.campaigns import pcn
+from cohesive_hopper.campaigns.store import ResultStore
+from cohesive_hopper.campaigns.sweep import expand_grid
 
-
-def _trial(seed: int, clogged: bool, s: int, n: int) -> TrialResult:
-    return TrialResult(
-        seed=seed,
-        status="clogged" if clogged else "empty",
-        clogged=clogged,
-        avalanche=s,
-        left=n - s,
-        exit_times=np.arange(s, dtype=float),
-        settle_time=1.0,
-        discharge_time=2.0,
-        settle_steps=10,
-        discharge_steps=20,
-    )
+_trial = stored_trial
 
 
 def _level(g: float) -> float:
