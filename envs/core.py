@@ -21,7 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from cohesive_hopper import Params, State, make_simulator, resolve_backend
+from cohesive_hopper import Backend, Params, State, make_simulator, resolve_backend
+from cohesive_hopper.engine.events import clogged, settle_over
 from cohesive_hopper.engine.packings import (
     POOL_ROOT,
     TEST_POOL_ROOT,
@@ -57,7 +58,7 @@ SETTLE_CACHE_SIZE = 256
 
 
 @functools.lru_cache(maxsize=8)
-def _simulator(params: Params, backend: str) -> Any:
+def _simulator(params: Params, backend: str) -> Backend:
     """One simulator per (scene, backend) for settling (building one compiles nothing new)."""
     return make_simulator(params, backend)
 
@@ -84,7 +85,7 @@ def settled_packing(
     while True:
         st = sim.advance(st, pr.check_every)
         v = sim.max_speed_in_hopper(st)
-        if v[0] < pr.settle_speed * st.g[0] or st.time[0] >= settle_max_time:
+        if settle_over(v[0], st.g[0], pr.settle_speed, st.time[0], settle_max_time):
             return sim.open_exit(st, np.ones(1, bool))
 
 
@@ -653,7 +654,7 @@ class HopperCore:
         n_after = st.n_exited
         vmax = self.sim.max_speed_in_hopper(st)
         n = st.n
-        clog_now = active & (n_after < n) & (vmax < self.clog_speed * g)
+        clog_now = active & (n_after < n) & clogged(vmax, g, self.clog_speed)
 
         # exits of the step, sorted, as times from the opening
         new = st.exited & ~prev_exited

@@ -85,3 +85,57 @@ def test_the_cli_refuses_bs32_trials_before_printing_anything(capsys):
     out, err = capsys.readouterr()
     assert rc == 2 and out == ""
     assert err.count("\n") == 1 and "to run trials with the integrator 'bs32'" in err
+
+
+def _members(proto) -> set[str]:
+    """The names a Protocol class declares (methods and annotated attributes, own and base)."""
+    out: set[str] = set()
+    for cls in proto.__mro__:
+        if cls.__module__ != proto.__module__:
+            continue
+        out |= set(getattr(cls, "__annotations__", {}))
+        out |= {k for k, v in vars(cls).items() if callable(v) and not k.startswith("_")}
+    return out
+
+
+def test_the_contract_declares_every_member_its_callers_use():
+    """Every ``sim.<name>`` read outside the backends (the runner and protocol, the packings,
+    campaigns, the renderer, the interactive session, the env layer) is declared by
+    :class:`Backend`; the numerical-health checks and the linear stability analysis read only
+    what :class:`~cohesive_hopper.engine.contract.Engine` adds."""
+    import re
+    from pathlib import Path
+
+    from cohesive_hopper.engine.contract import Engine
+
+    root = Path(__file__).resolve().parents[1]
+    engine_only = {"diagnostics.py", "linear_stability.py"}
+    pattern = re.compile(r"\b(?:self\.)?_?sim\.([A-Za-z_]\w*)")
+    used: dict[str, set[str]] = {}
+    for path in [*(root / "cohesive_hopper").rglob("*.py"), *(root / "envs").rglob("*.py")]:
+        if "backends" in path.parts:
+            continue
+        for name in pattern.findall(path.read_text()):
+            used.setdefault(name, set()).add(path.name)
+    backend, engine = _members(Backend), _members(Engine)
+    assert {"advance", "init", "open_exit", "max_speed_in_hopper", "band_profile"} <= backend
+    assert {"params", "backend", "dt", "drops_removed", "placement_fit", "walls"} <= backend
+    missing = {
+        name: sorted(files)
+        for name, files in used.items()
+        if name not in (engine if files <= engine_only else backend)
+    }
+    assert not missing, f"read of simulators but not declared by the contract: {missing}"
+
+
+@pytest.mark.parametrize("name", ["numpy", "numba", "pymunk"])
+def test_every_simulator_has_every_member_of_the_contract(name):
+    _needs(name)
+    sim = make_simulator(_scene(), name)
+    for member in sorted(_members(Backend)):
+        assert hasattr(sim, member), f"{name} simulator has no {member}"
+    if name != "pymunk":
+        from cohesive_hopper.engine.contract import Engine
+
+        for member in sorted(_members(Engine)):
+            assert hasattr(sim, member), f"{name} simulator has no {member}"

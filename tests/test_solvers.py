@@ -31,6 +31,22 @@ def test_the_model_names_exactly_the_solvers_the_engine_builds():
         assert callable(make_solver(name))
 
 
+def test_one_map_of_the_solver_names():
+    """What each name means, read by every engine from velocity.REGISTRY: the method, the
+    sweeps, and whether droplets are coupled (the pymunk backend's contact viscosity)."""
+    kinds = {name: velocity.solver_kind(name) for name in params.SOLVERS}
+    assert {n: k.method for n, k in kinds.items()} == {
+        "exact": velocity.CG,
+        "lagged": velocity.JACOBI,
+        "jacobi": velocity.JACOBI,
+        "none": velocity.UNCOUPLED,
+    }
+    assert [kinds[n].sweeps(5) for n in ("exact", "lagged", "jacobi", "none")] == [0, 1, 5, 0]
+    assert [k.coupled for k in kinds.values()] == [True, True, True, False]
+    with pytest.raises(ValueError, match="solver must be one of exact, lagged, jacobi, none"):
+        velocity.solver_kind("gauss-seidel")
+
+
 def dense_solve(F, cp):
     m = cp.k * cp.n
     A = np.diag(cp.diag.copy())

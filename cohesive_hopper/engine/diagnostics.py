@@ -13,11 +13,10 @@ The functions take the simulator (any backend) for its parameters, tableau and t
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
-from . import linear_stability
+from . import events, linear_stability
+from .contract import Engine
 from .protocol import max_speed_in_hopper
 from .state import DONE, State
 
@@ -69,7 +68,7 @@ def hopper_motion(
 
 
 def check_chatter(
-    sim: Any,
+    sim: Engine,
     old: State,
     new: State,
     path: np.ndarray | None,
@@ -111,7 +110,7 @@ def check_chatter(
     (largest coordinate change ``max_step`` [k]) is an instability too, whatever the method
     (the reference checks it after every step; a backend may report it here).
     """
-    jump = ~(max_step <= sim.max_jump)
+    jump = events.jumped(max_step, sim.max_jump)
     if jump.any():
         t = int(np.flatnonzero(jump)[0])
         raise_unstable(
@@ -155,7 +154,7 @@ def check_chatter(
     )
 
 
-def estimate_limit(sim: Any, state: State, t: int) -> float:
+def estimate_limit(sim: Engine, state: State, t: int) -> float:
     """Linear stability limit of trial t's packing [time]; NaN if it cannot be found."""
     try:
         return linear_stability.estimate_limit(sim, state, t)
@@ -164,7 +163,7 @@ def estimate_limit(sim: Any, state: State, t: int) -> float:
 
 
 def check_finite(
-    sim: Any, pos: np.ndarray, vel: np.ndarray, h: float, vmax: float | None = None
+    sim: Engine, pos: np.ndarray, vel: np.ndarray, h: float, vmax: float | None = None
 ) -> None:
     """Raise :class:`NumericalInstabilityError` if a position is not finite or a velocity
     component is not finite or exceeds ``sim.v_runaway``. A backend that has the largest
@@ -178,7 +177,9 @@ def check_finite(
         raise_unstable(sim, f"velocities reached {vmax:.3g} (limit {sim.v_runaway:.3g})", h)
 
 
-def raise_unstable(sim: Any, what: str, h: float, state: State | None = None, t: int = 0) -> None:
+def raise_unstable(
+    sim: Engine, what: str, h: float, state: State | None = None, t: int = 0
+) -> None:
     """Raise :class:`NumericalInstabilityError` naming dt and, when the state before the
     failure is given, the estimated stability limit of trial t's packing."""
     limit = estimate_limit(sim, state, t) if state is not None else float("nan")

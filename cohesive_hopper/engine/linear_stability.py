@@ -28,12 +28,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from ..model import tableaux
+from .contract import Engine
 from .state import State
+from .velocity import CG, UNCOUPLED, solver_kind
 
 
 @dataclass(frozen=True)
@@ -54,7 +55,7 @@ class Linearisation:
 
     def jacobian(self, solver: str) -> np.ndarray:
         """dv/dx [2m, 2m] of the converged velocity solve (``exact``) or ``none``."""
-        if solver == "none":
+        if not solver_kind(solver).coupled:
             return -self.H / np.repeat(self.drag, 2)[:, None]
         A = np.kron(np.diag(self.D) - self.N, np.eye(2))
         return -np.linalg.solve(A, self.H)
@@ -64,7 +65,7 @@ class Linearisation:
         return np.sort(np.linalg.eigvals(self.jacobian(solver)).real)
 
 
-def linearise(sim: Any, state: State, eps: float = 1e-7) -> Linearisation:
+def linearise(sim: Engine, state: State, eps: float = 1e-7) -> Linearisation:
     """Stiffness and viscous matrices of trial 0 of ``state`` at its positions.
 
     H = -dF/dx by central differences of :meth:`Simulator.forces` (step ``eps`` [length]).
@@ -110,20 +111,21 @@ def step_matrix(
     V = np.hstack([np.zeros((n2, n2)), np.eye(n2)])
     Dinv = 1.0 / np.repeat(lin.D, 2)[:, None]
     N2 = np.kron(lin.N, np.eye(2))
-    J = lin.jacobian("exact") if solver == "exact" else None
+    kind = solver_kind(solver)
+    J = lin.jacobian("exact") if kind.method == CG else None
     ks: list[np.ndarray] = []
     v = V
     for row in tab.a:
         xs = X.copy()
         for coef, kk in zip(row, ks, strict=False):
             xs = xs + dt * coef * kk
-        if solver == "exact":
+        if kind.method == CG:
             v = J @ xs
-        elif solver == "none":
+        elif kind.method == UNCOUPLED:
             v = -lin.H @ xs / np.repeat(lin.drag, 2)[:, None]
         else:
             f = -lin.H @ xs
-            for _ in range(1 if solver == "lagged" else sweeps):
+            for _ in range(kind.sweeps(sweeps)):
                 v = Dinv * (f + N2 @ v)
         ks.append(v)
     xn = X + dt * sum(coef * kk for coef, kk in zip(tab.b, ks, strict=True))
@@ -214,7 +216,7 @@ def theory_limit(
     return lo
 
 
-def estimate_limit(sim: Any, state: State, trial: int = 0, relax_steps: int = 200) -> float:
+def estimate_limit(sim: Engine, state: State, trial: int = 0, relax_steps: int = 200) -> float:
     """Linear stability limit of dt [time] for ``sim``'s integrator and solver on the packing
     of trial ``trial`` of ``state`` (used in the engine's instability errors).
 

@@ -29,7 +29,8 @@ import numpy as np
 
 from .._version import MODEL_REVISION, __version__
 from ..model.checks import check_int, check_real, check_seed
-from . import protocol
+from . import events, protocol
+from .contract import Backend
 from .runner import trial_seed
 from .state import State
 
@@ -40,7 +41,7 @@ TEST_POOL_ROOT = 20_260_002
 
 
 def settle(
-    sim: Any, seeds: Sequence[int], g: float, max_time: float, chunk: int | None = None
+    sim: Backend, seeds: Sequence[int], g: float, max_time: float, chunk: int | None = None
 ) -> State:
     """Settled, opened packings of the trials ``seeds``, in seed order.
 
@@ -66,7 +67,7 @@ def settle(
     while st.k:
         st = sim.advance(st, every)
         v = protocol.max_speed_in_hopper(st)
-        ok = (v < pr.settle_speed * st.g) | (st.time >= max_time)
+        ok = events.settle_over(v, st.g, pr.settle_speed, st.time, max_time)
         if ok.any():
             for t in np.flatnonzero(ok):
                 out[int(slot[t])] = protocol.open_exit(st.select([t]), np.ones(1, bool))
@@ -132,7 +133,7 @@ class PackingPool:
 
     def __init__(
         self,
-        sim: Any,
+        sim: Backend,
         g: float,
         max_time: float,
         size: int = 1024,

@@ -13,6 +13,8 @@ Protocol of one trial (the paper's simulation section):
 
 The backends only integrate (their ``advance``); every decision above is taken here, per trial,
 at the fixed step counts the runner checks at, so a trial's result does not depend on its batch.
+The tests themselves (settle, clog, exit, removal) are the functions of
+:mod:`~cohesive_hopper.engine.events`, which the backends record exits and removals with.
 """
 
 from __future__ import annotations
@@ -20,11 +22,13 @@ from __future__ import annotations
 import dataclasses
 import time as _time
 from collections.abc import Callable, Sequence
-from typing import Any
 
 import numpy as np
 
+from ..model.checks import check_int, check_real
 from ..model.params import Params
+from . import events
+from .contract import Backend
 from .state import DISCHARGING, DONE, SETTLING, State, TrialResult, drop_removed
 
 #: shrink a batch's arrays once the droplets left in its fullest trial fall to this fraction of n
@@ -61,7 +65,7 @@ def check_runnable(params: Params) -> None:
 
 def max_speed_in_hopper(state: State) -> np.ndarray:
     """Largest droplet speed above the exit, per trial [k] [length / time] (0 if none)."""
-    sp = np.sqrt(state.vel[..., 0] ** 2 + state.vel[..., 1] ** 2)
+    sp = events.norm(state.vel[..., 0], state.vel[..., 1])
     return np.where(state.in_hopper, sp, 0.0).max(axis=1, initial=0.0)
 
 
@@ -81,13 +85,13 @@ def update(params: Params, state: State) -> State:
     """Apply the protocol's criteria: open settled trials, end empty, clogged or timed-out ones."""
     pr = params.protocol
     vmax = max_speed_in_hopper(state)
-    settled = (state.phase == SETTLING) & (vmax < pr.settle_speed * state.g)
+    settled = (state.phase == SETTLING) & events.settled(vmax, state.g, pr.settle_speed)
     state = open_exit(state, settled) if settled.any() else state
     dis = state.phase == DISCHARGING
     n_ex = state.n_exited
     empty = dis & (n_ex == state.n)
     vmax = max_speed_in_hopper(state)
-    clog = dis & ~empty & (vmax < pr.clog_speed * state.g) & (~settled)
+    clog = dis & ~empty & events.clogged(vmax, state.g, pr.clog_speed) & (~settled)
     timeout = (state.phase != DONE) & ~empty & ~clog & (state.time >= pr.max_time)
     status = state.status.copy()
     status[empty] = "empty"
@@ -122,6 +126,21 @@ def result(state: State, t: int, wall_time: float = 0.0) -> TrialResult:
     )
 
 
+def requested_dt(params: Params, dt: float | None) -> float:
+    """The step an ``advance`` call takes [time]: ``dt`` when given, else ``params.dt``.
+
+    The one check of a step given to ``advance`` (every backend calls this): a finite number
+    > 0. ``params.dt`` itself was checked when the parameters were made (``Numerics.dt``)."""
+    if dt is None:
+        return params.dt
+    return check_real("dt", dt, 0.0, None, lo_open=True)
+
+
+def check_steps(n_steps: int) -> int:
+    """The number of steps of an ``advance`` call: an integer >= 0 (every backend calls this)."""
+    return check_int("n_steps", n_steps, 0, None)
+
+
 def phase_dt(params: Params, state: State, h: float, explicit: bool) -> np.ndarray:
     """Step of each trial [k] [time]: ``numerics.settle_dt`` while settling (if set and no
     explicit step was asked for), else ``h``."""
@@ -137,7 +156,7 @@ def phase_dt(params: Params, state: State, h: float, explicit: bool) -> np.ndarr
 
 
 def run_batch_on(
-    sim: Any,
+    sim: Backend,
     seeds: Sequence[int],
     progress: Callable[[TrialResult], None] | None = None,
     drop: bool = True,
@@ -197,7 +216,7 @@ def _with_gone(res: TrialResult, gone: list[np.ndarray], settle_time: float) -> 
     )
 
 
-def settled_piles(sim: Any, seeds: Sequence[int]) -> list[tuple[np.ndarray, np.ndarray]]:
+def settled_piles(sim: Backend, seeds: Sequence[int]) -> list[tuple[np.ndarray, np.ndarray]]:
     """(positions [n, 2], radii [n]) of each trial at the moment its exit opens: the settled pile
     of the protocol, from any backend's simulator."""
     st = sim.init(seeds)

@@ -18,6 +18,7 @@ import numpy as np
 from ..model.params import Params
 from .backends import make_simulator
 from .diagnostics import NumericalInstabilityError
+from .events import settled
 from .linear_stability import (  # noqa: F401  (the theory, re-exported for users of this module)
     DENSE_MAX,
     Linearisation,
@@ -46,7 +47,7 @@ def settle(
     while done < max_steps:
         s = sim.advance(s, chunk)
         done += chunk
-        if sim.max_speed_in_hopper(s)[0] < speed * params.gravity.g_s:
+        if settled(sim.max_speed_in_hopper(s)[0], params.gravity.g_s, speed):
             return s
     raise RuntimeError(f"packing did not settle to {speed} g_s within {max_steps} steps")
 

@@ -19,6 +19,7 @@ import numpy as np
 from ..model import geometry
 from ..model.checks import check_seed
 from ..model.params import Params
+from . import events
 
 #: phases of a trial: settling with the exit closed, discharging, finished
 SETTLING, DISCHARGING, DONE = 0, 1, 2
@@ -87,7 +88,7 @@ class State:
     @property
     def in_hopper(self) -> np.ndarray:
         """Droplets alive and above the exit [k, n]."""
-        return self.alive & (self.pos[..., 1] > 0.0)
+        return events.in_hopper(self.alive, self.pos[..., 1])
 
     def select(self, idx: np.ndarray | Sequence[int]) -> State:
         """Sub-batch of the trials ``idx`` (their pair list is rebuilt on the next step)."""

@@ -159,21 +159,68 @@ def make_cg(tol: float, max_iter: int = CG_MAX_ITER) -> Solver:
     return _CG(tol, max_iter)
 
 
-#: the solvers by name: (sweeps, cg_tol) -> solver
-REGISTRY: dict[str, Callable[[int, float], Solver]] = {
-    "exact": lambda sweeps, cg_tol: make_cg(cg_tol),
-    "lagged": lambda sweeps, cg_tol: make_jacobi(1),
-    "jacobi": lambda sweeps, cg_tol: make_jacobi(sweeps),
-    "none": lambda sweeps, cg_tol: solve_none,
+#: the three methods behind the solver names (the codes the compiled kernel takes)
+CG, JACOBI, UNCOUPLED = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class SolverKind:
+    """What a solver name means, for every engine: the one map of the solver names.
+
+    Attributes:
+        name: the name (``Numerics.solver``).
+        method: :data:`CG`, :data:`JACOBI` or :data:`UNCOUPLED`.
+        fixed_sweeps: the Jacobi sweeps the name fixes (``lagged``: 1); ``None`` takes
+            ``numerics.sweeps`` (``jacobi``) or has none (the other methods).
+    """
+
+    name: str
+    method: int
+    fixed_sweeps: int | None = None
+
+    @property
+    def coupled(self) -> bool:
+        """Droplets are viscously coupled to their neighbours (all but ``none``; the pymunk
+        backend's contact viscosity is on or off by this)."""
+        return self.method != UNCOUPLED
+
+    def sweeps(self, requested: int) -> int:
+        """Jacobi sweeps per evaluation given ``numerics.sweeps`` (0 for the other methods)."""
+        if self.method != JACOBI:
+            return 0
+        return self.fixed_sweeps if self.fixed_sweeps is not None else requested
+
+    def build(self, sweeps: int, cg_tol: float) -> Solver:
+        """The NumPy solver (``sweeps``: ``numerics.sweeps``; ``cg_tol``: the CG tolerance)."""
+        if self.method == CG:
+            return make_cg(cg_tol)
+        if self.method == JACOBI:
+            return make_jacobi(self.sweeps(sweeps))
+        return solve_none
+
+
+#: the solvers by name (what each name means; the engines build or encode it from here)
+REGISTRY: dict[str, SolverKind] = {
+    k.name: k
+    for k in (
+        SolverKind("exact", CG),
+        SolverKind("lagged", JACOBI, fixed_sweeps=1),
+        SolverKind("jacobi", JACOBI),
+        SolverKind("none", UNCOUPLED),
+    )
 }
 #: the solver names (``Numerics.solver``)
 SOLVERS = tuple(REGISTRY)
 
 
-def make_solver(name: str, sweeps: int = 3, cg_tol: float = 1e-10) -> Solver:
-    """Velocity solver by name: ``exact``, ``lagged``, ``jacobi`` (``sweeps``), ``none``."""
+def solver_kind(name: str) -> SolverKind:
+    """The :class:`SolverKind` of a solver name; ValueError lists the names."""
     try:
-        make = REGISTRY[name]
+        return REGISTRY[name]
     except (KeyError, TypeError):
         raise ValueError(f"solver must be one of {', '.join(SOLVERS)}; got {name!r}") from None
-    return make(sweeps, cg_tol)
+
+
+def make_solver(name: str, sweeps: int = 3, cg_tol: float = 1e-10) -> Solver:
+    """Velocity solver by name: ``exact``, ``lagged``, ``jacobi`` (``sweeps``), ``none``."""
+    return solver_kind(name).build(sweeps, cg_tol)

@@ -49,13 +49,13 @@ import time
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from ..analysis.arches import Arch, bond_gap, find_arch
-from ..engine import protocol
+from ..engine import events, protocol
 from ..engine.backends import make_simulator, resolve_backend
+from ..engine.contract import Backend
 from ..engine.diagnostics import NumericalInstabilityError
 from ..engine.runner import trial_seed
 from ..engine.state import DISCHARGING, DONE, SETTLING
@@ -249,7 +249,7 @@ class Session:
         if params is None:
             params = default_params(self.backend)
         self.params = params
-        self.sim: Any = make_simulator(params, self.backend)  # a backend's simulator
+        self.sim: Backend = make_simulator(params, self.backend)
         self.speed = speed
         self.budget = budget
         self.clog_speed = clog_speed
@@ -521,7 +521,7 @@ class Session:
             if (
                 self.auto_open
                 and g > 0
-                and (self.max_speed() < self.params.protocol.settle_speed * g)
+                and events.settled(self.max_speed(), g, self.params.protocol.settle_speed)
             ):
                 self.open_exit()
             return
@@ -532,7 +532,7 @@ class Session:
             self.arch = None
             self._record(False, self.n)
             return
-        slow = g > 0 and self.max_speed() < self.clog_speed * g
+        slow = g > 0 and events.clogged(self.max_speed(), g, self.clog_speed)
         if self.phase == DISCHARGING and slow:
             self.arch = self._find_arch()
             self._arch_time = self.time

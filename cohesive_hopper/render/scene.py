@@ -20,6 +20,8 @@ from typing import Any
 import numpy as np
 
 from ..analysis.arches import clusters
+from ..engine.contract import Backend
+from ..engine.state import State
 
 COLOR_BY = ("speed", "cluster", "plain")
 
@@ -166,7 +168,7 @@ def cluster_colors(labels: np.ndarray) -> np.ndarray:
     return out
 
 
-def scene_bounds(sim: Any, margin: float = 1.0) -> tuple[float, float, float, float]:
+def scene_bounds(sim: Backend, margin: float = 1.0) -> tuple[float, float, float, float]:
     """World box of the whole hopper (walls, floor and channel) plus ``margin`` [R].
 
     It does not depend on the state, so successive frames of a video share one framing."""
@@ -176,7 +178,7 @@ def scene_bounds(sim: Any, margin: float = 1.0) -> tuple[float, float, float, fl
     return float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1])
 
 
-def gauge_frame(sim: Any) -> tuple[float, float, float]:
+def gauge_frame(sim: Backend) -> tuple[float, float, float]:
     """Where the tilt gauge (:func:`tilt_gauge`) sits: ``(x, y, length)`` [R].
 
     The gauge is a side view of the chamber in the empty lower left corner of the frame (left
@@ -197,7 +199,7 @@ def gauge_frame(sim: Any) -> tuple[float, float, float]:
 
 
 def tilt_gauge(
-    sim: Any, tilt_deg: float, width: float = 0.8
+    sim: Backend, tilt_deg: float, width: float = 0.8
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Strokes of the tilt gauge at ``tilt_deg`` (the :class:`Scene` fields ``lines``,
     ``line_colors``, ``line_widths``): a grey horizontal baseline and a needle at the tilt
@@ -221,7 +223,7 @@ def tilt_gauge(
     return lines, colors, np.array([width / 3.0, width])
 
 
-def default_overlay(sim: Any, state: Any, trial: int) -> list[str]:
+def default_overlay(sim: Backend, state: State, trial: int) -> list[str]:
     """Text lines: time, tilt and g_s, droplets out / total, phase."""
     g = float(state.g[trial])
     g_max = float(sim.params.gravity.g_max)
@@ -237,8 +239,8 @@ def default_overlay(sim: Any, state: Any, trial: int) -> list[str]:
 
 
 def build_scene(
-    sim: Any,
-    state: Any,
+    sim: Backend,
+    state: State,
     trial: int = 0,
     color_by: str = "speed",
     overlay_lines: Sequence[str] | None = None,

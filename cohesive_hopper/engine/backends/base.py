@@ -1,9 +1,10 @@
-"""The backend contract, and what every engine backend decides once when it is built.
+"""What every engine backend decides once when it is built, and the contract it meets.
 
 A backend turns one :class:`~cohesive_hopper.model.params.Params` into a simulator with the methods
-of :class:`Backend`. The trial runner (:mod:`cohesive_hopper.engine.runner`), the sweeps, the
-Gymnasium layer and the interactive program use only these; the protocol's decisions are functions
-of (Params, State) in :mod:`cohesive_hopper.engine.protocol`, shared by every backend.
+of :class:`Backend` (defined in :mod:`cohesive_hopper.engine.contract`, re-exported here). The
+trial runner (:mod:`cohesive_hopper.engine.runner`), the sweeps, the Gymnasium layer and the
+interactive program use only these; the protocol's decisions are functions of (Params, State) in
+:mod:`cohesive_hopper.engine.protocol`, shared by every backend.
 
 :class:`SimulatorBase` holds what the backends of this model share, chosen once at build time
 (as JAX-MD's factories do): the walls, the integrator's tableau, the wall law, the velocity
@@ -14,40 +15,17 @@ evaluation (:meth:`SimulatorBase.forces`) that the linear stability analysis dif
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from ...model import geometry, tableaux
 from ...model.params import Params
 from .. import diagnostics, forces, neighbors, protocol
+from ..contract import Backend, Engine
 from ..state import State, TrialResult, band_profile, initial_state
 from ..velocity import Coupling, make_solver
 
-
-@runtime_checkable
-class Backend(Protocol):
-    """What a backend's simulator provides.
-
-    Attributes:
-        params: the scene it was built for.
-        backend: its registry name.
-        drops_removed: whether the droplet axis of its states may shrink between calls (see
-            :func:`cohesive_hopper.engine.state.drop_removed`); backends that keep their own bodies
-            (pymunk) keep every droplet.
-    """
-
-    params: Params
-    backend: str
-    drops_removed: bool
-
-    def init(self, seeds: Sequence[int]) -> State:
-        """A new batch, one trial per seed, exit closed (see ``state.initial_state``)."""
-        ...
-
-    def advance(self, state: State, n_steps: int, dt: float | None = None) -> State:
-        """Integrate every running trial by ``n_steps`` steps; exits and removals recorded."""
-        ...
+__all__ = ["Backend", "Engine", "ProtocolMethods", "SimulatorBase"]
 
 
 class ProtocolMethods:
@@ -217,7 +195,5 @@ class SimulatorBase(ProtocolMethods):
 
     def step_size(self, state: State, dt: float | None) -> tuple[float, np.ndarray]:
         """(h, h_trial): the step asked for (``dt`` or params.dt) and each trial's [k]."""
-        h = self.dt if dt is None else float(dt)
-        if not h > 0:
-            raise ValueError(f"dt must be > 0, got {dt!r}")
+        h = protocol.requested_dt(self.params, dt)
         return h, protocol.phase_dt(self.params, state, h, dt is not None)

@@ -42,9 +42,9 @@ import numpy as np
 
 from ...model import geometry, laws
 from ...model.params import Params
-from .. import diagnostics
+from .. import diagnostics, events, protocol
 from ..state import DONE, State
-from ..velocity import CG_MAX_ITER
+from ..velocity import CG_MAX_ITER, JACOBI, UNCOUPLED, solver_kind
 from .base import SimulatorBase
 
 try:  # optional dependency: the backend registry turns this into an install hint
@@ -52,7 +52,6 @@ try:  # optional dependency: the backend registry turns this into an install hin
 except ImportError as exc:  # pragma: no cover - exercised only without numba
     raise ImportError("the 'numba' backend needs numba: pip install cohesive-hopper[fast]") from exc
 
-_SOLVERS = {"exact": 0, "lagged": 1, "jacobi": 2, "none": 3}
 _OK, _OVERFLOW = 0, 1
 #: below this many droplets the pair list is built by the O(N^2) scan (cheaper than cells)
 _CELL_MIN = 64
@@ -87,25 +86,44 @@ def _absolute(x):  # pragma: no cover - compiled
     return abs(x)
 
 
-def _compile_laws() -> dict[str, object]:
-    """Every function of :mod:`cohesive_hopper.model.laws`, compiled from its one definition.
+@njit
+def _logical_not(x):  # pragma: no cover - compiled
+    return not x
 
-    The laws call one another (``pair_force`` calls ``contact_force``...), so each is compiled
-    as a copy of itself whose globals are those of ``laws`` with every law replaced by its
-    compiled twin: the source text is the module's, unchanged.
+
+#: the scalar forms of the elementwise operations of the shared sources (engine.ops)
+_SCALAR_OPS = {
+    "where": _where,
+    "maximum": _maximum,
+    "minimum": _minimum,
+    "absolute": _absolute,
+    "logical_not": _logical_not,
+    "sqrt": math.sqrt,
+    "isfinite": math.isfinite,
+}
+
+
+def _compile_module(module: types.ModuleType, jit=njit) -> dict[str, object]:
+    """Every function defined in ``module``, compiled from its one definition.
+
+    The functions call one another (``pair_force`` calls ``contact_force``...), so each is
+    compiled as a copy of itself whose globals are those of the module with every one of its
+    functions replaced by its compiled twin, and the elementwise operations by their scalar
+    forms: the source text is the module's, unchanged.
     """
-    ns = dict(vars(laws))
-    ns.update(where=_where, maximum=_maximum, minimum=_minimum, absolute=_absolute)
+    ns = dict(vars(module))
+    ns.update(_SCALAR_OPS)
     out: dict[str, object] = {}
-    for name, f in vars(laws).items():
-        if isinstance(f, types.FunctionType) and f.__module__ == laws.__name__:
+    for name, f in vars(module).items():
+        if isinstance(f, types.FunctionType) and f.__module__ == module.__name__:
             g = types.FunctionType(f.__code__, ns, name, f.__defaults__, f.__closure__)
             g.__qualname__ = f.__qualname__
-            ns[name] = out[name] = njit(g)
+            ns[name] = out[name] = jit(g)
     return out
 
 
-_LAWS = _compile_laws()
+_LAWS = _compile_module(laws)
+_EVENTS = _compile_module(events, inline_njit)
 #: the placements' sequential test (random sequential addition, jittered rows), compiled from
 #: its one definition: the same positions as run by Python, about 40 times faster
 _fit_attempts = njit(geometry.fit_attempts)
@@ -118,6 +136,12 @@ _wall_linear = _LAWS["wall_repulsion_linear"]
 _wall_depletion = _LAWS["wall_depletion_force"]
 _wall_viscous_weight = _LAWS["wall_viscous_weight"]
 _segment_offset = _LAWS["segment_offset"]
+_norm = _EVENTS["norm"]
+_in_hopper = _EVENTS["in_hopper"]
+_crosses_exit = _EVENTS["crosses_exit"]
+_exit_time = _EVENTS["exit_time"]
+_removed = _EVENTS["removed"]
+_coordinate_change = _EVENTS["coordinate_change"]
 
 # indices of the packed parameters: floats (prm) and integer codes (cfg)
 P_F0, P_B, P_C, P_A, P_PRESSURE, P_VISC, P_CLAMP, P_ATOL = range(8)
@@ -563,13 +587,13 @@ def _solve(F, diag, drag, ci, cj, w, nc, v, prm, cfg, work):  # pragma: no cover
     solver = cfg[C_SOLVER]
     ns = work[0]
     isum = work[6]
-    if solver == 3:  # none
+    if solver == UNCOUPLED:
         for q in range(n):
             v[q, 0] = F[q, 0] / drag[q]
             v[q, 1] = F[q, 1] / drag[q]
         return 0
-    if solver == 1 or solver == 2:  # lagged = jacobi with one sweep
-        nsw = 1 if solver == 1 else cfg[C_SWEEPS]
+    if solver == JACOBI:  # (lagged: one sweep)
+        nsw = cfg[C_SWEEPS]
         inv = work[5, :, 0]
         for q in range(n):
             inv[q] = 1.0 / diag[q]
@@ -744,6 +768,7 @@ def _advance_trial(
     # explicit Euler (one stage, fixed step) needs no stage copies: its update, paths, exits and
     # the next step's list check run in one pass over the droplets, with the same arithmetic
     fused = S == 1 and not adaptive
+    open_ = (not floor) and run  # the exit is open in a running trial
     b0 = tb[0]
     lim = 0.25 * skin * skin
     stale = npairs >= 0 and _needs_rebuild(x, alive, ref, skin)
@@ -864,23 +889,22 @@ def _advance_trial(
                 xn1 = xn[q, 1]
             ddx = xn0 - x[q, 0]
             ddy = xn1 - x[q, 1]
-            dl = math.sqrt(ddx * ddx + ddy * ddy)
+            dl = _norm(ddx, ddy)
             path[q] += dl
             if dl > big:
                 big = dl
             # the jump check of the reference: largest coordinate change (NaN counts as a jump)
-            cm = max(abs(ddx), abs(ddy))
+            cm = _coordinate_change(ddx, ddy)
             if not cm <= jump:
                 jump = cm if math.isfinite(cm) else math.inf
             y0 = x[q, 1]
             y1 = xn1
-            if (not exited[q]) and y1 < 0.0 and (not floor) and run:
-                frac = y0 / (y0 - y1)
-                exit_time[q] = tk + min(max(frac, 0.0), 1.0) * h_used
+            if _crosses_exit(exited[q], True, open_, y0, y1):
+                exit_time[q] = _exit_time(tk, y0, y1, h_used)
                 exited[q] = True
             x[q, 0] = xn0
             x[q, 1] = xn1
-            if y1 < -L:
+            if _removed(True, y1, L):
                 alive[q] = False
                 gone = True
             else:  # the list check of the next step (_needs_rebuild), on the way
@@ -1057,8 +1081,8 @@ def _speed_in_hopper(pos, vel, alive, out):  # pragma: no cover - compiled
     for k in range(pos.shape[0]):
         v = 0.0
         for q in range(pos.shape[1]):
-            if alive[k, q] and pos[k, q, 1] > 0.0:
-                sp = math.sqrt(vel[k, q, 0] ** 2 + vel[k, q, 1] ** 2)
+            if _in_hopper(alive[k, q], pos[k, q, 1]):
+                sp = _norm(vel[k, q, 0], vel[k, q, 1])
                 if not sp <= v:  # NaN propagates, as in np.max
                     v = sp
         out[k] = v
@@ -1128,8 +1152,9 @@ class NumbaSimulator(SimulatorBase):
         cfg = np.zeros(N_CFG, np.int64)
         cfg[C_WALL_LAW] = laws.WALL_LAW_CODES[inter.wall_law]
         cfg[C_WALL_ATTR] = int(self.wall_attraction)
-        cfg[C_SOLVER] = _SOLVERS[num.solver]
-        cfg[C_SWEEPS] = num.sweeps
+        kind = solver_kind(num.solver)
+        cfg[C_SOLVER] = kind.method
+        cfg[C_SWEEPS] = kind.sweeps(num.sweeps)
         cfg[C_ADAPTIVE] = int(tab.adaptive)
         cfg[C_CG_MAX] = CG_MAX_ITER
         self._prm, self._cfg = prm, cfg
@@ -1171,8 +1196,7 @@ class NumbaSimulator(SimulatorBase):
     def advance(self, state: State, n_steps: int, dt: float | None = None) -> State:
         """Integrate every trial by ``n_steps`` steps (see :meth:`NumpySimulator.advance`)."""
         h, h_trial = self.step_size(state, dt)
-        if isinstance(n_steps, bool) or int(n_steps) != n_steps or n_steps < 0:
-            raise ValueError(f"n_steps must be an integer >= 0, got {n_steps!r}")
+        n_steps = protocol.check_steps(n_steps)
         run = state.phase != DONE
         hvec = h_trial.copy()
         if self.tableau.adaptive and state.step_size is not None and dt is None:

@@ -16,7 +16,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .. import diagnostics, integrators, neighbors
+from .. import diagnostics, events, integrators, neighbors, protocol
 from ..state import DONE, State
 from .base import SimulatorBase
 
@@ -47,6 +47,7 @@ class NumpySimulator(SimulatorBase):
         trial's error control (``state.step_size``).
         """
         h, h_trial = self.step_size(state, dt)
+        n_steps = protocol.check_steps(n_steps)
         L = self.params.hopper.channel_length
         run = state.phase != DONE
         hvec = np.where(run, h_trial, 0.0)
@@ -61,6 +62,7 @@ class NumpySimulator(SimulatorBase):
         max_step = np.zeros(state.k)
         pairs = self.pair_list(state)
         cur = dataclasses.replace(state, alive=alive)
+        open_ = (~state.floor & run)[:, None]  # the exit is open in the running trials
 
         def field_fn(x: np.ndarray, vg: np.ndarray) -> np.ndarray:
             # reads `cur` and `pairs` as they are when called (both change on removals/rebuilds)
@@ -71,9 +73,11 @@ class NumpySimulator(SimulatorBase):
                 pairs = neighbors.build(pos, alive, self.range, self.skin)
             new_pos, vel, h_used, hvec = self._step(pos, vel, hvec, field_fn, alive)
             new_pos = np.where(alive[..., None], new_pos, pos)
-            jumps = np.abs(new_pos - pos).reshape(state.k, -1).max(axis=1, initial=0.0)
-            if not (jumps <= self.max_jump).all():  # also catches NaN
-                bad = int(np.argmax(~(jumps <= self.max_jump)))
+            d = new_pos - pos
+            jumps = events.coordinate_change(d[..., 0], d[..., 1]).max(axis=1, initial=0.0)
+            jumped = events.jumped(jumps, self.max_jump)
+            if jumped.any():
+                bad = int(np.argmax(jumped))
                 diagnostics.raise_unstable(
                     self,
                     f"a droplet of trial {bad} moved {jumps[bad]:.3g} R in one step",
@@ -81,20 +85,16 @@ class NumpySimulator(SimulatorBase):
                     state,
                     bad,
                 )
-            step_len = np.sqrt(np.sum((new_pos - pos) ** 2, axis=-1))
+            step_len = events.norm(d[..., 0], d[..., 1])
             path += step_len
             max_step = np.maximum(max_step, jumps)
             last_speed = step_len.max(axis=1, initial=0.0) / np.where(h_used > 0, h_used, np.inf)
             # discharge: first crossing of y = 0 with the exit open, time interpolated
             y0, y1 = pos[..., 1], new_pos[..., 1]
-            cross = (~exited) & alive & (y1 < 0.0) & (~state.floor[:, None]) & run[:, None]
-            if cross.any():
-                frac = np.where(cross, y0 / np.where(cross, y0 - y1, 1.0), 0.0)
-                exit_time = np.where(
-                    cross, t[:, None] + np.clip(frac, 0, 1) * h_used[:, None], exit_time
-                )
-                exited = exited | cross
-            gone = alive & (y1 < -L)
+            exited, exit_time = events.record_exits(
+                exited, exit_time, alive, open_, t[:, None], y0, y1, h_used[:, None]
+            )
+            gone = events.removed(alive, y1, L)
             pos = new_pos
             t = t + h_used
             steps = steps + run

@@ -103,9 +103,10 @@ import numpy as np
 
 from ...model import geometry, laws
 from ...model.params import Params
-from .. import forces, neighbors, protocol
+from .. import events, forces, neighbors, protocol
 from ..diagnostics import NumericalInstabilityError
 from ..state import DONE, State, TrialResult, initial_state
+from ..velocity import solver_kind
 from .base import ProtocolMethods
 
 ATTRACTION_MODES = ("callback", "batched", "off")
@@ -327,15 +328,12 @@ class _Trial:
         self.space.step(h)
         self._read()
         y1 = self.pos[:, 1]
-        if not floor_closed:
-            cross = (~self.exited) & self.alive & (y1 < 0.0)
-            if cross.any():
-                frac = np.clip(y0[cross] / (y0[cross] - y1[cross]), 0.0, 1.0)
-                self.exit_time[cross] = self.time + frac * h
-                self.exited |= cross
+        self.exited, self.exit_time = events.record_exits(
+            self.exited, self.exit_time, self.alive, not floor_closed, self.time, y0, y1, h
+        )
         self.time += h
         self.steps += 1
-        gone = np.flatnonzero(self.alive & (y1 < -sim.params.hopper.channel_length))
+        gone = np.flatnonzero(events.removed(self.alive, y1, sim.params.hopper.channel_length))
         if gone.size:
             for i in gone:
                 self.space.remove(self.bodies[i], *self.shapes[i])
@@ -450,6 +448,8 @@ class PymunkSimulator(ProtocolMethods):
 
     #: each trial keeps its own Chipmunk bodies: the droplet axis never shrinks
     drops_removed = False
+    #: the placements run as Python (the reference's own placement)
+    placement_fit = None
 
     def __init__(
         self,
@@ -480,7 +480,9 @@ class PymunkSimulator(ProtocolMethods):
         self.dt = params.dt
         inter = params.interactions
         self.pressure = inter.osmotic_pressure
-        self.coupled = params.numerics.solver != "none" and inter.b > 0 and attraction != "off"
+        self.coupled = (
+            solver_kind(params.numerics.solver).coupled and inter.b > 0 and attraction != "off"
+        )
         self.range = forces.interaction_range(params.r_max, inter)
         self.skin = params.numerics.skin * params.droplets.radius
         # the reference's runaway speed: a full-overlap spring force over the drag
@@ -633,11 +635,8 @@ class PymunkSimulator(ProtocolMethods):
         gravity is ``state.g``. Raises :class:`NumericalInstabilityError` on non-finite or
         runaway motion.
         """
-        h = self.dt if dt is None else float(dt)
-        if not h > 0:
-            raise ValueError(f"dt must be > 0, got {dt!r}")
-        if isinstance(n_steps, bool) or not isinstance(n_steps, (int, np.integer)) or n_steps < 0:
-            raise ValueError(f"n_steps must be an integer >= 0, got {n_steps!r}")
+        h = protocol.requested_dt(self.params, dt)
+        n_steps = protocol.check_steps(n_steps)
         if dt is not None and h != self.dt and self.attraction == "callback":
             raise ValueError(
                 "dt must equal params.dt with callback attraction (the callbacks "
