@@ -91,3 +91,70 @@ def test_adaptive_step_follows_tolerance():
     assert 6 < n2 / n1 < 16, out
     assert e2 < e1 / 100, out
     assert e1 < 1e-5 * 10, out
+
+
+def test_each_tableau_has_its_method_object():
+    """A method is its tableau as class data: one class per tableau of the registry, found by
+    name; any other tableau gets a class made for it (a new method is one tableau)."""
+    assert set(integrators.METHODS) == set(tableaux.REGISTRY)
+    for name, cls in integrators.METHODS.items():
+        m = integrators.make_integrator(name, atol=1e-6)
+        assert type(m) is cls and m.tableau is tableaux.REGISTRY[name] and m.name == name
+        assert m.method.adaptive == m.adaptive and m.method.atol == 1e-6
+        np.testing.assert_array_equal(m.method.a, tableaux.REGISTRY[name].a_matrix)
+    ralston = tableaux.Tableau("ralston", 2, ((), (2 / 3,)), (0.25, 0.75), 2.0)
+    m = integrators.make_integrator(ralston)
+    assert isinstance(m, integrators.RungeKutta) and m.tableau is ralston and m.order == 2
+
+
+def test_step_control_by_hand():
+    """h_next = h clip(0.9 err^(-1/3), 0.2, 5); accepted for a finite err <= 1 and h > 0."""
+    ctl = (0.9, 1 / 3, 0.2, 5.0)
+    ok, h = integrators.step_control(0.125, 2.0, *ctl)
+    assert ok and h == 2.0 * (0.9 * 0.125 ** (-1 / 3))  # 0.9 * 2 = 1.8, within the clip
+    assert integrators.step_control(0.0, 2.0, *ctl) == (True, 10.0)  # no error: grow by 5
+    ok, h = integrators.step_control(1e6, 2.0, *ctl)
+    assert not ok and h == 0.4  # shrink by at most 5
+    for bad in (np.inf, np.nan):
+        ok, h = integrators.step_control(np.float64(bad), 2.0, *ctl)
+        assert not ok and h == 0.4
+    ok, h = integrators.step_control(0.5, 0.0, *ctl)
+    assert not ok and h == 0.0  # a trial that does not move proposes nothing
+
+
+def _linear_field(x, vg):
+    return -x * np.array([1.0, 3.0])  # dx/dt = -lambda x, lambda = 1 (x) and 3 (y)
+
+
+def test_fixed_step_is_the_tableau_and_counts_its_evaluations():
+    """RK4 on dx/dt = -lambda x takes x -> R(-h lambda) x with R the tableau's amplification
+    factor; the counters count every stage of every moving trial."""
+    m = integrators.make_integrator("rk4")
+    x = np.full((2, 3, 2), 1.0)
+    h = np.array([0.1, 0.0])
+    x1, v1, used, nxt = m.step(x, np.zeros_like(x), h, _linear_field)
+    R = [complex(m.tableau.amplification(-0.1 * lam)).real for lam in (1.0, 3.0)]
+    np.testing.assert_allclose(x1[0], np.tile(R, (3, 1)), rtol=1e-14)
+    np.testing.assert_array_equal(x1[1], x[1])  # h = 0: the trial stays
+    np.testing.assert_array_equal(used, h) and np.testing.assert_array_equal(nxt, h)
+    assert (m.nfev, m.n_accepted, m.n_rejected) == (4, 1, 0)
+    # the functional form takes the same step, bit for bit
+    y, w = integrators.rk_step(x, np.zeros_like(x), h, _linear_field, m.tableau)
+    np.testing.assert_array_equal(y, x1)
+    np.testing.assert_array_equal(w, v1)
+
+
+def test_adaptive_step_rejects_and_keeps_the_warm_start():
+    """BS32 with a tolerance far below the step's error rejects the step: the trial stays, its
+    warm start is kept, its next step shrinks by min_factor; a loose one accepts and grows."""
+    x = np.full((1, 2, 2), 1.0)
+    v0 = np.full_like(x, 7.0)
+    tight = integrators.make_integrator("bs32", atol=1e-12)
+    x1, v1, used, nxt = tight.step(x, v0, np.array([0.5]), _linear_field)
+    np.testing.assert_array_equal(x1, x) and np.testing.assert_array_equal(v1, v0)
+    assert used[0] == 0.0 and nxt[0] == pytest.approx(0.5 * 0.2)
+    assert (tight.n_accepted, tight.n_rejected, tight.nfev) == (0, 1, 4)
+    loose = integrators.make_integrator("bs32", atol=1.0)
+    x1, v1, used, nxt = loose.step(x, v0, np.array([0.01]), _linear_field)
+    assert used[0] == 0.01 and nxt[0] > 0.01 and (x1 < x).all()
+    assert (loose.n_accepted, loose.n_rejected) == (1, 0)

@@ -7,9 +7,10 @@ interactive program use only these; the protocol's decisions are functions of (P
 :mod:`cohesive_hopper.engine.protocol`, shared by every backend.
 
 :class:`SimulatorBase` holds what the backends of this model share, chosen once at build time
-(as JAX-MD's factories do): the walls, the integrator's tableau, the wall law, the velocity
-solver, the interaction range and the instability thresholds; and the reference force
-evaluation (:meth:`SimulatorBase.forces`) that the linear stability analysis differentiates.
+(as JAX-MD's factories do): the walls, the integrator (an object built from its tableau), the
+wall law, the velocity solver, the interaction range and the instability thresholds; and the
+reference force evaluation (:meth:`SimulatorBase.forces`) that the linear stability analysis
+differentiates.
 """
 
 from __future__ import annotations
@@ -18,10 +19,11 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from ...model import geometry, tableaux
+from ...model import geometry
 from ...model.params import Params
 from .. import diagnostics, forces, neighbors, protocol
 from ..contract import Backend, Engine
+from ..integrators import make_integrator
 from ..state import State, TrialResult, band_profile, initial_state
 from ..velocity import Coupling, make_solver
 
@@ -74,7 +76,8 @@ class SimulatorBase(ProtocolMethods):
         self.params = params
         self.walls = geometry.hopper_walls(params)
         num = params.numerics
-        self.tableau = tableaux.get(num.integrator)
+        self.integrator = make_integrator(num.integrator, num.rtol * params.droplets.radius)
+        self.tableau = self.integrator.tableau
         self.solver = make_solver(num.solver, num.sweeps, num.cg_tol)
         inter = params.interactions
         self.pressure = inter.osmotic_pressure

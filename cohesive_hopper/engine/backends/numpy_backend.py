@@ -2,21 +2,21 @@
 
 :class:`NumpySimulator` evaluates the laws of :mod:`cohesive_hopper.model.laws` on whole pair lists
 at once (:meth:`~cohesive_hopper.engine.backends.base.SimulatorBase.forces`), solves the overdamped
-velocities (:mod:`cohesive_hopper.engine.velocity`) and steps with the Runge-Kutta tableau of
-:mod:`cohesive_hopper.engine.integrators`. Every trial of a batch evolves as if it were alone: pair
-lists never mix trials, a trial's forces are summed in a fixed order, the velocity solve stops on
-each trial's own residual, so k trials in one batch equal the same trials run one by one, bit for
-bit.
+velocities (:mod:`cohesive_hopper.engine.velocity`) and steps with its integrator, an object of
+:mod:`cohesive_hopper.engine.integrators` built from the tableau; what each step decides (exits,
+removals, the jump check) is :mod:`cohesive_hopper.engine.events`. Every trial of a batch evolves
+as if it were alone: pair lists never mix trials, a trial's forces are summed in a fixed order,
+the velocity solve stops on each trial's own residual, so k trials in one batch equal the same
+trials run one by one, bit for bit.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
 
 import numpy as np
 
-from .. import diagnostics, events, integrators, neighbors, protocol
+from .. import diagnostics, events, neighbors, protocol
 from ..state import DONE, State
 from .base import SimulatorBase
 
@@ -71,7 +71,7 @@ class NumpySimulator(SimulatorBase):
         for _ in range(n_steps):
             if pairs.needs_rebuild(pos, alive):
                 pairs = neighbors.build(pos, alive, self.range, self.skin)
-            new_pos, vel, h_used, hvec = self._step(pos, vel, hvec, field_fn, alive)
+            new_pos, vel, h_used, hvec = self.integrator.step(pos, vel, hvec, field_fn, alive)
             new_pos = np.where(alive[..., None], new_pos, pos)
             d = new_pos - pos
             jumps = events.coordinate_change(d[..., 0], d[..., 1]).max(axis=1, initial=0.0)
@@ -120,25 +120,3 @@ class NumpySimulator(SimulatorBase):
         return diagnostics.check_chatter(
             self, state, new, path, last_speed, max_step, n_steps, h_trial
         )
-
-    def _step(
-        self,
-        pos: np.ndarray,
-        vel: np.ndarray,
-        hvec: np.ndarray,
-        field_fn: Callable[[np.ndarray, np.ndarray], np.ndarray],
-        alive: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """One step of every trial: (new positions, last velocities, step taken [k], next [k]).
-
-        Fixed-step methods take ``hvec``; an adaptive one takes it only where its error estimate
-        accepts the step (else 0: the trial stays) and proposes the next step.
-        """
-        if not self.tableau.adaptive:
-            new_pos, v = integrators.rk_step(pos, vel, hvec, field_fn, self.tableau)
-            return new_pos, v, hvec, hvec
-        atol = self.params.numerics.rtol * self.params.droplets.radius
-        new_pos, v, ok, h_next = integrators.embedded_step(
-            pos, vel, hvec, field_fn, self.tableau, alive, atol
-        )
-        return new_pos, v, np.where(ok, hvec, 0.0), np.where(hvec > 0, h_next, 0.0)
