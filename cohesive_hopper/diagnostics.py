@@ -42,6 +42,12 @@ CHATTER_WINDOWS = 4  # consecutive advance calls (of >= 20 steps) showing it bef
 CHATTER_PATH_RATIO = 20.0
 CHATTER_STAGE_RATIO = 1e3
 
+#: the instability errors estimate the packing's stability limit only up to this many droplets:
+#: the estimate builds dense matrices, O(N^2) in memory and O(N^3) in time (about 100 MB and two
+#: minutes at 400 droplets; 10,000 droplets would need tens of gigabytes), so above it an error
+#: is raised at once, saying the limit was not estimated
+LIMIT_MAX_DROPLETS = 1000
+
 
 def hopper_motion(
     old: State, new: State, path: np.ndarray
@@ -148,19 +154,34 @@ def check_chatter(
         f"{P[t]:.3g} vs net displacement {Nt[t]:.3g} over the last {n_steps} steps, "
         f"{CHATTER_WINDOWS} windows in a row) at dt = {h:.4g} "
         f"({h / t0:.3g} t0, integrator {sim.tableau.name}, solver "
-        f"{sim.params.numerics.solver}); estimated linear stability limit of this packing "
-        f"dt = {limit:.4g} ({limit / t0:.3g} t0); reduce numerics.dt",
+        f"{sim.params.numerics.solver}); {limit_text(limit, t0, new, t)}; reduce numerics.dt",
         dt=h,
         limit=limit,
     )
 
 
 def estimate_limit(sim: Any, state: State, t: int) -> float:
-    """Linear stability limit of trial t's packing [time]; NaN if it cannot be found."""
+    """Linear stability limit of trial t's packing [time]; NaN if it cannot be found, or
+    without trying if the trial holds more than :data:`LIMIT_MAX_DROPLETS` living droplets."""
+    if int(np.count_nonzero(state.alive[t])) > LIMIT_MAX_DROPLETS:
+        return float("nan")
     try:
         return linear_stability.estimate_limit(sim, state, t)
     except Exception:  # noqa: BLE001 - the estimate must not hide the error itself
         return float("nan")
+
+
+def limit_text(limit: float, t0: float, state: State, t: int) -> str:
+    """The clause of an instability error that quotes the estimated limit (or says why not)."""
+    alive = int(np.count_nonzero(state.alive[t]))
+    if alive > LIMIT_MAX_DROPLETS:
+        return (
+            f"linear stability limit not estimated ({alive} droplets; the estimate's dense "
+            f"matrices are built up to {LIMIT_MAX_DROPLETS})"
+        )
+    return (
+        f"estimated linear stability limit of this packing dt = {limit:.4g} ({limit / t0:.3g} t0)"
+    )
 
 
 def check_finite(
@@ -183,11 +204,7 @@ def raise_unstable(sim: Any, what: str, h: float, state: State | None = None, t:
     failure is given, the estimated stability limit of trial t's packing."""
     limit = estimate_limit(sim, state, t) if state is not None else float("nan")
     t0 = sim.params.t0
-    est = (
-        f"; estimated linear stability limit of this packing dt = {limit:.4g} ({limit / t0:.3g} t0)"
-        if state is not None
-        else ""
-    )
+    est = f"; {limit_text(limit, t0, state, t)}" if state is not None else ""
     raise NumericalInstabilityError(
         f"numerical instability: {what} at dt = {h:.4g} ({h / t0:.3g} t0, "
         f"integrator {sim.tableau.name}, solver {sim.params.numerics.solver}){est}; "

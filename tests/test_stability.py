@@ -128,3 +128,28 @@ def test_fast_preset_steps_below_the_limit(packing):
     limit = S.theory_limit(lin, f.integrator, f.solver, sweeps=f.sweeps) / p.t0
     assert f.dt < 0.9 * limit
     assert f.settle_dt < 0.9 * limit
+
+
+def test_large_packing_raises_at_once_without_estimating_the_limit(monkeypatch):
+    """Above diagnostics.LIMIT_MAX_DROPLETS living droplets an instability error is raised at
+    once, saying the limit was not estimated: the estimate's dense matrices (O(N^2) memory,
+    O(N^3) time) would take hours and tens of gigabytes at 10,000 droplets. At or below the
+    bound the estimate is attempted."""
+    from cohesive_hopper import diagnostics, linear_stability
+    from cohesive_hopper.state import at_rest
+
+    calls = []
+    monkeypatch.setattr(linear_stability, "estimate_limit", lambda *a: calls.append(a) or 0.5)
+    sim = make_simulator(presets.fast(n=16), "numpy")
+    m = diagnostics.LIMIT_MAX_DROPLETS + 1
+    pos = np.stack([np.arange(m) * 2.1, np.ones(m)], axis=1)[None]
+    st = at_rest(pos, np.ones((1, m)), 0.01, [1])
+    with pytest.raises(NumericalInstabilityError, match=f"not estimated \\({m} droplets") as err:
+        diagnostics.raise_unstable(sim, "a test", 0.35, st, 0)
+    assert np.isnan(err.value.limit) and not calls
+    # one droplet removed: within the bound, the estimate is made
+    st = st.replace(alive=st.alive.copy())
+    st.alive[0, 0] = False
+    with pytest.raises(NumericalInstabilityError, match="estimated linear stability limit") as err:
+        diagnostics.raise_unstable(sim, "a test", 0.35, st, 0)
+    assert err.value.limit == 0.5 and len(calls) == 1
