@@ -12,7 +12,7 @@ laws, units and hopper shape and changes only what sets the cost:
 * the ``fast`` numerics: explicit Euler at dt = 3.5 t0 with 3 warm-started Jacobi sweeps
   (settling at 3 t0), which an agent cannot tell from the paper's RK4 at 0.1 t0: same clog
   probability, discharge-time distributions and per-step outflow under fixed tilt schedules
-  (``benchmarks/env_numerics.py``);
+  (``studies/numerics/env_numerics.py``);
 * droplets placed at area fraction 0.5 (denser than the paper's 0.35) so settling is short.
 """
 

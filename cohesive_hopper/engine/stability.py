@@ -6,7 +6,7 @@ linear map of one step, the limit where its spectral radius reaches 1; see that 
 itself whether a slightly perturbed packing relaxes back at a given dt; :func:`measure_limit`
 finds the largest stable dt by bisection: below the limit the packing relaxes, above it runs
 away or chatters. Measured limits agree with :func:`theory_limit` within about 1 %
-(``benchmarks/atlas_stability.py``).
+(``studies/numerics/atlas_stability.py``).
 """
 
 from __future__ import annotations

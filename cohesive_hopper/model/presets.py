@@ -28,8 +28,8 @@ settling at 3 t0), placement at area fraction 0.5 so settling is short, and the 
 every 20 steps. Driven through the environment with fixed tilt schedules, these numerics are
 indistinguishable from the paper's RK4 at 0.1 t0 with the lagged solve in clog probability,
 discharge-time distributions and per-step outflow, while RK4 at 2 t0 (the earlier setting) and
-Euler at 4.0 t0 are not (``benchmarks/env_numerics.py``, ``docs/environment.md``). The agent tilts
-the chamber between decisions, so the clog indicator is the environment's own.
+Euler at 4.0 t0 are not (``studies/numerics/env_numerics.py``, ``docs/environment.md``). The
+agent tilts the chamber between decisions, so the clog indicator is the environment's own.
 """
 
 from __future__ import annotations

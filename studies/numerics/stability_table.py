@@ -1,7 +1,7 @@
 """Largest stable dt for each integrator and velocity solver: linear theory vs the engine.
 
-    python benchmarks/stability_table.py [--n 30] [--g 0.01] [--seed 5] [--measure]
-    python benchmarks/stability_table.py --campaign
+    python studies/numerics/stability_table.py [--n 30] [--g 0.01] [--seed 5] [--measure]
+    python studies/numerics/stability_table.py --campaign
 
 Settles one cohesive packing (w/d = 3, phi_c = 1e-4) on the closed floor to 1e-7 g_s, linearises
 the velocity field (finite-difference Hessian of the forces, viscous matrix of the packing), and

@@ -1,11 +1,11 @@
 """Speed-accuracy atlas: paired accuracy, wall-clock cost, orders and stability of every numerics.
 
-    python benchmarks/atlas.py --quick            # reduced-scene atlas, ~14 CPU-minutes
-    python benchmarks/atlas.py [--trials 200]     # the same with more seeds per setting
-    python benchmarks/atlas.py tail [--trials K]  # full-size candidates at the tail of Fig. 2
-    python benchmarks/atlas.py report             # tables and charts from what is stored
+    python studies/numerics/atlas.py --quick            # reduced-scene atlas, ~14 CPU-minutes
+    python studies/numerics/atlas.py [--trials 200]     # the same with more seeds per setting
+    python studies/numerics/atlas.py tail [--trials K]  # full-size candidates at the tail of Fig. 2
+    python studies/numerics/atlas.py report             # tables and charts from what is stored
 
-Reduced scene (``benchmarks/reduced_campaign.py``): N = 30, w/d = 2, phi_c = 1e-4, g_s = 0.03,
+Reduced scene (``studies/numerics/reduced_campaign.py``): N = 30, w/d = 2, phi_c = 1e-4, g_s = 0.03,
 P_c ~ 1/2. Every setting (integrator x velocity solver x dt, and the numerics of every shipped
 scene) runs trial i on the seed ``trial_seed(root, i)``, the seeds of the reference (the paper's
 RK4 at 0.1 t0 with the lagged solve, the ``paper`` preset): the same radii and the same initial
@@ -24,13 +24,13 @@ rtol = 1e-9 (its residual speed ~260 rtol g_s must fall below the clog criterion
 at 110 % of every fixed-step limit a few trials to see what happens beyond it (bs32 runs on an
 eighth of the seeds, ``paper_early`` and the trials beyond the limit on a quarter). Every grid
 setting settles at its own dt and declares a clog at 1e-6 g_s, the shortcut checked on its own
-in ``benchmarks/early_clog_check.py``.
+in ``studies/numerics/early_clog_check.py``.
 
 Every finished trial is stored in a SQLite result store
 (``cohesive_hopper.campaigns.store.ResultStore``, keyed by the full parameters, backend and seed
 index), a trial stopped by ``NumericalInstabilityError`` in a JSON-lines file beside it: a killed
 atlas resumes where it stopped. The cost axis is measured apart, in one process, interleaved
-(``atlas_cost``). Writes ``benchmarks/results/atlas*.{txt,png}``.
+(``atlas_cost``). Writes ``studies/numerics/results/atlas*.{txt,png}``.
 """
 
 from __future__ import annotations
@@ -73,13 +73,14 @@ from cohesive_hopper.engine import stability as S  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 BACKEND = "numba"  # the campaign backend
-ROOT = 2024  # the seeds of benchmarks/reduced_campaign.py, so its stored trials pair with these
+# the seeds of studies/numerics/reduced_campaign.py, so its stored trials pair with these
+ROOT = 2024
 INTEGRATORS = ("euler", "heun", "rk4")
 SOLVERS = ("exact", "lagged", "jacobi")
 FRACTIONS = (0.25, 0.5, 0.9)
 NONE_FRACTIONS = (0.5, 0.9)
 BEYOND = 1.1
-LIMIT_SEED = 5  # the packing the limits are computed on (as benchmarks/stability_table.py)
+LIMIT_SEED = 5  # the packing the limits are computed on (as studies/numerics/stability_table.py)
 EARLY_CLOG = 1e-6
 
 
@@ -753,7 +754,7 @@ def main() -> None:
     )
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument(
-        "--store", default=None, help="result store (default benchmarks/results/atlas.sqlite)"
+        "--store", default=None, help="result store (default studies/numerics/results/atlas.sqlite)"
     )
     ap.add_argument("--out", default=str(RESULTS))
     ap.add_argument("--ref-trials", type=int, default=4, help="tail: paper_early seeds")

@@ -1,9 +1,9 @@
 """Paired statistics of the earlier comparison runs, whose settings shared their seeds.
 
-    python benchmarks/atlas_legacy.py [--out benchmarks/results]
+    python studies/numerics/atlas_legacy.py [--out benchmarks/results]
 
-``benchmarks/results/reduced.jsonl`` and ``full.jsonl`` (written by
-``benchmarks/reduced_campaign.py``) hold settings run on the seeds trial_seed(2024, i) of the
+``studies/numerics/results/reduced.jsonl`` and ``full.jsonl`` (written by
+``studies/numerics/reduced_campaign.py``) hold settings run on the seeds trial_seed(2024, i) of the
 same indices i: ``paper``, ``paper_early``, Euler + jacobi (3) at 3.5 t0 (= ``fast``) and 4.0 t0
 on the reduced scene (200 each), ``paper_early`` and Euler + jacobi at 2.5, 3.5 and 4.0 t0 at the
 full standard point (N = 190, w/d = 3, phi_c = 1e-4, g_s = 0.01; 100-200 each). The docs compared

@@ -12,8 +12,8 @@ both; N = 30 droplets):
 4. ``stiff``: the reference with 4x stiffer springs at the first P_c point (the soft-contact
    explanation of the P_c difference).
 
-Run: ``python benchmarks/compare_pymunk.py --trials 24 --json out.json`` (``--only rate`` to run
-one part). Results recorded in ``docs/pymunk.md``.
+Run: ``python studies/numerics/compare_pymunk.py --trials 24 --json out.json`` (``--only rate``
+to run one part). Results recorded in ``docs/pymunk.md``.
 """
 
 from __future__ import annotations

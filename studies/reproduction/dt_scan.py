@@ -1,6 +1,6 @@
 """The fitted g0 of Fig. 2 against the discharge step: is the offset from the paper numerical?
 
-    python benchmarks/dt_scan.py --run DT DIR [--run DT DIR ...] [--out DIR]
+    python studies/reproduction/dt_scan.py --run DT DIR [--run DT DIR ...] [--out DIR]
 
 Each ``--run`` names a step (in units of t0) and the folder where ``cohesive-hopper reproduce
 fig2`` wrote that campaign (``fig2_fits.csv``: Eq. 1 fits of g0 per phi_c with standard

@@ -1,6 +1,6 @@
 """Anatomy of the late clogs in the tail of Fig. 2 (phi_c = 1e-4, w/d = 3, N = 190, ``fast``).
 
-    python benchmarks/tail_anatomy.py --trials 100 --workers 2 --out tail.json \\
+    python studies/reproduction/tail_anatomy.py --trials 100 --workers 2 --out tail.json \\
         --picture docs/reproduction/tail/late_clog.png
 
 Runs the trial protocol at a tail point (``--g``, default 0.015 = 1.5 g0 of the paper's Eq. 1

@@ -1,6 +1,6 @@
 """Trials of one numerical setting on a comparison scene, appended to a JSON-lines file.
 
-    python benchmarks/reduced_campaign.py SETTING --trials M [--scene reduced|full] [--root R]
+    python studies/numerics/reduced_campaign.py SETTING --trials M [--scene reduced|full] [--root R]
         [--start S] [--batch K] [--out F]
 
 The ``reduced`` scene is N = 30 droplets, w/d = 2, phi_c = 1e-4, g_s = 0.03, where the clog
@@ -86,7 +86,7 @@ def main() -> None:
     ap.add_argument("--root", type=int, default=2024)
     ap.add_argument("--scene", choices=sorted(SCENES), default="reduced")
     ap.add_argument("--batch", type=int, default=1, help="trials per engine call")
-    ap.add_argument("--out", default="benchmarks/results/reduced.jsonl")
+    ap.add_argument("--out", default="studies/numerics/results/reduced.jsonl")
     ap.add_argument("--backend", default="numba")
     a = ap.parse_args()
     if a.batch < 1:

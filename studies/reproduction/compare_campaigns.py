@@ -1,6 +1,6 @@
 """Two reproduction campaigns of different numerics, point by point and fit by fit.
 
-    python benchmarks/compare_campaigns.py --a DIR [DIR ...] --b DIR [DIR ...]
+    python studies/reproduction/compare_campaigns.py --a DIR [DIR ...] --b DIR [DIR ...]
         [--label-a A] [--label-b B] [--out F]
 
 The directories of each campaign hold what ``cohesive-hopper reproduce`` writes

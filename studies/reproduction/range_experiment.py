@@ -1,7 +1,8 @@
 """Eq. 1 at phi_c = 1e-4 against the depletion range a and the initial placement.
 
-    python benchmarks/range_experiment.py --a 0.02,0.046,0.1 --trials 30 --store range.sqlite
-    python benchmarks/range_experiment.py --a 0.046 --placement rows --trials 40 \\
+    python studies/reproduction/range_experiment.py --a 0.02,0.046,0.1 --trials 30 \\
+        --store range.sqlite
+    python studies/reproduction/range_experiment.py --a 0.046 --placement rows --trials 40 \\
         --store rows.sqlite
 
 At each micelle radius a, kT is set so that the equilibrium pair force F_c equals that of the

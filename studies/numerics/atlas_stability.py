@@ -1,6 +1,6 @@
 """Stability map: measured limits against linear theory, what happens beyond, preset margins.
 
-    python benchmarks/atlas_stability.py [--out benchmarks/results] [--no-full]
+    python studies/numerics/atlas_stability.py [--out benchmarks/results] [--no-full]
 
 1. On the settled reduced-scene packing of the atlas (N = 30, w/d = 2, phi_c = 1e-4, g_s = 0.03,
    seed 5, settled to 1e-7 g_s): the linear theory limit (``stability.theory_limit``: spectral
@@ -16,8 +16,8 @@
    ``rl`` (its N = 40 scene at g_s = g_max = 0.04), the interactive program
    (``cohesive_hopper.interactive.app.default_params`` with the compiled backend, N = 190, at its
    initial tilt of 30 degrees, g_s = 0.02) and the soft-droplet side of the pymunk cross-check
-   (``benchmarks/compare_pymunk.py``: Euler + lagged at 1 t0, N = 30, w/d = 3, g_s = 0.03, here
-   with phi_c = 1e-4). Chipmunk's own solver is outside this theory.
+   (``studies/numerics/compare_pymunk.py``: Euler + lagged at 1 t0, N = 30, w/d = 3,
+   g_s = 0.03, here with phi_c = 1e-4). Chipmunk's own solver is outside this theory.
 
 Writes ``atlas_stability.{txt,png}``.
 """
@@ -151,7 +151,7 @@ def main() -> None:
             )
         lines.append(
             "fast over the paper's parameter points: lowest euler + jacobi (3) limit 4.036 t0 "
-            "(benchmarks/results/stability_campaign.txt), dt/limit = "
+            "(studies/numerics/results/stability_campaign.txt), dt/limit = "
             f"{presets.fast().numerics.dt / 4.036:.2f}"
         )
     (out / "atlas_stability.txt").write_text("\n".join(lines) + "\n")

@@ -1,7 +1,7 @@
 """Work-precision chart: cost against error for every integrator and velocity solver.
 
-    python benchmarks/work_precision.py trajectory [--out benchmarks/results]
-    python benchmarks/work_precision.py physics RESULTS.jsonl [...] [--out benchmarks/results]
+    python studies/numerics/work_precision.py trajectory [--out benchmarks/results]
+    python studies/numerics/work_precision.py physics RESULTS.jsonl [...] [--out benchmarks/results]
         [--scene reduced|full] [--ref SETTING]
 
 ``trajectory`` (a): from one state of the reduced scene in mid-discharge (N = 30, w/d = 2,
@@ -13,7 +13,7 @@ crosses 1.1 (R_i + R_j), a jump of the velocity field, so over a horizon with su
 every method converges at first order: the chart shows where that floor sits. Writes
 ``work_precision_trajectory.{txt,png}``.
 
-``physics`` (b): reads the JSON-lines files written by ``benchmarks/reduced_campaign.py`` and
+``physics`` (b): reads the JSON-lines files written by ``studies/numerics/reduced_campaign.py`` and
 compares each setting's clog probability P_c and mean avalanche <s> with the ``paper`` setting's
 (binomial standard error sqrt(P (1 - P) / M) for P_c, standard error of the mean for <s>, the
 two added in quadrature for the differences), against the mean number of steps per trial (the

@@ -1,6 +1,6 @@
 """Do early-declared clogs ever flow again? Continue them to the paper's criterion.
 
-    python benchmarks/early_clog_check.py --trials 60 [--batch 10] [--scene reduced|full]
+    python studies/numerics/early_clog_check.py --trials 60 [--batch 10] [--scene reduced|full]
 
 Runs ``fast`` (clog declared below 1e-6 g_s) on the reduced scene (N = 30, w/d = 2,
 phi_c = 1e-4, g_s = 0.03) or the full standard scene (N = 190, w/d = 3, phi_c = 1e-4,

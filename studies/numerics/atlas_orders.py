@@ -1,6 +1,6 @@
 """Orders of the integrators by refinement: a smooth test, and the real scene with its events.
 
-    python benchmarks/atlas_orders.py [--out benchmarks/results]
+    python studies/numerics/atlas_orders.py [--out benchmarks/results]
 
 Smooth test: seven equal droplets (a hexagon round a centre, centre distances 1.9 R, so every
 neighbour pair overlaps) far from the walls of a w/d = 3 hopper, relaxing under contact
@@ -12,7 +12,7 @@ right-hand side is smooth (this is checked, not assumed). Every integrator with 
 solves carry last evaluation's velocity, whose error is O(dt), so they are first order whatever
 the integrator.
 
-Real scene: the mid-discharge N = 30 state of ``benchmarks/work_precision.py`` (reduced scene,
+Real scene: the mid-discharge N = 30 state of ``studies/numerics/work_precision.py`` (reduced scene,
 3 droplets out), horizon 5 time units (50 t0), the same refinement; along the reference every
 crossing of a kink or switch is counted: pair contact d = R_i + R_j (the Durian force has a kink
 there), the viscous switch d = 1.1 (R_i + R_j) (the velocity field jumps), the end of the depletion

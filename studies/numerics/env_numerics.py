@@ -1,7 +1,8 @@
 """Cheaper numerics for the environment's scene: are they indistinguishable from the paper's?
 
-    nice -n 10 python benchmarks/env_numerics.py [--episodes 400] [--paper-episodes 100 100 100]
-        [--out benchmarks/results/env_numerics.jsonl] [--analyse-only]
+    nice -n 10 python studies/numerics/env_numerics.py [--episodes 400] \\
+        [--paper-episodes 100 100 100]
+        [--out studies/numerics/results/env_numerics.jsonl] [--analyse-only]
 
 The scene is the ``rl`` preset (N = 40, w/d = 3, phi_c = 1e-4, g_max = 0.04) driven through
 ``CohesiveHopperEnv(params=..., backend="numba")`` with fixed action schedules (no agent), so
@@ -385,8 +386,8 @@ def main() -> None:
     ap.add_argument(
         "--paper-episodes", type=int, nargs=3, default=[100, 100, 100], help="per schedule"
     )
-    ap.add_argument("--out", default="benchmarks/results/env_numerics.jsonl")
-    ap.add_argument("--report", default="benchmarks/results/env_numerics.txt")
+    ap.add_argument("--out", default="studies/numerics/results/env_numerics.jsonl")
+    ap.add_argument("--report", default="studies/numerics/results/env_numerics.txt")
     ap.add_argument("--analyse-only", action="store_true")
     ap.add_argument("--jobs", type=int, default=1, help="worker processes")
     a = ap.parse_args()
