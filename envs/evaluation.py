@@ -228,14 +228,35 @@ def versions() -> dict[str, str | None]:
     return out
 
 
+def registered_id(core: Any) -> str | None:
+    """The registered id whose arguments this core was made with (task, scene, and the
+    arguments that tell the variants apart), whether it was made by ``gym.make`` or directly;
+    ``None`` if none matches. The other arguments are recorded beside it."""
+    import inspect
+
+    from . import ENV_IDS
+    from .core import HopperCore
+    from .scene import default_params
+
+    given = core.arguments()
+    defaults = {k: p.default for k, p in inspect.signature(HopperCore).parameters.items()}
+    keys = {k for kw in ENV_IDS.values() for k in kw if k not in ("task", "params")}
+    for env_id, kw in ENV_IDS.items():
+        if kw["task"] != core.task or core.params != kw.get("params", default_params()):
+            continue
+        if all(given.get(k, defaults.get(k)) == kw.get(k, defaults.get(k)) for k in keys):
+            return env_id
+    return None
+
+
 def env_record(env: Any) -> dict[str, Any]:
-    """Everything that defines an environment: its id (if made by ``gym.make``), the class, every
-    argument of its core (task settings included), the scene parameters and the backend."""
+    """Everything that defines an environment: the registered id it is (:func:`registered_id`),
+    the class, every argument of its core (task settings included), the scene parameters and
+    the backend."""
     u = getattr(env, "unwrapped", env)
     core = u.core
-    spec = getattr(env, "spec", None) or getattr(u, "spec", None)
     return {
-        "id": getattr(spec, "id", None),
+        "id": registered_id(core),
         "class": type(u).__name__,
         "task": core.task,
         "task_settings": dict(core.task_settings),

@@ -22,6 +22,10 @@ Each scored controller is written as ``<out>/<task>/<family>.json``
 (:class:`cohesive_hopper_envs.evaluation.Run`, with the provenance of the env and the tuning);
 the paired advantage of the best closed-loop over the best open-loop controller on the same test
 starts is printed.
+
+``--variants`` scores the stored ``feed`` controllers, as tuned on the default id, on the test
+starts of the registered variants (``CohesiveHopperFeedSticky-v1``, ``CohesiveHopperFeedHard-v1``),
+written as ``<out>/feed-<variant>/<family>.json``.
 """
 
 from __future__ import annotations
@@ -210,6 +214,58 @@ def run_task(task: str, a: argparse.Namespace) -> None:
     )
 
 
+#: the registered variants of the feed task: name -> environment arguments
+VARIANTS = {
+    "sticky": {"sticky_actions": 0.25},
+    "hard": {"params_phi_c": 2e-4},
+}
+
+
+def controller_of(run: evaluation.Run) -> baselines.Controller:
+    """The controller a stored baseline run scored, rebuilt from its record."""
+    fam, ex = run.extra["family"], run.extra
+    if fam == "constant tilt":
+        return baselines.Constant(baselines.tilt_action(float(ex["setting"].split()[0])))
+    if fam == "fixed schedule":
+        return baselines.Schedule(ex["actions"], ex["seg"])
+    task = run.task
+    make, _ = CLOSED[task][fam]
+    return make(ex["settings"])
+
+
+def run_variants(a: argparse.Namespace) -> None:
+    from cohesive_hopper_envs import default_params
+
+    stored = [r for r in evaluation.load_runs(Path(a.out) / "feed") if r.variant == "default"]
+    if not stored:
+        raise SystemExit(f"no stored feed controllers in {a.out}/feed: run --task feed first")
+    for variant, spec in VARIANTS.items():
+        kw: dict[str, Any] = {}
+        if "sticky_actions" in spec:
+            kw["sticky_actions"] = spec["sticky_actions"]
+        if "params_phi_c" in spec:
+            kw["params"] = default_params(phi_c=spec["params_phi_c"])
+        test = Scorer("feed", "test", a.episodes, a.backend, **kw)
+        prov = evaluation.provenance(test.envs)
+        for run in stored:
+            ev = test(controller_of(run))
+            new = evaluation.run_from(
+                ev,
+                run.kind,
+                run.name,
+                "feed",
+                prov,
+                variant=variant,
+                extra={**run.extra, "tuned_on": "train split of the default id"},
+            )
+            new.save(
+                Path(a.out) / f"feed-{variant}" / f"{run.extra['family'].replace(' ', '_')}.json"
+            )
+            print(
+                f"feed ({variant}) | {run.kind:<11} | {run.name:<50} | {ev.summary()}", flush=True
+            )
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--task", default="all", choices=["all", *tasks.TASKS])
@@ -222,12 +278,20 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--backend", default=None)
     ap.add_argument("--out", default="studies/env/runs")
+    ap.add_argument(
+        "--variants",
+        action="store_true",
+        help="score the stored feed controllers on the registered variants instead",
+    )
     a = ap.parse_args(argv)
     for name in ("episodes", "tune_episodes", "segments", "cem_iters", "cem_pop", "cem_elite"):
         if getattr(a, name) < 1:
             ap.error(f"--{name.replace('_', '-')} must be >= 1")
     if a.cem_elite > a.cem_pop:
         ap.error("--cem-elite must not exceed --cem-pop")
+    if a.variants:
+        run_variants(a)
+        return
     for task in tasks.TASKS if a.task == "all" else [a.task]:
         run_task(task, a)
 
