@@ -17,6 +17,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from . import NumericalInstabilityError, TrialResult, run_trials, trial_seed
+from .campaigns.run_config import CLI_NAMES, RunConfig
 from .campaigns.store import atomic_write, check_output_file
 from .engine.backends import BACKEND_NAMES, resolve_backend
 from .engine.protocol import check_runnable
@@ -147,7 +148,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
     targets = ("fig2", "fig3", "supp") if args.target == "all" else (args.target,)
     command = "cohesive-hopper " + " ".join(args.raw_argv)
-    _check_executor_args(args)
+    run = _run_config(args)
     if args.trials is not None:
         check_int("--trials", args.trials, 1, 1_000_000)
     extra: dict[str, object] = {}
@@ -168,16 +169,10 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             args.out,
             trials=args.trials,
             quick=args.quick,
-            backend=args.backend,
             preset=preset,
-            scheduler=args.scheduler,
-            root_seed=args.seed,
-            batch_size=args.batch,
-            max_workers=args.workers,
-            progress=not args.no_progress,
             command=command,
             overrides=overrides,
-            allow_version_mix=args.allow_version_mix,
+            run=run,
             **extra,
         )
         s = out.summary
@@ -219,18 +214,26 @@ def _parse_set(items: list[str]) -> dict[str, object]:
     return out
 
 
-def _check_executor_args(args: argparse.Namespace) -> None:
-    """The options of ``_executor_args``, checked before any work, named as typed."""
-    if args.workers is not None:
-        check_int("--workers", args.workers, 1, 4096)
-    check_int("--batch", args.batch, 1, 100_000)
-    check_seed("--seed", args.seed)
+def _run_config(args: argparse.Namespace, store: str | None = None) -> RunConfig:
+    """How the command runs its trials, from the options of ``_executor_args`` (and ``store``):
+    checked before any work, its messages naming the options as typed."""
+    return RunConfig(
+        backend=args.backend,
+        scheduler=args.scheduler,
+        root_seed=args.seed,
+        batch_size=args.batch,
+        max_workers=args.workers,
+        progress=not args.no_progress,
+        store=store,
+        allow_version_mix=args.allow_version_mix,
+        names=CLI_NAMES,
+    )
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     from .campaigns.sweep import run_sweep
 
-    _check_executor_args(args)
+    run = _run_config(args, store=args.store)
     check_int("--trials", args.trials, 1, 1_000_000)
     grid: dict[str, list[object]] = {}
     for item in args.grid:
@@ -241,19 +244,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     base = presets.get(args.preset)
     if args.set:
         base = base.updated(_parse_set(args.set))
-    s = run_sweep(
-        base,
-        grid,
-        args.trials,
-        args.store,
-        root_seed=args.seed,
-        scheduler=args.scheduler,
-        batch_size=args.batch,
-        backend=args.backend,
-        max_workers=args.workers,
-        progress=not args.no_progress,
-        allow_version_mix=args.allow_version_mix,
-    )
+    s = run_sweep(base, grid, args.trials, run=run)
     others = f", {s.by_others} by concurrent sweeps" if s.by_others else ""
     print(
         f"{s.points} points x {args.trials} trials: ran {s.ran} ({s.clogged} clogged, "
@@ -367,6 +358,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     """Fit a and kT to Supp. Tables 1 and 2 (``cohesive_hopper.campaigns.calibrate``); resumable."""
     from .campaigns.calibrate import calibrate
 
+    run = _run_config(args)
+
     def floats(text: str | None, what: str) -> list[float] | None:
         if text is None:
             return None
@@ -384,14 +377,9 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         quick=args.quick,
         preset=args.preset,
         reading=args.reading,
-        backend=args.backend,
-        scheduler=args.scheduler,
-        root_seed=args.seed,
-        batch_size=args.batch,
-        max_workers=args.workers,
-        progress=not args.no_progress,
         command="cohesive-hopper " + " ".join(args.raw_argv),
         overrides=_parse_set(args.set),
+        run=run,
     )
     s = out.summary
     e = out.a

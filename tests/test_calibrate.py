@@ -9,6 +9,7 @@ import pytest
 
 from cohesive_hopper.analysis import sigmoid
 from cohesive_hopper.campaigns import calibrate as cal
+from cohesive_hopper.campaigns.run_config import RunConfig
 
 PHI = (7.5e-5, 1e-4, 1.5e-4, 2e-4)
 G = {p: sorted(g for q, g in cal.plan(a_values=[0.046]).fig2 if q == p) for p in PHI}
@@ -291,12 +292,13 @@ def test_deviance_against_table1_tells_the_papers_world_from_a_shifted_one():
 
 def test_calibrate_runs_on_a_dask_scheduler_and_resumes_locally(tmp_path, dask_cluster):
     out = tmp_path / "cal"
-    kw = {"a_values": [0.046], "trials": 2, "quick": True, "backend": "numba", "progress": False}
-    first = cal.calibrate(out, scheduler=dask_cluster.scheduler_address, **kw)
+    kw = {"a_values": [0.046], "trials": 2, "quick": True}
+    run = RunConfig(backend="numba", progress=False, scheduler=dask_cluster.scheduler_address)
+    first = cal.calibrate(out, run=run, **kw)
     assert first.summary.ran == 38 and first.summary.skipped == 0
     table = first.table.read_text()
     # the same call on the local pool finds every trial stored and writes the same profile
-    again = cal.calibrate(out, max_workers=1, **kw)
+    again = cal.calibrate(out, run=RunConfig(backend="numba", progress=False, max_workers=1), **kw)
     assert again.summary.ran == 0 and again.summary.skipped == 38
     assert again.table.read_text() == table
     assert "NOT the calibration" in again.report.read_text()

@@ -16,6 +16,7 @@ from conftest import stored_trial
 from cohesive_hopper import cli
 from cohesive_hopper.analysis import binned_hazard, sigmoid, simulate_avalanches
 from cohesive_hopper.campaigns import pcn
+from cohesive_hopper.campaigns.run_config import RunConfig
 from cohesive_hopper.campaigns.store import ResultStore
 from cohesive_hopper.campaigns.sweep import expand_grid
 
@@ -65,7 +66,7 @@ def _best(fits, g):
 @pytest.mark.parametrize("law", ["left", "fraction"])
 def test_pcn_names_the_coordinate_the_hazard_follows(tmp_path, law):
     _fill(tmp_path / "results.sqlite", law)
-    out = pcn.reproduce_pcn(tmp_path, backend="numpy", progress=False)
+    out = pcn.reproduce_pcn(tmp_path, run=RunConfig(backend="numpy", progress=False))
     assert out.summary.ran == 0 and out.summary.skipped == out.summary.trials
     fits = _fits(out.fits_csv)
     for g in pcn.SCAN_G:
@@ -89,8 +90,13 @@ def test_pcn_names_the_coordinate_the_hazard_follows(tmp_path, law):
 
 
 def test_pcn_eq6_holds_for_a_constant_hazard(tmp_path):
-    _fill(tmp_path / "results.sqlite", "constant", seed=3)
-    out = pcn.reproduce_pcn(tmp_path, backend="numpy", progress=False)
+    # the trials in a store of their own (run.store), the files in another folder
+    store = tmp_path / "trials.sqlite"
+    _fill(store, "constant", seed=3)
+    run = RunConfig(backend="numpy", progress=False, store=store)
+    out = pcn.reproduce_pcn(tmp_path / "out", run=run)
+    assert out.summary.store == str(store) and out.report.parent == tmp_path / "out"
+    assert not (tmp_path / "out" / "results.sqlite").exists()
     fits = _fits(out.fits_csv)
     eq6 = [f for f in fits if f["kind"] == "eq6"]
     assert len(eq6) == len(pcn.SIZES) * len(pcn.SCAN_G)

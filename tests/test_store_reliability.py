@@ -193,15 +193,16 @@ def _stored_calibration(out: Path) -> dict:
     """Keyword arguments of a quick calibration into ``out`` whose trials are all stored
     already (made-up outcomes), so that a call runs no trial and only analyses and writes."""
     from cohesive_hopper.campaigns import calibrate as cal
+    from cohesive_hopper.campaigns.run_config import RunConfig
 
-    kw = {"a_values": [0.046], "quick": True, "trials": 3, "backend": "numpy"}
-    pl = cal.plan(**{k: v for k, v in kw.items() if k != "backend"})
+    kw = {"a_values": [0.046], "quick": True, "trials": 3}
+    pl = cal.plan(**kw)
     out.mkdir()
     with ResultStore(out / "calibration.sqlite") as db:
         for j, pt in enumerate(expand_grid(pl.base, pl.points())):
             res = [(i, _res(100 * j + i)) for i in range(3)]
             db.add(pt.key, "numpy", pt.values, pt.params, res)
-    return {**kw, "progress": False}
+    return {**kw, "run": RunConfig(backend="numpy", progress=False)}
 
 
 def test_a_failed_calibration_figure_leaves_the_previous_one(tmp_path, monkeypatch):
@@ -232,6 +233,22 @@ def test_a_failed_calibration_figure_leaves_the_previous_one(tmp_path, monkeypat
     assert {f.name: _digest(f) for f in (first.table, first.figure, first.report)} == before
     assert not [p.name for p in out.iterdir() if p.name.startswith(".")]  # no temporary
     assert matplotlib.pyplot.get_fignums() == []  # the failed figure was closed
+
+
+def test_calibrate_honours_allow_version_mix(tmp_path, monkeypatch, capsys):
+    """``calibrate --allow-version-mix`` was accepted and ignored: a calibration store of
+    another model revision is refused unless it is given."""
+    from cohesive_hopper import cli
+
+    out = tmp_path / "cal"
+    _stored_calibration(out)
+    monkeypatch.setattr(store_mod, "MODEL_REVISION", store_mod.MODEL_REVISION + 1)
+    argv = ["calibrate", "--quick", "--a", "0.046", "--trials", "3", "--out", str(out)]
+    argv += ["--backend", "numpy", "--no-progress"]
+    assert cli.main(argv) == 2
+    assert "a resume would mix" in capsys.readouterr().err
+    assert cli.main([*argv, "--allow-version-mix"]) == 0
+    assert "ran 0 trials (57 stored)" in capsys.readouterr().out
 
 
 # -- damage is detected ----------------------------------------------------------------------

@@ -11,6 +11,7 @@ from concurrent.futures import Executor, ThreadPoolExecutor
 import pytest
 
 from cohesive_hopper import presets
+from cohesive_hopper.campaigns.run_config import RunConfig
 from cohesive_hopper.campaigns.store import ResultStore, point_key
 from cohesive_hopper.campaigns.sweep import expand_grid, run_sweep, sweep_seed
 
@@ -114,9 +115,9 @@ def test_reference_rows_are_real_trials(reference):
 def test_rerun_skips_everything(tmp_path, reference):
     db = tmp_path / "r.sqlite"
     with ThreadPoolExecutor(2) as ex:
-        s1 = run_sweep(
-            _base(), GRID, TRIALS, db, root_seed=7, batch_size=2, executor=ex, progress=False
-        )
+        # the options as one RunConfig, the reference's as keywords: the same rows
+        run = RunConfig(backend="numpy", root_seed=7, batch_size=2, executor=ex, progress=False)
+        s1 = run_sweep(_base(), GRID, TRIALS, db, run)
         s2 = run_sweep(_base(), GRID, TRIALS, db, root_seed=7, executor=_NoWork(), progress=False)
     assert s1.ran == 2 * TRIALS and (s2.ran, s2.skipped) == (0, 2 * TRIALS)
     with ResultStore(db) as st:

@@ -53,12 +53,12 @@ from scipy import optimize, stats
 
 from .._version import __version__
 from ..analysis import FitError, binomial_deviance, fit_sigmoid, sigmoid
-from ..engine.backends import resolve_backend
 from ..model import data
 from ..model.checks import check_choice, check_int, check_real
 from ..model.cohesion import READINGS, cohesion_force, delta_over_d, kT_for_force
 from ..model.params import Interactions, Params
 from .campaign import QUICK_SCALE, QUICK_SCENE, preset_scene, pyplot, save_png, write_csv
+from .run_config import RunConfig, as_run_config
 from .store import ResultStore, atomic_write
 from .sweep import SweepSummary, expand_grid, run_sweep
 
@@ -630,45 +630,34 @@ def calibrate(
     quick: bool = False,
     preset: str = "fast",
     reading: str = "equilibrium",
-    backend: str = "auto",
-    scheduler: str | None = None,
-    root_seed: int = 0,
-    batch_size: int = 8,
-    max_workers: int | None = None,
-    progress: bool = True,
+    *,
     command: str | None = None,
     overrides: Mapping[str, Any] | None = None,
+    run: RunConfig | None = None,
 ) -> CalibrationOutput:
     """Run (or resume) a calibration into the folder ``out`` and write its report.
 
-    Writes ``calibration.sqlite`` (the result store), ``calibration.csv`` (the profile table),
-    ``calibration.png`` (the profile over a and g0, b against phi_c; extra ``plot``) and
-    ``calibration_report.md``; the last three each through a temporary file renamed over it,
-    so a kill or a full disk leaves the previous file, never a truncated one. Arguments as in
-    :func:`plan` and :func:`cohesive_hopper.campaigns.sweep.run_sweep`.
+    Writes ``calibration.sqlite`` (the result store, unless ``run.store`` names another),
+    ``calibration.csv`` (the profile table), ``calibration.png`` (the profile over a and g0, b
+    against phi_c; extra ``plot``) and ``calibration_report.md``; the last three each through a
+    temporary file renamed over it, so a kill or a full disk leaves the previous file, never a
+    truncated one. Arguments as in :func:`plan`; ``command`` is quoted in the report; ``run``:
+    how to run the trials (:class:`~cohesive_hopper.campaigns.run_config.RunConfig`, default
+    ``RunConfig()``).
     """
+    run = as_run_config(run)
     pl = plan(a_values, kt, force_factors, trials, quick, preset, reading, overrides)
-    backend = resolve_backend(backend)
+    backend = run.resolved_backend
     outp = Path(out)
     if not outp.parent.is_dir():
         raise ValueError(f"out: parent folder {str(outp.parent)!r} does not exist")
     outp.mkdir(exist_ok=True)
     if not os.access(outp, os.W_OK):
         raise ValueError(f"out: folder {str(outp)!r} is not writable")
-    db_path = outp / "calibration.sqlite"
+    run = run.with_default_store(outp / "calibration.sqlite")
+    db_path = run.store
     t0 = time.perf_counter()
-    summary = run_sweep(
-        pl.base,
-        pl.points(),
-        pl.trials,
-        db_path,
-        root_seed=root_seed,
-        scheduler=scheduler,
-        batch_size=batch_size,
-        backend=backend,
-        max_workers=max_workers,
-        progress=progress,
-    )
+    summary = run_sweep(pl.base, pl.points(), pl.trials, run=run)
     with ResultStore(db_path) as db:
         outcomes = collect(db, pl, backend)
     # the store holds scaled g_s; Table 1 is scaled the same way

@@ -63,7 +63,6 @@ from ..analysis import (
     wilson_interval,
     z_score,
 )
-from ..engine.backends import resolve_backend
 from ..model import data
 from ..model.checks import check_int
 from ..model.params import Params
@@ -77,6 +76,7 @@ from .campaign import (
     wilson_bars,
     write_csv,
 )
+from .run_config import RunConfig, as_run_config
 from .store import ResultStore, atomic_write
 from .sweep import SweepSummary, expand_grid, run_sweep
 
@@ -633,28 +633,25 @@ def reproduce_pcn(
     out: str | os.PathLike[str],
     trials: int | None = None,
     quick: bool = False,
-    backend: str = "auto",
+    *,
     preset: str = "fast",
-    scheduler: str | None = None,
-    root_seed: int = 0,
-    batch_size: int = 8,
-    max_workers: int | None = None,
-    progress: bool = True,
     command: str | None = None,
     overrides: Mapping[str, Any] | None = None,
-    allow_version_mix: bool = False,
     sizes: Sequence[int] | None = None,
+    run: RunConfig | None = None,
 ) -> Reproduction:
     """Run (or resume) the P_c(N) sweep into ``out``, analyse, draw and write the report.
 
     Arguments as :func:`cohesive_hopper.campaigns.reproduce.reproduce`, and ``sizes``
     (:func:`plan`). Writes ``pcn_points.csv``, ``pcn_fits.csv``, ``pcn.png`` and ``pcn_report.md``
-    beside the shared store ``results.sqlite``.
+    beside the shared store ``results.sqlite`` (or ``run.store``).
     """
+    run = as_run_config(run)
     pl = plan(trials, quick, preset, overrides, sizes)
-    backend = resolve_backend(backend)
+    backend = run.resolved_backend
     outp = prepare_out(out, "pcn_report.md")
-    db_path = outp / "results.sqlite"
+    run = run.with_default_store(outp / "results.sqlite")
+    db_path = run.store
     t0 = time.perf_counter()
     ran = skipped = n_points = n_trials = clogged = timeouts = 0
     summary: SweepSummary | None = None
@@ -662,19 +659,7 @@ def reproduce_pcn(
     for pts, trials_g in pl.groups:
         if not pts:
             continue
-        summary = run_sweep(
-            pl.base,
-            pts,
-            trials_g,
-            db_path,
-            root_seed=root_seed,
-            scheduler=scheduler,
-            batch_size=batch_size,
-            backend=backend,
-            max_workers=max_workers,
-            progress=progress,
-            allow_version_mix=allow_version_mix,
-        )
+        summary = run_sweep(pl.base, pts, trials_g, run=run)
         ran += summary.ran
         skipped += summary.skipped
         n_points += summary.points

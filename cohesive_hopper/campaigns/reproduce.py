@@ -53,7 +53,6 @@ from ..analysis import (
     simulation_delta_over_d,
     wilson_interval,
 )
-from ..engine.backends import resolve_backend
 from ..model import data
 from ..model.params import Params
 from .campaign import (
@@ -71,6 +70,7 @@ from .campaign import (
     write_csv,
 )
 from .pcn import reproduce_pcn
+from .run_config import RunConfig, as_run_config
 from .store import ResultStore, atomic_write
 from .sweep import SweepSummary, expand_grid, run_sweep
 
@@ -680,17 +680,12 @@ def reproduce(
     out: str | os.PathLike[str],
     trials: int | None = None,
     quick: bool = False,
-    backend: str = "auto",
+    *,
     preset: str = "paper",
-    scheduler: str | None = None,
-    root_seed: int = 0,
-    batch_size: int = 8,
-    max_workers: int | None = None,
-    progress: bool = True,
     command: str | None = None,
     overrides: Mapping[str, Any] | None = None,
-    allow_version_mix: bool = False,
     sizes: Sequence[int] | None = None,
+    run: RunConfig | None = None,
 ) -> Reproduction:
     """Run (or resume) ``target``'s sweep into ``out``, fit, draw and write the report.
 
@@ -700,55 +695,38 @@ def reproduce(
         out: output folder (created if missing; its parent must exist).
         trials: trials per point (default 100, as in the paper; 8 with ``quick``).
         quick: the reduced scene (module doc).
-        backend, preset, scheduler, root_seed, batch_size, max_workers, progress: as in
-            :func:`cohesive_hopper.campaigns.sweep.run_sweep` /
-            :func:`cohesive_hopper.model.presets.get`.
+        preset: the parameter preset (:func:`cohesive_hopper.model.presets.get`).
         command: the command line to quote in the report.
         overrides: parameters set on the preset for every point (see :func:`plan`).
-        allow_version_mix: resume a store holding trials of another code version (see
-            :meth:`~cohesive_hopper.campaigns.store.ResultStore.check_versions`).
+        run: how to run the trials (:class:`~cohesive_hopper.campaigns.run_config.RunConfig`;
+            default ``RunConfig()``); its store defaults to ``out/results.sqlite``, shared by
+            the targets.
 
     Raises:
         ValueError: before any work, for a bad argument or an ``out`` that is a file, has no
             parent folder, or cannot be written.
     """
+    run = as_run_config(run)
     if target == "pcn":
         return reproduce_pcn(
             out,
             trials,
             quick,
-            backend,
-            preset,
-            scheduler,
-            root_seed,
-            batch_size,
-            max_workers,
-            progress,
-            command,
-            overrides,
-            allow_version_mix,
-            sizes,
+            preset=preset,
+            command=command,
+            overrides=overrides,
+            sizes=sizes,
+            run=run,
         )
     if sizes is not None:
         raise ValueError("sizes belongs to the pcn target only")
     pl = plan(target, trials, quick, preset, overrides)
-    backend = resolve_backend(backend)
+    backend = run.resolved_backend
     outp = prepare_out(out, f"{target}_report.md")
-    db_path = outp / "results.sqlite"
+    run = run.with_default_store(outp / "results.sqlite")
     t0 = time.perf_counter()
-    summary = run_sweep(
-        pl.base,
-        pl.points,
-        pl.trials,
-        db_path,
-        root_seed=root_seed,
-        scheduler=scheduler,
-        batch_size=batch_size,
-        backend=backend,
-        max_workers=max_workers,
-        progress=progress,
-        allow_version_mix=allow_version_mix,
-    )
+    summary = run_sweep(pl.base, pl.points, pl.trials, run=run)
+    db_path = run.store
     with ResultStore(db_path, readonly=True) as db:
         rows = collect(db, pl, backend)
     analyse = {"fig2": analyse_fig2, "fig3": analyse_fig3, "supp": analyse_supp}[target]

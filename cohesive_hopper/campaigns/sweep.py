@@ -11,11 +11,13 @@ and is integrated as one batch by :func:`~cohesive_hopper.engine.runner.run_tria
 the per-task overhead small. Each task's trials are written to the :class:`~.store.ResultStore` in
 one transaction as soon as it finishes; re-running a sweep skips the stored trials.
 
-Executors:
+How a sweep runs (backend, executor, root seed, batch size, workers, progress, store) is a
+:class:`~cohesive_hopper.campaigns.run_config.RunConfig`. Executors:
 
 * default: a local :class:`~concurrent.futures.ProcessPoolExecutor` on all cores;
-* a Dask cluster: ``distributed.Client(address).get_executor()`` (or ``scheduler=ADDRESS``,
-  ``--scheduler ADDRESS`` on the command line); install with ``pip install cohesive-hopper[sweep]``;
+* a Dask cluster: ``RunConfig(executor=distributed.Client(address).get_executor())`` (or
+  ``RunConfig(scheduler=ADDRESS)``, ``--scheduler ADDRESS`` on the command line); install with
+  ``pip install cohesive-hopper[sweep]``;
 * on an HPC cluster with SLURM: start workers with dask-jobqueue,
   ``cluster = SLURMCluster(cores=..., memory=..., walltime=...); cluster.scale(jobs=...)``, then
   pass ``Client(cluster).get_executor()`` (see the README).
@@ -37,12 +39,13 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from ..engine.backends import make_simulator, resolve_backend
+from ..engine.backends import make_simulator
 from ..engine.protocol import check_runnable
 from ..engine.runner import run_trials, trial_seed
 from ..engine.state import TrialResult
-from ..model.checks import check_bool, check_int, check_path, check_real, check_seed
+from ..model.checks import InvalidTypeError, check_int, check_path, check_real
 from ..model.params import Params
+from .run_config import FIELDS, RunConfig, as_run_config, check_scheduler
 from .store import CLAIM_LEASE, ResultStore, canonical_params_json, point_key
 
 
@@ -223,8 +226,7 @@ def dask_executor(address: str, timeout: float = 10.0) -> Executor:
         ImportError: dask.distributed is not installed (hint: the ``sweep`` extra).
         ValueError: no scheduler answers at ``address`` within ``timeout`` (one line).
     """
-    if not isinstance(address, str) or not address.strip():
-        raise ValueError(f"scheduler must be an address like tcp://host:8786, got {address!r}")
+    check_scheduler("scheduler", address)
     try:
         from distributed import Client
     except ImportError as e:  # pragma: no cover - optional dependency
@@ -330,17 +332,12 @@ def run_sweep(
     base: Params,
     grid: Grid,
     trials: int,
-    store: str | os.PathLike[str],
-    root_seed: int = 0,
-    executor: Executor | None = None,
-    scheduler: str | None = None,
-    batch_size: int = 8,
-    backend: str = "numpy",
-    max_workers: int | None = None,
-    progress: bool | Callable[[int, int, int], None] = True,
-    allow_version_mix: bool = False,
+    store: str | os.PathLike[str] | None = None,
+    run: RunConfig | None = None,
+    *,
     lease: float = CLAIM_LEASE,
     poll: float = 1.0,
+    **options: Any,
 ) -> SweepSummary:
     """Run ``trials`` trials at every point of ``grid`` and store them as they finish.
 
@@ -356,24 +353,14 @@ def run_sweep(
             explicit list of points, each a dict of name -> value.
         trials: trials per point (>= 1).
         store: path (str or os.PathLike) of the SQLite result file
-            (:class:`~.store.ResultStore`); its folder must be writable.
-        root_seed: the root of every trial's seed (:func:`sweep_seed`); one store, one root.
-        executor: any ``concurrent.futures.Executor``; default a process pool on all cores
-            (``max_workers``) whose workers die with this process, or the Dask scheduler at
-            ``scheduler``. A given executor is not shut down.
-        scheduler: address of a Dask scheduler (``tcp://host:8786``), instead of ``executor``;
-            connected to before the store is opened, even when every trial is stored already,
-            so an unreachable one is refused before a new store file is created.
-        batch_size: trials per task, integrated together.
-        backend: engine backend: ``"numpy"``, ``"numba"``, or ``"auto"`` (numba where
-            installed). Stored rows are keyed by the resolved name.
-        max_workers: processes of the default pool (default: all cores), >= 1.
-        progress: show a tqdm bar (trials done, clogs, ETA); or a callable
-            ``progress(done, total, clogs)`` called after each task.
-        allow_version_mix: add trials to a store that holds trials of another code version or
-            model revision (:meth:`ResultStore.check_versions`); refused by default.
+            (:class:`~.store.ResultStore`); its folder must be writable. Or ``run.store``.
+        run: how to run (:class:`~.run_config.RunConfig`: backend, executor or scheduler,
+            root seed, batch size, workers, progress, store, allow_version_mix).
         lease: seconds a claim lives without renewal [s] (renewed every ``lease / 4``).
         poll: seconds between looks at trials claimed by other sweeps [s].
+        **options: instead of ``run``, its fields as keywords, as before it existed
+            (``root_seed=0, batch_size=8, max_workers=2``...); without ``run`` the backend is
+            ``"numpy"`` unless given (a RunConfig's default is ``"auto"``).
 
     Returns:
         A :class:`SweepSummary`.
@@ -382,36 +369,38 @@ def run_sweep(
         SweepError: after the sweep, if some tasks raised (their trials are not stored; every
             other task's are).
         ValueError: before any work, for an empty grid, an unknown parameter name or invalid
-            value, ``trials`` < 1, a bad ``batch_size``, ``max_workers`` or ``root_seed``, an
-            unwritable or missing output folder, a store file that is not a result store, a
-            damaged store, a store of another code version, or an unreachable ``scheduler``.
+            value, ``trials`` < 1, a bad run option, an unwritable or missing output folder, a
+            store file that is not a result store, a damaged store, a store of another code
+            version, or an unreachable scheduler.
+        TypeError: ``base`` is not a Params, ``store`` not a path, an argument of the wrong
+            type or an unknown keyword.
         StoreWriteError: a write to the store failed (disk full...); stored trials are intact.
     """
     t_start = time.perf_counter()
-    store = check_path("store", store)
+    run = _run_of(run, store, options)
+    store = check_path("store", run.store)
     trials = check_int("trials", trials, 1, None)
-    batch_size = check_int("batch_size", batch_size, 1, None)
-    root_seed = check_seed("root_seed", root_seed)
-    if max_workers is not None:
-        max_workers = check_int("max_workers", max_workers, 1, 4096)
-    check_bool("allow_version_mix", allow_version_mix)
     lease = check_real("lease", lease, 0.0, None, lo_open=True)
     poll = check_real("poll", poll, 0.0, None, lo_open=True)
-    if executor is not None and scheduler is not None:
-        raise ValueError("give either executor or scheduler, not both")
+    if not isinstance(base, Params):
+        raise InvalidTypeError(
+            f"base must be a cohesive_hopper.Params (e.g. presets.paper(); a dict of sections "
+            f"converts with Params.from_dict), got a {type(base).__name__}"
+        )
     points = expand_grid(base, grid)
-    backend = resolve_backend(backend)
+    backend = run.resolved_backend
+    root_seed, batch_size, executor = run.root_seed, run.batch_size, run.executor
 
-    make_simulator(points[0].params, backend)  # unknown backend -> ValueError, before any work
+    make_simulator(points[0].params, backend)  # a missing dependency -> ImportError, before work
     for pt in points:
         check_runnable(pt.params)
     out = Path(store)
     owner = _owner()
     # the scheduler is reached before the store is opened: an unreachable one must not leave
     # a new, empty store file behind (the store is opened, and created, only after it)
-    with _scheduler(scheduler if executor is None else None) as dask_ex, ResultStore(out) as db:
+    with _scheduler(run.scheduler) as dask_ex, ResultStore(out) as db:
         db.bind_root_seed(root_seed)
-        db.check_versions(allow_version_mix)
+        db.check_versions(run.allow_version_mix)
         db.verify()  # a damaged row is refused now, not counted as stored
 
         failed_trials: dict[str, set[int]] = {}  # ours that raised: not retried in this call
@@ -427,13 +416,14 @@ def run_sweep(
         todo = sum(len(t.trials) for t in tasks)
         ran = clogged = timeouts = n_tasks = 0
         failed: list[tuple[Task, BaseException]] = []
+        progress = run.progress
         bar = _Progress(todo, progress is True)
         own = None
         try:
             if tasks:
                 ex = executor if executor is not None else dask_ex
                 if ex is None:
-                    workers = max_workers or os.cpu_count() or 1
+                    workers = run.max_workers or os.cpu_count() or 1
                     ex = own = local_pool(max(1, min(workers, len(tasks))))
                 slots = _slots(ex)
                 queue = deque(tasks)
@@ -501,6 +491,32 @@ def run_sweep(
         timeouts=timeouts,
         by_others=max(0, by_others),
     )
+
+
+def _run_of(run: RunConfig | None, store: Any, options: dict[str, Any]) -> RunConfig:
+    """The RunConfig of a :func:`run_sweep` call: ``run``, or one made of the keywords
+    ``options`` (with the backend ``"numpy"`` unless given, the default before RunConfig), and
+    ``store`` set in it."""
+    if options:
+        unknown = [k for k in options if k not in FIELDS]
+        if unknown:
+            raise TypeError(f"run_sweep() got an unexpected keyword argument {unknown[0]!r}")
+        if run is not None:
+            raise ValueError(
+                f"give the run options either as run=RunConfig(...) or as keywords, not both; "
+                f"got run and {', '.join(options)}"
+            )
+        run = RunConfig(**{"backend": "numpy", **options})
+    elif run is None:
+        run = RunConfig(backend="numpy")
+    run = as_run_config(run)
+    if store is not None:
+        if run.store is not None and run.store != store:
+            raise ValueError(
+                f"store is given twice, {str(store)!r} and run.store {str(run.store)!r}: give one"
+            )
+        run = replace(run, store=store)
+    return run
 
 
 @contextlib.contextmanager
