@@ -365,6 +365,9 @@ API_CASES = [
         T,
         "params must be a cohesive_hopper.Params",
     ),
+    ("store-path-none", lambda: ResultStore(None), T, "path must be a path (str or os.PathLike)"),
+    ("store-path-number", lambda: ResultStore(3, readonly=True), T, "path must be a path"),
+    ("store-readonly-text", lambda: ResultStore("s.sqlite", readonly="yes"), T, "readonly"),
     ("sweep_seed-trial", lambda: sweep_seed(0, "0" * 32, -1), V, "trial"),
     ("sweep_seed-float", lambda: sweep_seed(0, "0" * 32, 1.5), T, "trial"),
 ]
@@ -386,6 +389,9 @@ SWEEP_CASES = [
     ("sweep-lease", _sweep(lease=0.0), V, "lease"),
     ("sweep-store-none", _sweep(store=None), T, "store must be a path (str or os.PathLike)"),
     ("sweep-store-number", _sweep(store=3), T, "store must be a path"),
+    ("sweep-base-dict", _sweep(base=P.to_dict()), T, "base must be a cohesive_hopper.Params"),
+    ("sweep-base-none", _sweep(base=None), T, "base must be a cohesive_hopper.Params"),
+    ("sweep-run-dict", _sweep(run={"backend": "numpy"}), T, "run must be a"),
 ]
 
 

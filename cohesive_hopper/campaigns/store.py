@@ -63,6 +63,7 @@ import numpy as np
 
 from .._version import MODEL_REVISION, __version__
 from ..engine.state import TrialResult
+from ..model.checks import check_bool, check_path
 from ..model.params import Params
 
 SCHEMA = "cohesive-hopper-results/2"
@@ -214,11 +215,12 @@ class ResultStore:
         ValueError: the file or folder is missing, not writable (for writing), or the file is
             not a result store of this package (foreign, corrupted or of another schema); the
             file is left untouched.
+        TypeError: ``path`` is not a path (str or os.PathLike), or ``readonly`` not a bool.
     """
 
     def __init__(self, path: str | os.PathLike[str], readonly: bool = False) -> None:
-        self.path = Path(path)
-        self.readonly = bool(readonly)
+        self.path = Path(check_path("path", path))
+        self.readonly = check_bool("readonly", readonly)
         self._lock = threading.Lock()
         folder = self.path.parent if str(self.path.parent) else Path(".")
         if not folder.is_dir():

@@ -497,6 +497,8 @@ def _run_of(run: RunConfig | None, store: Any, options: dict[str, Any]) -> RunCo
     """The RunConfig of a :func:`run_sweep` call: ``run``, or one made of the keywords
     ``options`` (with the backend ``"numpy"`` unless given, the default before RunConfig), and
     ``store`` set in it."""
+    if run is not None:
+        run = as_run_config(run)
     if options:
         unknown = [k for k in options if k not in FIELDS]
         if unknown:
@@ -509,9 +511,8 @@ def _run_of(run: RunConfig | None, store: Any, options: dict[str, Any]) -> RunCo
         run = RunConfig(**{"backend": "numpy", **options})
     elif run is None:
         run = RunConfig(backend="numpy")
-    run = as_run_config(run)
     if store is not None:
-        if run.store is not None and run.store != store:
+        if run.store is not None and str(run.store) != str(store):
             raise ValueError(
                 f"store is given twice, {str(store)!r} and run.store {str(run.store)!r}: give one"
             )
