@@ -32,6 +32,7 @@ from cohesive_hopper.campaigns.store import (
     point_key,
     version_tag,
 )
+from cohesive_hopper.campaigns.store import schema as store_schema  # where version_tag reads it
 from cohesive_hopper.campaigns.sweep import expand_grid, run_sweep, sweep_seed
 
 
@@ -167,7 +168,7 @@ def test_a_resume_refused_for_another_version_leaves_no_file_beside_the_store(
 ):
     db = tmp_path / "s.sqlite"
     _filled(db)
-    monkeypatch.setattr(store_mod, "MODEL_REVISION", store_mod.MODEL_REVISION + 1)
+    monkeypatch.setattr(store_schema, "MODEL_REVISION", store_mod.MODEL_REVISION + 1)
     with pytest.raises(ValueError, match="a resume would mix"):
         run_sweep(presets.paper(n=8), {"n": [8]}, 3, db, executor=_NoWork(), progress=False)
     assert _beside(tmp_path) == ["s.sqlite"]
@@ -182,7 +183,7 @@ def test_a_failed_export_leaves_the_previous_csv(tmp_path, monkeypatch):
     def boom(*a, **k):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(store_mod.os, "fsync", boom)
+    monkeypatch.setattr(os, "fsync", boom)
     with ResultStore(db, readonly=True) as s, pytest.raises(OSError, match="No space"):
         s.export_csv(out)
     assert out.read_text() == "previous\n"
@@ -242,7 +243,7 @@ def test_calibrate_honours_allow_version_mix(tmp_path, monkeypatch, capsys):
 
     out = tmp_path / "cal"
     _stored_calibration(out)
-    monkeypatch.setattr(store_mod, "MODEL_REVISION", store_mod.MODEL_REVISION + 1)
+    monkeypatch.setattr(store_schema, "MODEL_REVISION", store_mod.MODEL_REVISION + 1)
     argv = ["calibrate", "--quick", "--a", "0.046", "--trials", "3", "--out", str(out)]
     argv += ["--backend", "numpy", "--no-progress"]
     assert cli.main(argv) == 2
@@ -325,7 +326,7 @@ def test_resume_across_code_versions_is_refused_unless_allowed(tmp_path, monkeyp
     # the same code: the three stored trials are simply skipped
     assert run_sweep(base, grid, 3, db, executor=_NoWork(), progress=False).skipped == 3
     stored = store_mod.MODEL_REVISION
-    monkeypatch.setattr(store_mod, "MODEL_REVISION", stored + 1)
+    monkeypatch.setattr(store_schema, "MODEL_REVISION", stored + 1)
     with pytest.raises(ValueError, match=r"holds 3 trials of .*a resume would mix"):
         run_sweep(base, grid, 3, db, executor=_NoWork(), progress=False)
     s = run_sweep(base, grid, 3, db, executor=_NoWork(), progress=False, allow_version_mix=True)

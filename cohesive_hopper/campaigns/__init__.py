@@ -3,7 +3,8 @@
 * :mod:`~cohesive_hopper.campaigns.run_config`: :class:`RunConfig`, how a campaign runs its
   trials (backend, executor or scheduler, root seed, batch size, workers, progress, store),
   shared by the sweeps, the targets, the calibration and the command line;
-* :mod:`~cohesive_hopper.campaigns.store`: the SQLite result store (checksums, claims, versions);
+* :mod:`~cohesive_hopper.campaigns.store`: the SQLite result store (a package: schema, results,
+  claims, export, files, errors);
 * :mod:`~cohesive_hopper.campaigns.sweep`: parameter sweeps on any executor into a store;
 * :mod:`~cohesive_hopper.campaigns.campaign`: what the targets share (scenes, figures, CSV and
   PNG writing);
