@@ -1,4 +1,5 @@
-"""The calibration's fit pieces on synthetic outcomes of known g0 and b, and its plan."""
+"""The calibration campaign on synthetic outcomes of known g0 and b: its profile over a, its plan,
+its store and its command line (the statistics it uses: ``test_table_fits.py``)."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ import numpy as np
 import pytest
 
 from cohesive_hopper.analysis import sigmoid
+from cohesive_hopper.analysis.table_fits import table1
 from cohesive_hopper.campaigns import calibrate as cal
 from cohesive_hopper.campaigns.run_config import RunConfig
 
@@ -24,78 +26,11 @@ def _outcomes(g0: dict, b: dict, trials: int, rng: np.random.Generator) -> dict:
     return out
 
 
-def test_table2_has_19_entries_with_rounding_errors():
-    phi, g, d, sd = cal.table2()
-    assert phi.size == 19
-    # three significant figures: 1.04 -> +-0.005, 0.733 -> +-0.0005, uniform
-    i = int(np.flatnonzero((phi == 1e-4) & (g == 0.01))[0])
-    assert sd[i] == pytest.approx(0.005 / math.sqrt(3))
-    j = int(np.flatnonzero((phi == 7.5e-5) & (g == 0.015))[0])
-    assert sd[j] == pytest.approx(0.0005 / math.sqrt(3))
-
-
-def test_kT_from_table2_finds_the_published_default():
-    # physics.md: a = 0.04598, kT = 0.4206 reproduce Table 2 under the diameter reading
-    kT, chi2 = cal.kT_from_table2(0.04598)
-    assert kT == pytest.approx(0.4206, rel=0.01)
-    # and the kT it picks is a minimum of chi2_T2
-    assert chi2 < cal.table2_chi2(0.04598, kT * 1.01)
-    assert chi2 < cal.table2_chi2(0.04598, kT * 0.99)
-
-
-def test_table1_chi2_recovers_known_g0_and_b():
-    rng = np.random.default_rng(0)
-    paper = cal.table1()
-    g0 = {p: paper[p][0] for p in PHI}
-    b = {p: paper[p][2] * 2.5 for p in PHI}  # wide enough for every g point to carry weight
-    out = _outcomes(g0, b, 2000, rng)
-    for p in PHI:
-        gs = np.array(G[p])
-        k = np.array([out[(p, g)][0] for g in G[p]])
-        n = np.array([out[(p, g)][1] for g in G[p]])
-        f = cal.table1_chi2(gs, k, n, paper[p])
-        assert abs(f.g0 - g0[p]) < 3.5 * f.g0_err
-        assert abs(f.b - b[p]) < 3.5 * f.b_err
-
-
-def test_table1_chi2_is_chi2_distributed_under_the_paper_values():
-    # outcomes drawn from the paper's own (g0, b), compared with a reference whose error is the
-    # fit's own: chi2 over the 4 phi_c is chi2 with 8 degrees of freedom
-    rng = np.random.default_rng(1)
-    paper = cal.table1()
-    g0 = {p: paper[p][0] for p in PHI}
-    b = {p: paper[p][2] * 3.0 for p in PHI}
-    vals = []
-    for _ in range(60):
-        out = _outcomes(g0, b, 400, rng)
-        tot = 0.0
-        for p in PHI:
-            k = np.array([out[(p, g)][0] for g in G[p]])
-            n = np.array([out[(p, g)][1] for g in G[p]])
-            tot += cal.table1_chi2(np.array(G[p]), k, n, (g0[p], 0.0, b[p], 0.0)).chi2
-        vals.append(tot)
-    assert np.mean(vals) == pytest.approx(8.0, rel=0.25)
-
-
-def test_profile_minimum_of_an_exact_parabola():
-    a = np.array([0.01, 0.02, 0.046, 0.1, 0.2])
-    u0, A = math.log(0.05), 20.0
-    chi2 = A * (np.log(a) - u0) ** 2 + 3.0
-    est = cal.profile_minimum(a, chi2)
-    assert est.bracketed
-    assert est.value == pytest.approx(0.05, rel=1e-6)
-    assert est.chi2_min == pytest.approx(3.0, abs=1e-6)
-    s = 1 / math.sqrt(A)
-    assert est.err_hi == pytest.approx(0.05 * (math.exp(s) - 1), rel=1e-5)
-    edge = cal.profile_minimum(a, np.log(a))
-    assert not edge.bracketed and edge.value == 0.01 and "lower grid edge" in edge.note
-
-
 def test_profile_over_a_recovers_a_known_range(monkeypatch):
     # a synthetic world where g0 grows and b shrinks with the range, passing through the
     # paper's Table 1 at a* = 0.07: the profile must find a* within its error
     rng = np.random.default_rng(2)
-    paper = cal.table1()
+    paper = table1()
     a_star = 0.07
     outcomes = {}
     for a in (0.02, 0.035, 0.05, 0.07, 0.1, 0.14, 0.2):
@@ -182,64 +117,6 @@ def test_cli_calibrate_refuses_bad_input_before_any_work(tmp_path, capsys):
     assert not (tmp_path / "c").exists()
 
 
-def test_table2_fit_calibration_is_the_table2_minimum():
-    from cohesive_hopper.model.cohesion import CALIBRATIONS
-
-    a, kT, chi2, dof = cal.table2_minimum()
-    named = CALIBRATIONS["table2-fit-diameter-equilibrium"]
-    assert named.a == pytest.approx(a, abs=1e-4)
-    assert named.kT == pytest.approx(kT, rel=2e-3)
-    # the rounded named values sit within Delta chi2 = 0.5 of the minimum, and the table's
-    # printed digits are reproduced to their rounding (chi2 ~ dof)
-    assert cal.table2_chi2(named.a, named.kT) < chi2 + 0.5
-    assert chi2 < dof + 3 * math.sqrt(2 * dof)
-
-
-def test_combined_minimum_of_two_parabolas_is_their_weighted_mean(monkeypatch):
-    # chi2_T1 = A1 (u - u1)^2 on the grid, chi2_T2 = A2 (u - u2)^2 + c2 wherever asked:
-    # the sum has its minimum at (A1 u1 + A2 u2) / (A1 + A2), curvature A1 + A2, and value
-    # c2 + A1 A2 / (A1 + A2) (u1 - u2)^2
-    A1, u1, A2, u2, c2 = 40.0, math.log(0.03), 900.0, math.log(0.05), 14.0
-    monkeypatch.setattr(
-        cal,
-        "table2_profile",
-        lambda a, reading="equilibrium", base=None: A2 * (math.log(a) - u2) ** 2 + c2,
-    )
-    a = np.array([0.01, 0.02, 0.046, 0.1, 0.2])
-    t1 = A1 * (np.log(a) - u1) ** 2
-    est = cal.combined_minimum(a, t1)
-    u0 = (A1 * u1 + A2 * u2) / (A1 + A2)
-    assert est.bracketed and est.note == ""
-    assert est.value == pytest.approx(math.exp(u0), rel=1e-6)
-    assert est.chi2_min == pytest.approx(c2 + A1 * A2 / (A1 + A2) * (u1 - u2) ** 2, rel=1e-6)
-    s = 1.0 / math.sqrt(A1 + A2)
-    assert est.err_lo == pytest.approx(math.exp(u0) - math.exp(u0 - s), rel=1e-5)
-    assert est.err_hi == pytest.approx(math.exp(u0 + s) - math.exp(u0), rel=1e-5)
-    # Table 1 alone: the parabola through its lowest grid points finds u1
-    res = [
-        cal.CandidateResult(cal.Candidate(x, 1.0, 1.0, 0.0), [], float(c), float(c), 8)
-        for x, c in zip(a, t1, strict=True)
-    ]
-    assert cal.table1_estimate(res).value == pytest.approx(0.03, rel=1e-6)
-    # a Table 1 part falling steeply to the upper end drags the minimum to the grid's edge
-    edge = cal.combined_minimum(a, -1e6 * np.log(a / a[0]))
-    assert not edge.bracketed and "upper grid edge" in edge.note
-
-
-def test_combined_minimum_with_a_flat_table1_part_is_table2s_own_minimum():
-    a_t2, _, c_t2, _ = cal.table2_minimum()
-    a = np.array([0.02, 0.046, 0.1])
-    est = cal.combined_minimum(a, np.full(3, 5.0))
-    assert est.bracketed
-    assert est.value == pytest.approx(a_t2, rel=1e-4)
-    assert est.chi2_min == pytest.approx(5.0 + c_t2, abs=1e-3)
-    # at the ends of the interval Table 2 alone rises by 1 from its minimum
-    for x in (est.value - est.err_lo, est.value + est.err_hi):
-        assert cal.table2_profile(x) - c_t2 == pytest.approx(1.0, abs=1e-3)
-    # and the interval is narrow: Table 2 pins a to about a per cent
-    assert 0.002 < est.err_lo / est.value < 0.03
-
-
 def test_cli_calibrate_runs_the_fast_preset_by_default_and_says_so(capsys):
     from cohesive_hopper import cli
 
@@ -255,6 +132,17 @@ def test_cli_calibrate_runs_the_fast_preset_by_default_and_says_so(capsys):
     with pytest.raises(SystemExit):
         ap.parse_args(["calibrate", "--help"])
     assert "parameter preset (default: fast)" in capsys.readouterr().out
+
+
+def test_table1_estimate_is_the_parabola_through_the_table1_part():
+    # Table 1 alone: the parabola through its lowest grid points finds u1
+    a = np.array([0.01, 0.02, 0.046, 0.1, 0.2])
+    t1 = 40.0 * (np.log(a) - math.log(0.03)) ** 2
+    res = [
+        cal.CandidateResult(cal.Candidate(x, 1.0, 1.0, 0.0), [], float(c), float(c), 8)
+        for x, c in zip(a, t1, strict=True)
+    ]
+    assert cal.table1_estimate(res).value == pytest.approx(0.03, rel=1e-6)
 
 
 def test_binomial_deviance_is_twice_the_log_likelihood_ratio():
@@ -275,7 +163,7 @@ def test_binomial_deviance_is_twice_the_log_likelihood_ratio():
 
 def test_deviance_against_table1_tells_the_papers_world_from_a_shifted_one():
     rng = np.random.default_rng(5)
-    paper = cal.table1()
+    paper = table1()
     same = _outcomes({p: paper[p][0] for p in PHI}, {p: paper[p][2] for p in PHI}, 100, rng)
     shifted = _outcomes(
         {p: 1.2 * paper[p][0] for p in PHI}, {p: paper[p][2] for p in PHI}, 100, rng
@@ -304,13 +192,3 @@ def test_calibrate_runs_on_a_dask_scheduler_and_resumes_locally(tmp_path, dask_c
     assert "NOT the calibration" in again.report.read_text()
     # one candidate whose Eq. 1 fits fail at 2 trials: nothing to estimate, and it says so
     assert not again.a.bracketed and again.a.note in ("no finite chi2", "fewer than 3 grid points")
-
-
-def test_combined_minimum_on_two_points_names_the_best_total(monkeypatch):
-    # Table 1 prefers 0.1, Table 2 far more strongly 0.046: the best grid point is the total's
-    monkeypatch.setattr(
-        cal, "table2_profile", lambda a, reading="equilibrium", base=None: 1e4 * abs(a - 0.046)
-    )
-    est = cal.combined_minimum([0.046, 0.1], [151.0, 71.0])
-    assert not est.bracketed and est.note == "fewer than 3 grid points"
-    assert est.value == 0.046 and est.chi2_min == pytest.approx(151.0)

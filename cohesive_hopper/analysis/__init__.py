@@ -1,10 +1,15 @@
 """Analysis of clogging data: fits of the paper's laws, error bars, cohesive lengths, arches,
-clog hazards and paired comparisons of numerical settings.
+clog hazards, paired comparisons of numerical settings, chi2 profiles and the statistics of the
+calibration against the paper's Supplemental Tables 1 and 2.
 
 Pure functions on arrays; results are typed (:class:`FitResult`: value, stderr, covariance,
 model; :class:`Arch`). They never reach into a simulator: feed them the counts and sizes a sweep
 stored, or the centres and radii of a packing (:mod:`~cohesive_hopper.analysis.arches`: bonds,
 cohesive clusters and the clogging arch, shared by the renderer and the interactive program).
+:mod:`~cohesive_hopper.analysis.profile` finds the minimum of a chi2 profile
+(:class:`ProfileEstimate`); :mod:`~cohesive_hopper.analysis.table_fits` holds chi2 of a model
+against Supplemental Tables 1 and 2, the kT Table 2 sets, its own minimum and Birge ratio
+(imported from the module: ``from cohesive_hopper.analysis import table_fits``).
 
 May import: :mod:`cohesive_hopper.model` and :mod:`cohesive_hopper.engine` (it needs only the
 model today); never campaigns, render, interactive or the command line, which build on it
@@ -47,6 +52,7 @@ from .paired import (
     paired_real,
     wilson,
 )
+from .profile import ProfileEstimate, profile_minimum, spline_minimum
 from .stats import (
     MeanSem,
     binomial_stderr,
@@ -90,6 +96,7 @@ __all__ = [
     "OrderFit",
     "PairedBinary",
     "PairedReal",
+    "ProfileEstimate",
     "detectable_difference_independent",
     "detectable_difference_paired",
     "detectable_mean_difference",
@@ -118,9 +125,11 @@ __all__ = [
     "master_s",
     "mean_sem",
     "poisson_error",
+    "profile_minimum",
     "sigmoid",
     "simulation_delta_over_d",
     "simulation_w_over_delta",
+    "spline_minimum",
     "wilson_interval",
     "z_score",
 ]

@@ -38,24 +38,34 @@ machinery in minutes and is *not* the calibration; its report says so.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 import os
 import time
-import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy import optimize, stats
+from scipy import stats
 
 from .._version import __version__
-from ..analysis import FitError, binomial_deviance, fit_sigmoid, sigmoid
-from ..model import data
+from ..analysis import ProfileEstimate, binomial_deviance, profile_minimum, sigmoid
+from ..analysis.table_fits import (
+    PhiFit,
+    birge_ratio,
+    combined_minimum,
+    custom_interactions,
+    kT_from_table2,
+    table1,
+    table1_chi2,
+    table2,
+    table2_chi2,
+    table2_minimum,
+    table2_profile,
+)
 from ..model.checks import check_choice, check_int, check_real
-from ..model.cohesion import READINGS, cohesion_force, delta_over_d, kT_for_force
+from ..model.cohesion import READINGS, cohesion_force, kT_for_force
 from ..model.params import Interactions, Params
 from .campaign import QUICK_SCALE, QUICK_SCENE, preset_scene, pyplot, save_png, write_csv
 from .run_config import RunConfig, as_run_config
@@ -69,286 +79,6 @@ FORCE_FACTORS = (0.55, 0.75, 1.0)
 KT_MODES = ("table", "free")
 QUICK_A_GRID = (0.046, 0.1)
 QUICK_TRIALS = 12
-
-
-# -- Table 2 ---------------------------------------------------------------------------------
-def table2() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(phi_c, g_s, delta/d, rounding sd) of the 19 entries of Supplemental Table 2 (right).
-
-    The entries print three significant figures: sd = 0.5 * 10^(floor(log10 delta) - 2) / sqrt(3).
-    """
-    t = data.load("table2_simulation")
-    d = np.asarray(t["delta"], float)
-    sd = 0.5 * 10.0 ** (np.floor(np.log10(d)) - 2) / math.sqrt(3.0)
-    return np.asarray(t["phi_c"], float), np.asarray(t["g_s"], float), d, sd
-
-
-def table2_chi2(
-    a: float, kT: float, reading: str = "equilibrium", base: Interactions | None = None
-) -> float:
-    """chi2_T2 of (a, kT) against the 19 entries of Table 2 (see module doc)."""
-    base = base or Interactions()
-    phi, g, d, sd = table2()
-    model = np.array(
-        [
-            delta_over_d(_inter(base, a, kT, p), gs, reading=reading)
-            for p, gs in zip(phi, g, strict=True)
-        ]
-    )
-    return float(np.sum(((model - d) / sd) ** 2))
-
-
-def _inter(base: Interactions, a: float, kT: float, phi_c: float) -> Interactions:
-    return dataclasses.replace(base, a=a, kT=kT, phi_c=phi_c, calibration="custom")
-
-
-def kT_from_table2(
-    a: float, reading: str = "equilibrium", base: Interactions | None = None
-) -> tuple[float, float]:
-    """(kT, chi2_T2) with kT minimising chi2_T2 at micelle radius ``a`` [R].
-
-    Brackets kT around the value that gives Table 2's F_c at phi_c = 1e-4, g_s = 0.01
-    (delta/d = 1.04), then minimises in log kT with :func:`scipy.optimize.minimize_scalar`."""
-    a = check_real("a", a, 0.0, 0.5, lo_open=True)
-    check_choice("reading", reading, READINGS)
-    base = base or Interactions()
-    f_ref = 1.04**2 * 4.0 * (3.0 / (4.0 * math.pi)) * 0.01 * math.pi  # F_c = rho g pi R (2 delta)^2
-    k0 = kT_for_force(_inter(base, a, 1.0, 1e-4), a, f_ref, reading=reading)
-    res = optimize.minimize_scalar(
-        lambda lk: table2_chi2(a, math.exp(lk), reading, base),
-        bounds=(math.log(k0) - 0.3, math.log(k0) + 0.3),
-        method="bounded",
-        options={"xatol": 1e-9},
-    )
-    return float(math.exp(res.x)), float(res.fun)
-
-
-@functools.lru_cache(maxsize=8)
-def table2_minimum(reading: str = "equilibrium") -> tuple[float, float, float, int]:
-    """(a, kT, chi2_min, dof) of the best fit of Table 2 alone (dof = 19 - 2).
-
-    Brent's method in log a over [0.005, 0.4] R of :func:`kT_from_table2`'s profile. A chi2_min
-    above dof says the force law does not reproduce the table to its printed digits; the
-    calibration then inflates the Table 2 errors by the Birge ratio sqrt(chi2_min / dof)."""
-    check_choice("reading", reading, READINGS)
-    res = optimize.minimize_scalar(
-        lambda la: kT_from_table2(math.exp(la), reading)[1],
-        bounds=(math.log(0.005), math.log(0.4)),
-        method="bounded",
-        options={"xatol": 1e-7},
-    )
-    a = float(math.exp(res.x))
-    kT, chi2 = kT_from_table2(a, reading)
-    return a, kT, chi2, 19 - 2
-
-
-def birge_ratio(reading: str = "equilibrium") -> float:
-    """max(1, sqrt(chi2_min / dof)) of Table 2 alone (see :func:`table2_minimum`)."""
-    _, _, chi2, dof = table2_minimum(reading)
-    return max(1.0, math.sqrt(chi2 / dof))
-
-
-# -- Table 1 ---------------------------------------------------------------------------------
-def table1(scale: float = 1.0) -> dict[float, tuple[float, float, float, float]]:
-    """phi_c -> (g0, g0_err, b, b_err) of Supplemental Table 1 (right), g values times ``scale``
-    (phi_c keys unscaled)."""
-    t = data.load("table1_simulation")
-    return {
-        float(p): (g0 * scale, ge * scale, b * scale, be * scale)
-        for p, g0, ge, b, be in zip(
-            t["phi_c"], t["g0"], t["g0_err"], t["b"], t["b_err"], strict=True
-        )
-    }
-
-
-@dataclass(frozen=True)
-class PhiFit:
-    """Eq. 1 fitted at one phi_c and its distance to Table 1.
-
-    Attributes:
-        phi_c: cohesion (unscaled).
-        g0, g0_err, b, b_err: fitted values and standard errors (NaN when the fit failed).
-        chi2: r^T (C_model + C_paper)^-1 r (NaN when the fit failed).
-        note: why a fit failed, else "".
-    """
-
-    phi_c: float
-    g0: float
-    g0_err: float
-    b: float
-    b_err: float
-    chi2: float
-    note: str = ""
-
-
-def table1_chi2(
-    g: np.ndarray, clogs: np.ndarray, trials: np.ndarray, paper: tuple[float, float, float, float]
-) -> PhiFit:
-    """Fit Eq. 1 to one phi_c's clog counts and compare with its Table 1 row ``paper``.
-
-    Args:
-        g: g_s of the points [m]; clogs, trials: counts per point [m].
-        paper: (g0, g0_err, b, b_err) of the paper.
-    """
-    g0p, g0pe, bp, bpe = paper
-    try:
-        fit = fit_sigmoid(g, clogs, trials)
-    except FitError as e:
-        return PhiFit(math.nan, math.nan, math.nan, math.nan, math.nan, math.nan, str(e))
-    r = fit.value - np.array([g0p, bp])
-    cov = fit.covariance + np.diag([g0pe**2, bpe**2])
-    chi2 = float(r @ np.linalg.solve(cov, r))
-    (g0, g0e), (b, be) = fit["g0"], fit["b"]
-    # near-separated counts: the fit converges but its errors are not a Gaussian approximation
-    note = "b not determined (stderr > value): more trials near g0" if be > b else ""
-    return PhiFit(math.nan, g0, g0e, b, be, chi2, note)
-
-
-# -- the profile -----------------------------------------------------------------------------
-@dataclass(frozen=True)
-class ProfileEstimate:
-    """The minimum of a chi2 profile over log x (a or a factor on F_c).
-
-    Attributes:
-        value: estimate of x (the grid point of lowest chi2 when not bracketed).
-        err_lo, err_hi: one-sigma interval of x from Delta chi2 = 1 on the parabola (NaN when
-            not bracketed).
-        chi2_min: chi2 at the estimate.
-        bracketed: whether the minimum lies inside the grid (with a positive curvature).
-        note: what limits the estimate.
-    """
-
-    value: float
-    err_lo: float
-    err_hi: float
-    chi2_min: float
-    bracketed: bool
-    note: str = ""
-
-
-def profile_minimum(x: Sequence[float], chi2: Sequence[float]) -> ProfileEstimate:
-    """Minimum of chi2 against log x by a parabola through the lowest point and its neighbours.
-
-    chi2(u) = A (u - u0)^2 + c with u = log x, fitted by least squares
-    (:func:`scipy.optimize.curve_fit`) to the grid minimum and up to two neighbours on each
-    side (three points are fitted exactly); the estimate is
-    exp(u0), its interval exp(u0 -+ 1 / sqrt(A)). A minimum at an end of the grid, or a curvature
-    A <= 0, is not bracketed: the grid point is returned with a note.
-    """
-    xs = np.asarray(x, float)
-    cs = np.asarray(chi2, float)
-    ok = np.isfinite(cs)
-    if ok.sum() == 0:
-        return ProfileEstimate(math.nan, math.nan, math.nan, math.nan, False, "no finite chi2")
-    order = np.argsort(xs[ok])
-    xs, cs = xs[ok][order], cs[ok][order]
-    i = int(np.argmin(cs))
-    if xs.size < 3 or i == 0 or i == xs.size - 1:
-        side = "lower" if i == 0 else "upper"
-        note = "fewer than 3 grid points" if xs.size < 3 else f"minimum at the {side} grid edge"
-        return ProfileEstimate(float(xs[i]), math.nan, math.nan, float(cs[i]), False, note)
-    lo, hi = max(0, i - 2), min(xs.size, i + 3)
-    u = np.log(xs[lo:hi])
-    c = cs[lo:hi]
-
-    def par(uu: np.ndarray, A: float, u0: float, c0: float) -> np.ndarray:
-        return A * (uu - u0) ** 2 + c0
-
-    j = i - lo
-    curv = (c[j - 1] + c[j + 1] - 2 * c[j]) / ((u[j + 1] - u[j - 1]) ** 2 / 2)
-    with warnings.catch_warnings():
-        # three points fit a parabola exactly; its covariance is not used
-        warnings.simplefilter("ignore", optimize.OptimizeWarning)
-        (A, u0, c0), _ = optimize.curve_fit(
-            par, u, c, p0=(max(1e-6, curv), u[j], c[j]), maxfev=10000
-        )
-    if not A > 0:
-        return ProfileEstimate(
-            float(xs[i]), math.nan, math.nan, float(cs[i]), False, "no curvature"
-        )
-    s = 1.0 / math.sqrt(A)
-    x0 = math.exp(u0)
-    return ProfileEstimate(x0, x0 - math.exp(u0 - s), math.exp(u0 + s) - x0, float(c0), True)
-
-
-def table2_profile(
-    a: float, reading: str = "equilibrium", base: Interactions | None = None
-) -> float:
-    """chi2_T2 at micelle radius ``a`` [R] with kT set by Table 2 (:func:`kT_from_table2`)."""
-    return kT_from_table2(a, reading, base)[1]
-
-
-def combined_minimum(
-    a: Sequence[float],
-    chi2_t1: Sequence[float],
-    t2_weight: float = 1.0,
-    reading: str = "equilibrium",
-    base: Interactions | None = None,
-) -> ProfileEstimate:
-    """Minimum over a of chi2(a) = chi2_T1(a) + t2_weight * chi2_T2(a), kT set by Table 2.
-
-    Only chi2_T1 needs trials; it is known at the grid points ``a`` and interpolated between
-    them by a not-a-knot cubic spline in u = log a (:class:`scipy.interpolate.CubicSpline`:
-    exact for a polynomial of degree <= 3; with three points, the parabola through them).
-    chi2_T2 is evaluated exactly wherever the search asks for it (:func:`table2_profile`).
-    Table 2 is far sharper than Table 1 here (Delta chi2_T2 = 1 at about +-0.6 % in a), so a
-    parabola through grid points of the total would not locate its minimum; this does.
-
-    The minimum is searched over the grid's span by :func:`scipy.optimize.minimize_scalar`
-    (bounded), started from the best of 64 log-spaced probes; the one-sigma interval is where
-    chi2 rises by 1 (:func:`scipy.optimize.brentq`). The spline's own uncertainty (the
-    sampling error of chi2_T1) is not propagated. A minimum at a grid end is not bracketed.
-    """
-    from scipy.interpolate import CubicSpline
-
-    xs = np.asarray(a, float)
-    cs = np.asarray(chi2_t1, float)
-    ok = np.isfinite(cs)
-    xs, cs = xs[ok], cs[ok]
-    order = np.argsort(xs)
-    xs, cs = xs[order], cs[order]
-    if xs.size == 0:
-        return ProfileEstimate(math.nan, math.nan, math.nan, math.nan, False, "no finite chi2")
-    if xs.size < 3:
-        tot = [
-            c + t2_weight * table2_profile(float(x), reading, base)
-            for x, c in zip(xs, cs, strict=True)
-        ]
-        i = int(np.argmin(tot))
-        return ProfileEstimate(
-            float(xs[i]), math.nan, math.nan, float(tot[i]), False, "fewer than 3 grid points"
-        )
-    u = np.log(xs)
-    spline = CubicSpline(u, cs)
-
-    @functools.lru_cache(maxsize=512)
-    def total(uu: float) -> float:
-        return float(spline(uu)) + t2_weight * table2_profile(math.exp(uu), reading, base)
-
-    probes = np.linspace(u[0], u[-1], 64)
-    vals = [total(float(p)) for p in probes]
-    k = int(np.argmin(vals))
-    lo, hi = probes[max(0, k - 1)], probes[min(probes.size - 1, k + 1)]
-    res = optimize.minimize_scalar(
-        lambda uu: total(float(uu)), bounds=(lo, hi), method="bounded", options={"xatol": 1e-7}
-    )
-    u0, c0 = float(res.x), float(res.fun)
-    x0 = math.exp(u0)
-    edge = 1e-6 * (u[-1] - u[0])
-    if u0 - u[0] < edge or u[-1] - u0 < edge:
-        side = "lower" if u0 - u[0] < edge else "upper"
-        return ProfileEstimate(
-            x0, math.nan, math.nan, c0, False, f"minimum at the {side} grid edge"
-        )
-
-    def bound(end: float) -> float:
-        if total(end) < c0 + 1.0:
-            return math.nan
-        return optimize.brentq(lambda uu: total(float(uu)) - c0 - 1.0, u0, end, xtol=1e-9)
-
-    ul, uh = bound(float(u[0])), bound(float(u[-1]))
-    note = "" if np.isfinite(ul) and np.isfinite(uh) else "Delta chi2 = 1 not reached in the grid"
-    return ProfileEstimate(x0, x0 - math.exp(ul), math.exp(uh) - x0, c0, True, note)
 
 
 def table1_estimate(results: Sequence[CandidateResult]) -> ProfileEstimate:
@@ -458,13 +188,16 @@ def plan(
     cands: list[Candidate] = []
     for a in sorted(set(a_values)):
         kT0, _ = kT_from_table2(a, reading, base.interactions)
-        f0 = cohesion_force(_inter(base.interactions, a, kT0, 1e-4), reading=reading)
+        f0 = cohesion_force(custom_interactions(base.interactions, a, kT0, 1e-4), reading=reading)
         for fac in factors:
             kT = (
                 kT0
                 if fac == 1.0
                 else kT_for_force(
-                    _inter(base.interactions, a, kT0, 1e-4), a, fac * f0, reading=reading
+                    custom_interactions(base.interactions, a, kT0, 1e-4),
+                    a,
+                    fac * f0,
+                    reading=reading,
                 )
             )
             cands.append(Candidate(a, kT, fac, table2_chi2(a, kT, reading, base.interactions)))
