@@ -9,7 +9,8 @@
 * :mod:`~cohesive_hopper.campaigns.campaign`: what the targets share (scenes, figures, CSV and
   PNG writing);
 * :mod:`~cohesive_hopper.campaigns.reproduce`: the fig2 / fig3 / supp targets and their reports;
-* :mod:`~cohesive_hopper.campaigns.pcn`: P_c(N), clogging against the number of droplets;
+* :mod:`~cohesive_hopper.campaigns.pcn`: P_c(N), clogging against the number of droplets (a
+  package: points, hazards, figure, report);
 * :mod:`~cohesive_hopper.campaigns.calibrate`: the depletion parameters (a, kT) against the
   paper's Supplemental Tables 1 and 2.
 
