@@ -8,7 +8,8 @@
 * :mod:`~cohesive_hopper.campaigns.sweep`: parameter sweeps on any executor into a store;
 * :mod:`~cohesive_hopper.campaigns.campaign`: what the targets share (scenes, figures, CSV and
   PNG writing);
-* :mod:`~cohesive_hopper.campaigns.reproduce`: the fig2 / fig3 / supp targets and their reports;
+* :mod:`~cohesive_hopper.campaigns.reproduce`: the fig2 / fig3 / supp targets and their reports
+  (a package: points, fig2, fig3, paper, goals, report);
 * :mod:`~cohesive_hopper.campaigns.pcn`: P_c(N), clogging against the number of droplets (a
   package: points, hazards, figure, report);
 * :mod:`~cohesive_hopper.campaigns.calibrate`: the depletion parameters (a, kT) against the
