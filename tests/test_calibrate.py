@@ -11,6 +11,7 @@ import pytest
 from cohesive_hopper.analysis import sigmoid
 from cohesive_hopper.analysis.table_fits import table1
 from cohesive_hopper.campaigns import calibrate as cal
+from cohesive_hopper.campaigns.calibrate import fits as cal_fits
 from cohesive_hopper.campaigns.run_config import RunConfig
 
 PHI = (7.5e-5, 1e-4, 1.5e-4, 2e-4)
@@ -44,7 +45,7 @@ def test_profile_over_a_recovers_a_known_range(monkeypatch):
     def fake_table1(scale=1.0):
         return {p: (paper[p][0], paper[p][1], paper[p][2] * 2.5, paper[p][3]) for p in PHI}
 
-    monkeypatch.setattr(cal, "table1", fake_table1)
+    monkeypatch.setattr(cal_fits, "table1", fake_table1)  # where analyse reads it
     results, a_est, f_est = cal.analyse(outcomes, t2_weight=0.0)
     assert f_est is None
     assert a_est.bracketed

@@ -13,7 +13,8 @@
 * :mod:`~cohesive_hopper.campaigns.pcn`: P_c(N), clogging against the number of droplets (a
   package: points, hazards, figure, report);
 * :mod:`~cohesive_hopper.campaigns.calibrate`: the depletion parameters (a, kT) against the
-  paper's Supplemental Tables 1 and 2.
+  paper's Supplemental Tables 1 and 2 (a package: candidates, fits, report; the statistics are
+  :mod:`cohesive_hopper.analysis.table_fits`).
 
 May import: :mod:`cohesive_hopper.model`, :mod:`cohesive_hopper.engine`,
 :mod:`cohesive_hopper.analysis` and :mod:`cohesive_hopper._version` (matplotlib, dask and tqdm
