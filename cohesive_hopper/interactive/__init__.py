@@ -2,6 +2,8 @@
 
 * :mod:`~cohesive_hopper.interactive.session`: :class:`Session`, the experiment without a window
   (fixed-step clock, tilt, cohesion, refill, clog detection; phases on the engine's constants);
+* :mod:`~cohesive_hopper.interactive.settings`: the scene (:func:`default_params`, whose defaults
+  ``cohesive-hopper play`` takes) and the values the keys and sliders step through;
 * :mod:`~cohesive_hopper.interactive.widgets`: the window's slider and recorder;
 * :mod:`~cohesive_hopper.interactive.app`: :class:`HopperApp`, the pygame window around a session
   (``cohesive-hopper play``, or ``python -m cohesive_hopper.interactive.app``).

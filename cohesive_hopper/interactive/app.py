@@ -36,18 +36,8 @@ import numpy as np
 from ..model.checks import check_choice, check_int, check_real
 from ..render.pygame_draw import INSTALL_HINT, draw, import_pygame
 from ..render.scene import COLOR_BY, build_scene
-from .session import (
-    CLEAR_TILT,
-    N_STEPS,
-    PHASE_NAMES,
-    PHI_C_STEPS,
-    SPEED_STEPS,
-    TILT_MAX,
-    W_OVER_D_STEPS,
-    Session,
-    default_params,
-    phase_value,
-)
+from .session import CLEAR_TILT, PHASE_NAMES, TILT_MAX, Session, phase_value
+from .settings import N_STEPS, PHI_C_STEPS, SPEED_STEPS, W_OVER_D_STEPS, default_params
 from .widgets import Recorder, Slider
 
 __all__ = ["INSTALL_HINT", "KEYS", "HopperApp", "Session", "default_params", "play"]

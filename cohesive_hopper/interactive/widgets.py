@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from ..model.checks import check_int, check_real
-from .session import nearest_index
+from .settings import nearest_index
 
 
 @dataclass
