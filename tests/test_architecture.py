@@ -59,6 +59,8 @@ def layer(module: str) -> str | None:
         return "api"
     if parts[1] in SUBPACKAGES:
         return parts[1]
+    if parts[1] == "cli":  # the command line, a package of its own on top
+        return "cli"
     return TOP_MODULES.get(parts[1]) if len(parts) == 2 else None
 
 

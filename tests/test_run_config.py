@@ -77,7 +77,7 @@ def test_the_command_line_names_its_options():
 
 
 def test_the_command_line_builds_one_config_from_its_options(tmp_path):
-    from cohesive_hopper.cli import _run_config
+    from cohesive_hopper.cli.commands import _run_config
 
     argv = ["sweep", "--grid", "g_s=0.01", "--trials", "1", "--store", str(tmp_path / "s")]
     argv += ["--backend", "numpy", "--workers", "3", "--batch", "2", "--seed", "5"]

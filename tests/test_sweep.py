@@ -207,7 +207,7 @@ def test_a_failing_task_does_not_lose_the_others(tmp_path):
 def test_equal_values_spelled_differently_are_one_point():
     import numpy as np
 
-    from cohesive_hopper.cli import _parse_set
+    from cohesive_hopper.cli.commands import _parse_set
 
     pts = expand_grid(_base(), {"w_over_d": [3, 3.0, np.float32(3.0), np.float64(3.0)]})
     assert len(pts) == 1 and pts[0].key == point_key(_base().updated(w_over_d=3.0))
