@@ -105,7 +105,7 @@ def build_parser() -> argparse.ArgumentParser:
     t = sub.add_parser("trial", help="run trials of the hopper protocol and print their outcome")
     t.add_argument("--preset", default="paper", help="parameter preset (default: paper)")
     t.add_argument("--w-over-d", type=float, default=3.0, help="opening over diameter w/d")
-    t.add_argument("--phi-c", type=float, default=1e-4, help="cohesion strength phi_c")
+    t.add_argument("--phi-c", type=float, default=None, help="cohesion strength phi_c")
     t.add_argument("--g", type=float, default=0.01, help="effective gravity g_s")
     t.add_argument("--n", type=int, default=None, help="droplets (default: the preset's)")
     t.add_argument("--dt", type=float, default=None, help="time step in units of t0")
@@ -193,14 +193,15 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="droplets (default 50 with numpy, 190 with a compiled backend)",
     )
-    pl.add_argument("--w-over-d", type=float, default=3.0, help="opening over diameter w/d")
-    pl.add_argument("--phi-c", type=float, default=1e-4, help="cohesion strength phi_c")
+    # the scene's options default to default_params' (None: not given)
+    pl.add_argument("--w-over-d", type=float, default=None, help="opening over diameter w/d")
+    pl.add_argument("--phi-c", type=float, default=None, help="cohesion strength phi_c")
     pl.add_argument(
         "--tilt", type=float, default=30.0, help="initial tilt [deg], g_s = g_max sin(tilt)"
     )
-    pl.add_argument("--dt", type=float, default=2.0, help="time step in units of t0")
-    pl.add_argument("--solver", default="jacobi", help="exact, lagged, jacobi or none")
-    pl.add_argument("--integrator", default="rk4", help="euler, heun, rk4")
+    pl.add_argument("--dt", type=float, default=None, help="time step in units of t0")
+    pl.add_argument("--solver", default=None, help="exact, lagged, jacobi or none")
+    pl.add_argument("--integrator", default=None, help="euler, heun, rk4")
     pl.add_argument("--speed", type=float, default=500.0, help="target simulated time per second")
     pl.add_argument(
         "--min-fps",

@@ -54,16 +54,10 @@ def cmd_trial(args: argparse.Namespace) -> int:
     root = check_seed("--seed", args.seed)
     if args.json:  # before any trial runs, so that finished work is never lost to a bad path
         check_output_file(args.json, "--json")
-    over = {"w_over_d": args.w_over_d, "phi_c": args.phi_c, "g_s": args.g}
-    if args.n is not None:
-        over["n"] = args.n
-    if args.dt is not None:
-        over["numerics.dt"] = args.dt
-    if args.solver is not None:
-        over["solver"] = args.solver
-    if args.integrator is not None:
-        over["integrator"] = args.integrator
-    params = presets.get(args.preset, **over)
+    # the scene as given, the rest the preset's
+    over = {"w_over_d": args.w_over_d, "phi_c": args.phi_c, "g_s": args.g, "n": args.n}
+    over.update({"numerics.dt": args.dt, "solver": args.solver, "integrator": args.integrator})
+    params = presets.get(args.preset, **{k: v for k, v in over.items() if v is not None})
     check_runnable(params)  # before the header: numerics the protocol cannot run are refused
     seeds = [trial_seed(root, i) for i in range(trials)]
     d = delta_over_d(params.interactions, params.gravity.g_s)
@@ -237,15 +231,10 @@ def cmd_play(args: argparse.Namespace) -> int:
     from ..interactive import app
 
     backend = resolve_backend(args.backend)
-    params = app.default_params(
-        backend,
-        n=args.n,
-        w_over_d=args.w_over_d,
-        phi_c=args.phi_c,
-        dt=args.dt,
-        solver=args.solver,
-        integrator=args.integrator,
-    )
+    scene = {"n": args.n, "w_over_d": args.w_over_d, "phi_c": args.phi_c, "dt": args.dt}
+    scene.update(solver=args.solver, integrator=args.integrator)
+    # options not given take default_params' defaults (n: by backend)
+    params = app.default_params(backend, **{k: v for k, v in scene.items() if v is not None})
     session_kw = {
         "params": params,
         "backend": backend,

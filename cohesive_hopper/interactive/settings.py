@@ -14,7 +14,7 @@ import numpy as np
 
 from ..engine.backends import resolve_backend
 from ..model import presets
-from ..model.params import Params
+from ..model.params import Interactions, Params
 
 PHI_C_STEPS = (0.0, 2.5e-5, 5e-5, 7.5e-5, 1e-4, 1.5e-4, 2e-4, 3e-4, 4e-4)
 W_OVER_D_STEPS = tuple(round(1.5 + 0.25 * i, 2) for i in range(27))  # 1.5 ... 8 (paper 1.75 ... 6)
@@ -28,7 +28,7 @@ def default_params(
     backend: str = "numpy",
     n: int | None = None,
     w_over_d: float = 3.0,
-    phi_c: float = 1e-4,
+    phi_c: float = Interactions.phi_c,
     dt: float = 2.0,
     solver: str = "jacobi",
     integrator: str = "rk4",
@@ -41,7 +41,7 @@ def default_params(
             count (50 with ``"numpy"``, the paper's 190 with a compiled backend).
         n: droplets (default by backend).
         w_over_d: opening over diameter w/d.
-        phi_c: cohesion strength.
+        phi_c: cohesion strength (default: the model's, :class:`~cohesive_hopper.Interactions`).
         dt: time step [t0]. The default 2 t0 (20x the paper's 0.1 t0) stays below the RK4
             stability limit of a settled packing with the jacobi solve (5.8 t0 at N = 190,
             ``docs/speed.md``); ``dt=0.1, solver="lagged"`` gives the paper's numerics.

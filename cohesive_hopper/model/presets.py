@@ -44,7 +44,7 @@ def paper(**overrides: Any) -> Params:
     """The paper's settings; keyword overrides by short or dotted name (e.g. ``phi_c=2e-4``)."""
     p = Params(
         droplets=Droplets(n=190, radius=1.0, polydispersity=0.01),
-        interactions=Interactions(f0=10.0, b=1.0, c=1.0, phi_c=1e-4),
+        interactions=Interactions(f0=10.0, b=1.0, c=1.0),  # phi_c: the default, 1e-4
         hopper=Hopper(w_over_d=3.0, wall_angle_deg=45.0),
         gravity=Gravity(g_s=0.01),
         protocol=Protocol(clog_speed=1e-10),
