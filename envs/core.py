@@ -253,8 +253,9 @@ class HopperCore:
             droplets to deliver, in [1, N - 1], default N / 2), ``feed_rate`` (``feed``: droplets
             per step); ``None`` takes the task's default (:data:`cohesive_hopper_envs.tasks.TASKS`),
             and a setting of another task is refused.
-        clog_speed: the clog indicator is on when droplets remain and every droplet above the exit
-            moves slower than ``clog_speed * g_s`` [-] (a stalled, static packing).
+        clog_indicator_speed: the clog indicator is on when droplets remain and every droplet
+            above the exit moves slower than ``clog_indicator_speed * g_s`` [-] (a stalled,
+            static packing).
         settle_max_time: settling stops after this much simulated time even if the settle
             criterion is not met [time].
         n_bands, band_height: the near-exit description uses ``n_bands`` horizontal bands of
@@ -302,7 +303,7 @@ class HopperCore:
         time_cost: float | None = None,
         tilt_cost: float | None = None,
         feed_rate: float | None = None,
-        clog_speed: float = 0.05,
+        clog_indicator_speed: float = 0.05,
         settle_max_time: float = 20_000.0,
         n_bands: int = 3,
         band_height: float = 2.0,
@@ -350,7 +351,9 @@ class HopperCore:
         given = {"dose_target": dose_target, "time_cost": time_cost, "tilt_cost": tilt_cost}
         given["feed_rate"] = feed_rate
         self.task_settings = self.task_spec.settings(given, n)
-        self.clog_speed = check_real("clog_speed", clog_speed, 0.0, 1.0, lo_open=True)
+        self.clog_indicator_speed = check_real(
+            "clog_indicator_speed", clog_indicator_speed, 0.0, 1.0, lo_open=True
+        )
         self.settle_max_time = check_real(
             "settle_max_time", settle_max_time, 0.0, 1e9, lo_open=True
         )
@@ -653,7 +656,7 @@ class HopperCore:
         n_after = st.n_exited
         vmax = self.sim.max_speed_in_hopper(st)
         n = st.n
-        clog_now = active & (n_after < n) & (vmax < self.clog_speed * g)
+        clog_now = active & (n_after < n) & (vmax < self.clog_indicator_speed * g)
 
         # exits of the step, sorted, as times from the opening
         new = st.exited & ~prev_exited

@@ -147,7 +147,7 @@ class CohesiveHopperEnv(gym.Env):
 
     Bands are ``band_height`` (2 R) thick, stacked from the exit (y = 0) upward, between the
     walls. The clog indicator is on when droplets remain and every droplet above the exit moves
-    slower than ``clog_speed`` g_s (0.05 g_s; an isolated droplet falls at g_s).
+    slower than ``clog_indicator_speed`` g_s (0.05 g_s; an isolated droplet falls at g_s).
     ``obs_type="rgb"`` gives instead ``Box(0, 255, (H, W, 3), uint8)`` frames of ``image_size``
     from the renderer (droplets coloured by speed, no text), with the applied tilt drawn as a
     gauge in the lower left corner: a side view of the chamber, a red needle at the tilt above
@@ -230,7 +230,8 @@ class CohesiveHopperEnv(gym.Env):
     ((width, height) of frames, default (480, 360)), ``obs_type``, and the core's arguments
     (:class:`cohesive_hopper_envs.core.HopperCore`): ``step_time`` (25), ``theta_min_deg``,
     ``theta_max_deg``, ``max_tilt_rate``, ``initial_tilt``, ``dose_target``, ``time_cost``,
-    ``tilt_cost``, ``clog_speed``, ``n_bands``, ``band_height``, ``image_size``, ``color_by``,
+    ``tilt_cost``, ``clog_indicator_speed``, ``n_bands``, ``band_height``, ``image_size``,
+    ``color_by``,
     ``settle_max_time``, ``packing_pool``, ``packing_cache``, ``start_split``, ``test_pool``,
     ``sticky_actions``, ``tilt_noise``. A scene parameter given as an argument (``n=16``,
     ``phi_c=...``) raises TypeError pointing to ``params=default_params(n=16)``; any other

@@ -170,7 +170,7 @@ def test_bad_actions_raise(action) -> None:
         ({"render_mode": "ascii"}, "render_mode"),
         ({"obs_type": "graph"}, "obs_type"),
         ({"max_tilt_rate": 0.0}, "max_tilt_rate"),
-        ({"clog_speed": 2.0}, "clog_speed"),
+        ({"clog_indicator_speed": 2.0}, "clog_indicator_speed"),
     ],
 )
 def test_bad_arguments_raise_before_work(kw: dict, name: str) -> None:
@@ -178,6 +178,12 @@ def test_bad_arguments_raise_before_work(kw: dict, name: str) -> None:
     args.update(kw)
     with pytest.raises(ValueError, match=name):
         CohesiveHopperEnv(**args)
+
+
+def test_the_protocols_clog_speed_is_a_scene_parameter_not_the_indicators() -> None:
+    # the clog indicator's threshold is clog_indicator_speed; clog_speed is Params.protocol's
+    with pytest.raises(TypeError, match=r"clog_speed is a scene parameter: pass params="):
+        CohesiveHopperEnv(**tiny(), clog_speed=0.05)
 
 
 def test_step_before_reset_raises() -> None:

@@ -71,7 +71,7 @@ def test_detected_clog_is_a_static_arch_across_the_exit(clogged: Session) -> Non
     s = clogged
     st = s.state
     speed = np.linalg.norm(st.vel[0], axis=1)[st.in_hopper[0]]
-    assert speed.max() < s.clog_speed * s.g
+    assert speed.max() < s.stall_speed * s.g
     idx = s.arch.indices
     pos, rad = st.pos[0][idx], st.radius[0][idx]
     gap = bond_gap(s.params)
@@ -156,8 +156,8 @@ def test_session_rejects_bad_input() -> None:
         session(tilt_deg=150.0)
     with pytest.raises(ValueError, match="speed"):
         session(speed=0.0)
-    with pytest.raises(ValueError, match=r"clog_speed must lie in \(0, 1\)"):
-        session(clog_speed=1.0)
+    with pytest.raises(ValueError, match=r"stall_speed must lie in \(0, 1\)"):
+        session(stall_speed=1.0)
     with pytest.raises(ValueError, match="seed"):
         session(seed=-1)
     with pytest.raises(TypeError, match="auto_open must be True or False"):

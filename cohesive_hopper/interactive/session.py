@@ -32,7 +32,7 @@ session's own:
 * ``SETTLING``, ``DISCHARGING`` (the engine's; named ``"settling"``, ``"flowing"``): exit
   closed; exit open and droplets flowing;
 * ``CLOGGED`` (the session's own): every droplet above the exit moves slower than
-  ``clog_speed x g_s`` (default 1e-3: an isolated droplet falls at g_s) *and* an arch spans the
+  ``stall_speed x g_s`` (default 1e-3: an isolated droplet falls at g_s) *and* an arch spans the
   exit (:func:`cohesive_hopper.analysis.arches.find_arch`). Unlike the engine's clog it does not
   end the trial: the flow keeps being integrated, so a steeper tilt can still break the arch
   (back to ``DISCHARGING``). The paper's criterion (1e-12 at g_s = 0.01) is the one of
@@ -162,7 +162,9 @@ class Session:
         budget: wall seconds of physics per frame at most [s].
         auto_open: open the exit as soon as the packing has settled (speed below
             ``protocol.settle_speed x g_s``).
-        clog_speed: clog threshold in units of g_s (see module doc).
+        stall_speed: the flow counts as stalled once every droplet above the exit moves slower
+            than ``stall_speed x g_s`` [-], in (0, 1); a stall with an arch across the exit is the
+            session's clog (module doc). Not the protocol's ``Params.protocol.clog_speed``.
         warm_up: take one throw-away step at start, so a compiled backend compiles before the
             first frame.
 
@@ -186,7 +188,7 @@ class Session:
         speed: float = 500.0,
         budget: float = 0.018,
         auto_open: bool = True,
-        clog_speed: float = 1e-3,
+        stall_speed: float = 1e-3,
         warm_up: bool = True,
     ) -> None:
         if params is not None and not isinstance(params, Params):
@@ -195,7 +197,7 @@ class Session:
         tilt_deg = check_real("tilt_deg", tilt_deg, 0, TILT_MAX)
         speed = check_real("speed", speed, 0, None, lo_open=True)
         budget = check_real("budget", budget, 0, None, lo_open=True)
-        clog_speed = check_real("clog_speed", clog_speed, 0, 1, lo_open=True, hi_open=True)
+        stall_speed = check_real("stall_speed", stall_speed, 0, 1, lo_open=True, hi_open=True)
         seed = check_seed("seed", seed)
         self.auto_open = check_bool("auto_open", auto_open)
         warm_up = check_bool("warm_up", warm_up)
@@ -206,7 +208,7 @@ class Session:
         self.sim: Any = make_simulator(params, self.backend)  # a backend's simulator
         self.speed = speed
         self.budget = budget
-        self.clog_speed = clog_speed
+        self.stall_speed = stall_speed
         self._roots = np.random.default_rng(seed)
         self.root = seed
         self.trial = 0
@@ -486,7 +488,7 @@ class Session:
             self.arch = None
             self._record(False, self.n)
             return
-        slow = g > 0 and self.max_speed() < self.clog_speed * g
+        slow = g > 0 and self.max_speed() < self.stall_speed * g
         if self.phase == DISCHARGING and slow:
             self.arch = self._find_arch()
             self._arch_time = self.time
