@@ -31,6 +31,7 @@ CHEAP += ["--set", "max_time=20", "--no-progress", "--backend", "numpy"]
 SWEEP = ["sweep", "--grid", "g_s=0.03", "--trials", "1", "--workers", "1"] + CHEAP
 REPRO = ["reproduce", "fig2", "--quick", "--no-progress", "--backend", "numpy"]
 PCN = ["reproduce", "pcn", "--quick", "--no-progress", "--backend", "numpy"]
+CAL = ["calibrate", "--quick", "--no-progress", "--backend", "numpy", "--out", "{tmp}/c"]
 
 
 def _grid(*grid: str) -> list[str]:
@@ -194,6 +195,13 @@ CLI_CASES = [
     ("pcn-set-n", PCN + ["--set", "n=50"], "n"),
     ("pcn-set-g", PCN + ["--set", "g_s=0.02"], "g_s"),
     ("pcn-out-file", PCN + ["--out", "{txt}"], "--out"),
+    # calibrate: its executor options are checked before any work, named as typed
+    ("calibrate-workers-zero", CAL + ["--workers", "0"], "--workers"),
+    ("calibrate-batch-zero", CAL + ["--batch", "0"], "--batch"),
+    ("calibrate-seed-negative", CAL + ["--seed", "-1"], "--seed"),
+    ("calibrate-scheduler-empty", CAL + ["--scheduler", " "], "scheduler"),
+    ("calibrate-a-text", CAL + ["--a", "x"], "--a"),
+    ("calibrate-out-missing-parent", ["calibrate", "--quick", "--out", "{tmp}/a/b"], "out"),
     # play (argument parsing only: no window opens)
     ("play-size", ["play", "--size", "10"], "--size"),
     ("play-until", ["play", "--until", "never"], "--until"),
