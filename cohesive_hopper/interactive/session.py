@@ -17,6 +17,9 @@ Physics under control:
   over; only the pair list is rebuilt, because the interaction range 2a is part of it;
 * opening w and droplet count N change the scene itself: the hopper is rebuilt and refilled.
 
+The scene a session starts from, and the values its keys and sliders step through, are
+:mod:`cohesive_hopper.interactive.settings`.
+
 Time stepping follows the fixed-step pattern of interactive physics programs: each frame adds
 ``real seconds x speed`` of simulated time owed to an accumulator, and the physics takes as many
 fixed steps of dt as are owed, at most as many as fit in the frame's compute budget. The frame
@@ -29,7 +32,7 @@ session's own:
 * ``SETTLING``, ``DISCHARGING`` (the engine's; named ``"settling"``, ``"flowing"``): exit
   closed; exit open and droplets flowing;
 * ``CLOGGED`` (the session's own): every droplet above the exit moves slower than
-  ``clog_speed x g_s`` (default 1e-3: an isolated droplet falls at g_s) *and* an arch spans the
+  ``stall_speed x g_s`` (default 1e-3: an isolated droplet falls at g_s) *and* an arch spans the
   exit (:func:`cohesive_hopper.analysis.arches.find_arch`). Unlike the engine's clog it does not
   end the trial: the flow keeps being integrated, so a steeper tilt can still break the arch
   (back to ``DISCHARGING``). The paper's criterion (1e-12 at g_s = 0.01) is the one of
@@ -47,7 +50,6 @@ import dataclasses
 import math
 import time
 from collections import deque
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -59,10 +61,17 @@ from ..engine.backends import make_simulator, resolve_backend
 from ..engine.diagnostics import NumericalInstabilityError
 from ..engine.runner import trial_seed
 from ..engine.state import DISCHARGING, DONE, SETTLING
-from ..model import presets
 from ..model.checks import check_bool, check_real, check_seed
 from ..model.cohesion import delta_over_d
 from ..model.params import Params, g_from_tilt
+from .settings import (
+    N_STEPS,
+    PHI_C_STEPS,
+    SPEED_STEPS,
+    W_OVER_D_STEPS,
+    default_params,
+    step_value,
+)
 
 #: the session's own phases, numbered after the engine's so that no two phases share a value
 CLOGGED = max(SETTLING, DISCHARGING, DONE) + 1
@@ -78,13 +87,7 @@ PHASE_NAMES: dict[int, str] = {
 
 TILT_MAX = 120  # [deg]: past 90 the chamber is cleared, as in the experiment
 CLEAR_TILT = 90  # [deg]
-PHI_C_STEPS = (0.0, 2.5e-5, 5e-5, 7.5e-5, 1e-4, 1.5e-4, 2e-4, 3e-4, 4e-4)
-W_OVER_D_STEPS = tuple(round(1.5 + 0.25 * i, 2) for i in range(27))  # 1.5 ... 8 (paper 1.75 ... 6)
-N_STEPS = tuple(range(10, 410, 10))
-SPEED_STEPS = (1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000, 10000, 20000, 50000)
 MAX_FRAME_DT = 0.1  # [s]: a stalled frame (window drag, start-up) does not owe more than this
-DEFAULT_N = {"numpy": 50}  # interactive with the NumPy reference; 190 (the paper's) otherwise
-PAPER_N = 190
 
 
 def phase_value(phase: int | str) -> int:
@@ -99,40 +102,6 @@ def phase_value(phase: int | str) -> int:
             return int(phase)
     raise ValueError(
         f"phase must be one of {', '.join(PHASE_NAMES.values())} (or its constant); got {phase!r}"
-    )
-
-
-def default_params(
-    backend: str = "numpy",
-    n: int | None = None,
-    w_over_d: float = 3.0,
-    phi_c: float = 1e-4,
-    dt: float = 2.0,
-    solver: str = "jacobi",
-    integrator: str = "rk4",
-) -> Params:
-    """The app's scene: the paper's settings with interactive numerics.
-
-    Args:
-        backend: engine backend (a name of :data:`cohesive_hopper.BACKEND_NAMES`, ``"auto"``
-            resolved by :func:`cohesive_hopper.resolve_backend`); it sets the default droplet
-            count (50 with ``"numpy"``, the paper's 190 with a compiled backend).
-        n: droplets (default by backend).
-        w_over_d: opening over diameter w/d.
-        phi_c: cohesion strength.
-        dt: time step [t0]. The default 2 t0 (20x the paper's 0.1 t0) stays below the RK4
-            stability limit of a settled packing with the jacobi solve (5.8 t0 at N = 190,
-            ``docs/speed.md``); ``dt=0.1, solver="lagged"`` gives the paper's numerics.
-        solver: velocity solve (``"jacobi"``: 3 warm-started sweeps, within ~1e-4 of exact).
-        integrator: time integrator (the paper's classical RK4).
-
-    Returns:
-        the Params (g_s is set by the tilt at run time).
-    """
-    if n is None:
-        n = DEFAULT_N.get(resolve_backend(backend), PAPER_N)
-    return presets.paper(n=n, w_over_d=w_over_d, phi_c=phi_c).updated(
-        {"numerics.dt": dt, "solver": solver, "integrator": integrator}
     )
 
 
@@ -178,21 +147,6 @@ class Tally:
         self.avalanches.append(int(avalanche))
 
 
-def nearest_index(values: Sequence[float], x: float) -> int:
-    """Index of the entry of ``values`` nearest to ``x`` (the first one on a tie)."""
-    return int(np.argmin(np.abs(np.asarray(values, float) - x)))
-
-
-def step_value(values: Sequence[float], x: float, step: int) -> float:
-    """The value ``step`` places from the one nearest to ``x`` in the sorted ``values``."""
-    i = nearest_index(values, x)
-    if step > 0 and values[i] > x:
-        i -= 1  # values[i] is already above x: one step up lands on it
-    if step < 0 and values[i] < x:
-        i += 1
-    return values[int(np.clip(i + step, 0, len(values) - 1))]
-
-
 class Session:
     """The interactive experiment: a simulator, its state of one trial, the tilt and the clock.
 
@@ -208,7 +162,9 @@ class Session:
         budget: wall seconds of physics per frame at most [s].
         auto_open: open the exit as soon as the packing has settled (speed below
             ``protocol.settle_speed x g_s``).
-        clog_speed: clog threshold in units of g_s (see module doc).
+        stall_speed: the flow counts as stalled once every droplet above the exit moves slower
+            than ``stall_speed x g_s`` [-], in (0, 1); a stall with an arch across the exit is the
+            session's clog (module doc). Not the protocol's ``Params.protocol.clog_speed``.
         warm_up: take one throw-away step at start, so a compiled backend compiles before the
             first frame.
 
@@ -232,7 +188,7 @@ class Session:
         speed: float = 500.0,
         budget: float = 0.018,
         auto_open: bool = True,
-        clog_speed: float = 1e-3,
+        stall_speed: float = 1e-3,
         warm_up: bool = True,
     ) -> None:
         if params is not None and not isinstance(params, Params):
@@ -241,7 +197,7 @@ class Session:
         tilt_deg = check_real("tilt_deg", tilt_deg, 0, TILT_MAX)
         speed = check_real("speed", speed, 0, None, lo_open=True)
         budget = check_real("budget", budget, 0, None, lo_open=True)
-        clog_speed = check_real("clog_speed", clog_speed, 0, 1, lo_open=True, hi_open=True)
+        stall_speed = check_real("stall_speed", stall_speed, 0, 1, lo_open=True, hi_open=True)
         seed = check_seed("seed", seed)
         self.auto_open = check_bool("auto_open", auto_open)
         warm_up = check_bool("warm_up", warm_up)
@@ -252,7 +208,7 @@ class Session:
         self.sim: Any = make_simulator(params, self.backend)  # a backend's simulator
         self.speed = speed
         self.budget = budget
-        self.clog_speed = clog_speed
+        self.stall_speed = stall_speed
         self._roots = np.random.default_rng(seed)
         self.root = seed
         self.trial = 0
@@ -532,7 +488,7 @@ class Session:
             self.arch = None
             self._record(False, self.n)
             return
-        slow = g > 0 and self.max_speed() < self.clog_speed * g
+        slow = g > 0 and self.max_speed() < self.stall_speed * g
         if self.phase == DISCHARGING and slow:
             self.arch = self._find_arch()
             self._arch_time = self.time
