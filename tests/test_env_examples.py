@@ -77,7 +77,9 @@ def test_train_agents_scores_on_test_starts_and_records_provenance(tmp_path) -> 
     assert run.provenance["training"]["start_split"] == "train"
     assert [p["timesteps"] for p in run.extra["curve"]] == [0, 512]
     prov = run.provenance
-    assert prov["env"]["id"] == "CohesiveHopperFeed-v1"
+    # a 10-droplet scene with small pools is no registered id: it is recorded as none, with
+    # the task and every argument beside it
+    assert prov["env"]["id"] is None and prov["env"]["task"] == "feed"
     assert prov["env"]["arguments"]["start_split"] == "train"
     assert prov["versions"]["stable_baselines3"] and prov["versions"]["torch"]
     assert prov["versions"]["gymnasium"] and "numba" in prov["versions"]
