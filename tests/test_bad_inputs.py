@@ -192,6 +192,8 @@ CLI_CASES = [
     ("pcn-sizes-zero", PCN + ["--sizes", "0,95"], "sizes"),
     ("pcn-sizes-huge", PCN + ["--sizes", "95,1000000"], "sizes"),
     ("pcn-sizes-on-fig2", REPRO + ["--sizes", "95,190"], "--sizes"),
+    ("pcn-sigmoid-trials-zero", PCN + ["--sigmoid-trials", "0"], "--sigmoid-trials"),
+    ("pcn-sigmoid-trials-on-fig2", REPRO + ["--sigmoid-trials", "4"], "--sigmoid-trials"),
     ("pcn-set-n", PCN + ["--set", "n=50"], "n"),
     ("pcn-set-g", PCN + ["--set", "g_s=0.02"], "g_s"),
     ("pcn-out-file", PCN + ["--out", "{txt}"], "--out"),

@@ -151,3 +151,17 @@ def test_pcn_quick_runs_through_the_command_line_and_resumes(tmp_path, capsys):
     assert (tmp_path / "pcn_report.md").read_text().startswith("# P_c(N)")
     assert cli.main(argv) == 0
     assert "ran 0 trials" in capsys.readouterr().out
+
+
+def test_pcn_plan_runs_the_sigmoid_at_its_own_trial_count():
+    from cohesive_hopper.campaigns.pcn import plan
+
+    (scan, n_scan), (extra, n_sig) = plan(trials=40).groups
+    assert (n_scan, n_sig) == (40, 20)  # half the scan's by default
+    (_, n_scan), (extra2, n_sig) = plan(trials=40, sigmoid_trials=7).groups
+    assert (n_scan, n_sig) == (40, 7) and extra2 == extra
+    # the sigmoid points are the ones the scan does not hold, at N = 190 and the largest N
+    assert {p["n"] for p in extra} == {190, 760}
+    assert not {(p["n"], p["g_s"]) for p in extra} & {(p["n"], p["g_s"]) for p in scan}
+    with pytest.raises(ValueError, match="sigmoid_trials"):
+        plan(sigmoid_trials=0)

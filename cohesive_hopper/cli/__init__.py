@@ -142,6 +142,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="pcn only: droplet numbers N of the scan, comma-separated (default 95,190,380,760)",
     )
     r.add_argument(
+        "--sigmoid-trials",
+        type=int,
+        default=None,
+        help="pcn only: trials per sigmoid point outside the scan (default half of --trials)",
+    )
+    r.add_argument(
         "--quick",
         action="store_true",
         help="reduced scene (N=16, dt=2 t0, fewer points and trials) finishing in minutes",

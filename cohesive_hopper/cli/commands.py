@@ -119,6 +119,10 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             raise ValueError(
                 f"--sizes must be comma-separated whole numbers, got {args.sizes!r}"
             ) from None
+    if args.sigmoid_trials is not None:
+        if args.target != "pcn":
+            raise ValueError("--sigmoid-trials belongs to the pcn target only")
+        extra["sigmoid_trials"] = check_int("--sigmoid-trials", args.sigmoid_trials, 1, 1_000_000)
     overrides = _parse_set(args.set)
     preset = reproduce_preset(args.target, args.preset)
     for t in targets:

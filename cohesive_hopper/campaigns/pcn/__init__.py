@@ -120,16 +120,17 @@ def reproduce_pcn(
     command: str | None = None,
     overrides: Mapping[str, Any] | None = None,
     sizes: Sequence[int] | None = None,
+    sigmoid_trials: int | None = None,
     run: RunConfig | None = None,
 ) -> Reproduction:
     """Run (or resume) the P_c(N) sweep into ``out``, analyse, draw and write the report.
 
     Arguments as :func:`cohesive_hopper.campaigns.reproduce.reproduce`, and ``sizes``
-    (:func:`plan`). Writes ``pcn_points.csv``, ``pcn_fits.csv``, ``pcn.png`` and ``pcn_report.md``
+    and ``sigmoid_trials`` (:func:`plan`). Writes ``pcn_points.csv``, ``pcn_fits.csv``, ``pcn.png`` and ``pcn_report.md``
     beside the shared store ``results.sqlite`` (or ``run.store``).
     """
     run = as_run_config(run)
-    pl = plan(trials, quick, preset, overrides, sizes)
+    pl = plan(trials, quick, preset, overrides, sizes, sigmoid_trials)
     backend = run.resolved_backend
     outp = prepare_out(out, "pcn_report.md")
     run = run.with_default_store(outp / "results.sqlite")

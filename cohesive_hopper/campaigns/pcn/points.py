@@ -75,6 +75,7 @@ def plan(
     preset: str = "fast",
     overrides: Mapping[str, Any] | None = None,
     sizes: Sequence[int] | None = None,
+    sigmoid_trials: int | None = None,
 ) -> SizePlan:
     """The points of the target (module doc).
 
@@ -86,6 +87,8 @@ def plan(
         overrides: parameters set on the preset for every point (not n, g_s, phi_c, w_over_d).
         sizes: droplets of the scan (default :data:`SIZES`); the sigmoids run at N = 190 (or
             the smallest size) and at the largest.
+        sigmoid_trials: trials per sigmoid point that the scan does not hold (default half the
+            scan's, at least 1); the sigmoid at the largest N costs most of the target.
     """
     if trials is not None:
         trials = check_int("trials", trials, 1, 1_000_000)
@@ -112,7 +115,10 @@ def plan(
             "parameters set on the preset: " + ", ".join(f"{k} = {v}" for k, v in overrides.items())
         )
     scan_trials = trials or (QUICK_TRIALS if quick else SCAN_TRIALS)
-    sig_trials = max(1, scan_trials // 2)
+    if sigmoid_trials is not None:
+        sig_trials = check_int("sigmoid_trials", sigmoid_trials, 1, 1_000_000)
+    else:
+        sig_trials = max(1, scan_trials // 2)
     if quick:
         sig_sizes = tuple(s for s in QUICK_SIGMOID_SIZES if s in sizes) or (sizes[0], sizes[-1])
     else:

@@ -114,13 +114,14 @@ def reproduce(
     command: str | None = None,
     overrides: Mapping[str, Any] | None = None,
     sizes: Sequence[int] | None = None,
+    sigmoid_trials: int | None = None,
     run: RunConfig | None = None,
 ) -> Reproduction:
     """Run (or resume) ``target``'s sweep into ``out``, fit, draw and write the report.
 
     Args:
         target: ``"fig2"``, ``"fig3"``, ``"supp"``, or ``"pcn"`` (P_c(N), beyond the paper:
-            :func:`cohesive_hopper.campaigns.pcn.reproduce_pcn`, which takes ``sizes``).
+            :func:`cohesive_hopper.campaigns.pcn.reproduce_pcn`, which takes ``sizes`` and ``sigmoid_trials``).
         out: output folder (created if missing; its parent must exist).
         trials: trials per point (default 100, as in the paper; 8 with ``quick``).
         quick: the reduced scene (module doc).
@@ -145,10 +146,12 @@ def reproduce(
             command=command,
             overrides=overrides,
             sizes=sizes,
+            sigmoid_trials=sigmoid_trials,
             run=run,
         )
-    if sizes is not None:
-        raise ValueError("sizes belongs to the pcn target only")
+    if sizes is not None or sigmoid_trials is not None:
+        name = "sizes" if sizes is not None else "sigmoid_trials"
+        raise ValueError(f"{name} belongs to the pcn target only")
     pl = plan(target, trials, quick, preset, overrides)
     backend = run.resolved_backend
     outp = prepare_out(out, f"{target}_report.md")
