@@ -125,9 +125,9 @@ def reproduce_pcn(
 ) -> Reproduction:
     """Run (or resume) the P_c(N) sweep into ``out``, analyse, draw and write the report.
 
-    Arguments as :func:`cohesive_hopper.campaigns.reproduce.reproduce`, and ``sizes``
-    and ``sigmoid_trials`` (:func:`plan`). Writes ``pcn_points.csv``, ``pcn_fits.csv``, ``pcn.png`` and ``pcn_report.md``
-    beside the shared store ``results.sqlite`` (or ``run.store``).
+    Arguments as :func:`cohesive_hopper.campaigns.reproduce.reproduce`, and ``sizes`` and
+    ``sigmoid_trials`` (:func:`plan`). Writes ``pcn_points.csv``, ``pcn_fits.csv``,
+    ``pcn.png`` and ``pcn_report.md`` beside the shared store ``results.sqlite`` (or ``run.store``).
     """
     run = as_run_config(run)
     pl = plan(trials, quick, preset, overrides, sizes, sigmoid_trials)

@@ -121,7 +121,8 @@ def reproduce(
 
     Args:
         target: ``"fig2"``, ``"fig3"``, ``"supp"``, or ``"pcn"`` (P_c(N), beyond the paper:
-            :func:`cohesive_hopper.campaigns.pcn.reproduce_pcn`, which takes ``sizes`` and ``sigmoid_trials``).
+            :func:`cohesive_hopper.campaigns.pcn.reproduce_pcn`, which takes ``sizes`` and
+            ``sigmoid_trials``).
         out: output folder (created if missing; its parent must exist).
         trials: trials per point (default 100, as in the paper; 8 with ``quick``).
         quick: the reduced scene (module doc).
