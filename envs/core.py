@@ -376,10 +376,9 @@ class HopperCore:
             None if packing_pool is None else check_int("packing_pool", packing_pool, 1, 10**6)
         )
         if packing_cache is True:
-            packing_cache = os.environ.get(
-                "COHESIVE_HOPPER_CACHE", os.path.join(os.path.expanduser("~"), ".cache")
+            packing_cache = os.environ.get("COHESIVE_HOPPER_CACHE") or os.path.join(
+                os.path.expanduser("~"), ".cache", "cohesive_hopper"
             )
-            packing_cache = os.path.join(packing_cache, "cohesive_hopper")
         elif packing_cache is False:
             packing_cache = None
         elif packing_cache is not None and not isinstance(packing_cache, (str, os.PathLike)):

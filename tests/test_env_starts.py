@@ -192,3 +192,21 @@ def test_pool_disk_cache_is_keyed_by_root(tmp_path) -> None:
     again = CohesiveHopperEnv(start_split="test", **kw)
     again.reset(options={"start": 0})
     assert fingerprint(again.core.state.pos[0]) == fps[1] != fps[0]
+
+
+def test_default_cache_folder_moves_with_the_environment_variable(tmp_path, monkeypatch) -> None:
+    # packing_cache=True (the default) is $COHESIVE_HOPPER_CACHE itself, else
+    # ~/.cache/cohesive_hopper; the pool's files go there
+    kw = tiny_env(packing_pool=2)
+    kw.pop("packing_cache", None)
+    folder = tmp_path / "hopper-cache"
+    monkeypatch.setenv("COHESIVE_HOPPER_CACHE", str(folder))
+    core_mod._pool.cache_clear()
+    env = CohesiveHopperEnv(**kw)
+    assert env.core.packing_cache == str(folder)
+    env.reset(seed=0)
+    assert {p.name.split("-")[0] for p in folder.iterdir()} == {env.core.pool().key}
+    monkeypatch.delenv("COHESIVE_HOPPER_CACHE")
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    env = CohesiveHopperEnv(**kw)
+    assert env.core.packing_cache == str(tmp_path / "home" / ".cache" / "cohesive_hopper")
