@@ -228,23 +228,42 @@ def versions() -> dict[str, str | None]:
     return out
 
 
+#: arguments that change no episode's distribution (how it is run, stored, or shown)
+NOT_IDENTITY = (
+    "num",
+    "backend",
+    "packing_cache",
+    "start_split",
+    "obs_type",
+    "image_size",
+    "color_by",
+)
+
+
 def registered_id(core: Any) -> str | None:
-    """The registered id whose arguments this core was made with (task, scene, and the
-    arguments that tell the variants apart), whether it was made by ``gym.make`` or directly;
-    ``None`` if none matches. The other arguments are recorded beside it."""
+    """The registered id this core was made as, whether by ``gym.make`` or directly: the same
+    task, scene, resolved task settings and every other argument, except those that only say
+    how an episode is run or shown (:data:`NOT_IDENTITY`: the batch, the backend, the cache, the
+    split of the starts, the observation type); ``None`` if no id matches. Every argument is
+    recorded beside it (:func:`env_record`)."""
     import inspect
 
     from . import ENV_IDS
+    from . import tasks as task_mod
     from .core import HopperCore
     from .scene import default_params
 
     given = core.arguments()
     defaults = {k: p.default for k, p in inspect.signature(HopperCore).parameters.items()}
-    keys = {k for kw in ENV_IDS.values() for k in kw if k not in ("task", "params")}
+    n = core.params.droplets.n
     for env_id, kw in ENV_IDS.items():
         if kw["task"] != core.task or core.params != kw.get("params", default_params()):
             continue
-        if all(given.get(k, defaults.get(k)) == kw.get(k, defaults.get(k)) for k in keys):
+        registered = {k: v for k, v in kw.items() if k in task_mod.TASK_SETTINGS}
+        if dict(core.task_settings) != task_mod.get(core.task).settings(registered, n):
+            continue
+        keys = set(given) - set(NOT_IDENTITY) - set(task_mod.TASK_SETTINGS) - {"task", "params"}
+        if all(given[k] == kw.get(k, defaults.get(k)) for k in keys):
             return env_id
     return None
 
