@@ -107,8 +107,10 @@ class CohesiveHopperEnv(gym.Env):
     chamber by theta sets the in-plane gravity g_s = g_max sin(theta). Cohesion competes with
     gravity through the cohesive length delta = sqrt(F_c / (rho g_s pi R)): at small tilts
     w/delta is small and the outflow clogs; larger tilts break the cohesive arches and restart
-    the flow. One step advances a fixed stretch ``step_time`` of simulated time with the engine's
-    own substeps (``round(step_time / dt)`` RK4 steps).
+    the flow. One step advances a fixed stretch ``step_time`` of simulated time in
+    ``round(step_time / dt)`` steps of the scene's integrator, one ``Simulator.advance`` call:
+    for the default scene, 71 explicit Euler steps of 3.5 t0 with 3 Jacobi sweeps of the viscous
+    coupling, 24.85 time units.
 
     ## Action Space
 
@@ -141,7 +143,7 @@ class CohesiveHopperEnv(gym.Env):
     | 2 | droplets discharged during the last step / N | [0, 1] |
     | 3 | time since the last exit (or the opening) / (20 step_time), clipped | [0, 1] |
     | 4 | clog indicator: outflow stalled (see below) | {0, 1} |
-    | 5 | (target - discharged) / N; target = N for ``discharge``, the dose for ``dose`` | [-1, 1] |
+    | 5 | (target - discharged) / N (target: N, M, or min(q t, N) for ``feed``) | [-1, 1] |
     | 6 .. 5+nb | area fraction of droplets in band b above the exit, clipped | [0, 1] |
     | 6+nb .. 5+2nb | mean downward speed in band b / g_max, clipped | [-1, 1] |
 
@@ -162,6 +164,11 @@ class CohesiveHopperEnv(gym.Env):
       hopper fast, but tilting costs; always-maximum tilt is not optimal.
     * ``"dose"``: r = (|M - N_before| - |M - N_after|) / M - time_cost: deliver M = dose_target
       droplets; a cohesive clog (small tilt) stops the flow.
+    * ``"feed"``: r = -|N_out(t) - min(q t, N)| / N at step t: deliver droplets at the rate
+      q = feed_rate per step (a feeder's set point); clogs are the disturbance that feedback
+      clears. r in [-1, 0]; the episode never terminates.
+
+    Bounds per step and per episode: ``cohesive_hopper_envs.tasks`` and docs/environment.md.
 
     ## Starting State
 
@@ -209,7 +216,7 @@ class CohesiveHopperEnv(gym.Env):
     ## Episode End
 
     *Terminated*: ``discharge``: every droplet discharged. ``dose``: the clog indicator is on with
-    at least M droplets delivered, or the hopper is empty. *Truncated*: after
+    at least M droplets delivered, or the hopper is empty. ``feed``: never. *Truncated*: after
     ``max_episode_steps`` steps (200 when made through ``gymnasium.make``; TimeLimit).
 
     ## Info
@@ -239,7 +246,13 @@ class CohesiveHopperEnv(gym.Env):
 
     ## Version History
 
-    * v0: initial version.
+    * v1: held-out starts (``start_split``), the ``feed`` task and its variants (sticky actions,
+      twice the cohesion), optional ``sticky_actions`` and ``tilt_noise``, ``get_state`` /
+      ``set_state``, the tilt gauge in ``rgb`` observations, strict inputs, ``reward_threshold``
+      on the feed ids; ``clog_speed`` renamed ``clog_indicator_speed``. The train split's starts
+      are v0's.
+    * v0: initial version (``discharge``, ``dose``); its numerics moved from RK4 at 2 t0 to
+      explicit Euler at 3.5 t0 and its starts to the packing pool without a version bump.
     """
 
     metadata = {"render_modes": RENDER_MODES, "render_fps": RENDER_FPS}
