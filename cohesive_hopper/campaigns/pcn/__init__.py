@@ -4,8 +4,8 @@ Target ``pcn`` of ``cohesive-hopper reproduce`` (:func:`reproduce_pcn`). The pap
 droplets only, yet its Eq. 6, P_c(N) = 1 - exp(-N / <s>), is a statement about N: with a clog
 hazard per droplet h that does not change during the discharge, avalanche sizes are geometric,
 <s> = (1 - h) / h, and a hopper of N droplets empties with probability (1 - h)^N. The hazard
-measured at N = 190 is not constant (``docs/reproduction.md``): it rises as the hopper empties
-and peaks when 20-38 droplets are left. This target asks what N does to it.
+measured at N = 190 is not constant (``docs/reproduction.md``, "The clog hazard"): it rises as
+the hopper empties and peaks when 20-38 droplets are left. This target asks what N does to it.
 
 Points (w/d = 3, phi_c = 1e-4, the standard scene of Fig. 2):
 
