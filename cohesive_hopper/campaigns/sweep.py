@@ -20,7 +20,7 @@ How a sweep runs (backend, executor, root seed, batch size, workers, progress, s
   ``pip install cohesive-hopper[sweep]``;
 * on an HPC cluster with SLURM: start workers with dask-jobqueue,
   ``cluster = SLURMCluster(cores=..., memory=..., walltime=...); cluster.scale(jobs=...)``, then
-  pass ``Client(cluster).get_executor()`` (see the README).
+  pass ``Client(cluster).get_executor()`` (see ``docs/sweeps.md``).
 """
 
 from __future__ import annotations
