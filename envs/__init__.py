@@ -50,6 +50,20 @@ ENV_IDS: dict[str, dict] = {
 REWARD_THRESHOLDS: dict[str, float | None] = dict.fromkeys(ENV_IDS)
 
 
+def task_id(task: str) -> str:
+    """The id to ``gymnasium.make`` for ``task``'s own environment (the first id of
+    :data:`ENV_IDS` that sets the task and nothing else), as ``"cohesive_hopper_envs:<id>"``.
+
+    Raises:
+        ValueError: for a task with no id of its own, listing the tasks that have one.
+    """
+    for env_id, kw in ENV_IDS.items():
+        if kw == {"task": task}:
+            return f"cohesive_hopper_envs:{env_id}"
+    own = sorted({kw["task"] for kw in ENV_IDS.values() if len(kw) == 1})
+    raise ValueError(f"task must be one of {', '.join(own)}; got {task!r}")
+
+
 def register_envs() -> None:
     """Register the environments with Gymnasium (idempotent)."""
     for env_id, kwargs in ENV_IDS.items():
@@ -80,6 +94,7 @@ __all__ = [
     "default_backend",
     "default_params",
     "register_envs",
+    "task_id",
     "scene",
     "tasks",
 ]

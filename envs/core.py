@@ -131,9 +131,14 @@ def check_cache_dir(path: str) -> None:
 
 def core_arguments() -> tuple[str, ...]:
     """The keyword arguments of :class:`HopperCore` an environment passes on (all but
-    ``num``, ``params`` and ``backend``)."""
-    names = inspect.signature(HopperCore.__init__).parameters
-    return tuple(n for n in names if n not in ("self", "num", "params", "backend"))
+    ``num``, ``params`` and ``backend``), with the settings of every task
+    (:data:`cohesive_hopper_envs.tasks.TASK_SETTINGS`)."""
+    names = [
+        n
+        for n, p in inspect.signature(HopperCore.__init__).parameters.items()
+        if n not in ("self", "num", "params", "backend") and p.kind is not p.VAR_KEYWORD
+    ]
+    return tuple(dict.fromkeys((*names, *tasks.TASK_SETTINGS)))
 
 
 def check_env_kwargs(kwargs: Mapping[str, Any], own: Sequence[str]) -> None:
@@ -243,7 +248,8 @@ class HopperCore:
         num: number of sub-hoppers k.
         params: the scene (:func:`cohesive_hopper_envs.scene.default_params`).
         backend: engine backend name (``make_simulator(params, backend)``).
-        task: ``"discharge"`` or ``"dose"`` (:mod:`cohesive_hopper_envs.tasks`).
+        task: a name in :data:`cohesive_hopper_envs.tasks.TASKS` (``"discharge"``, ``"dose"``,
+            ``"feed"``).
         step_time: simulated time per environment step [time]; rounded to whole engine steps.
         theta_min_deg, theta_max_deg: tilt range the action [-1, 1] maps onto [deg], in (0, 90].
         max_tilt_rate: largest tilt change per unit of simulated time [deg / time]; ``None``
@@ -252,7 +258,8 @@ class HopperCore:
         task settings: ``time_cost``, ``tilt_cost`` (``discharge``), ``dose_target`` (``dose``:
             droplets to deliver, in [1, N - 1], default N / 2), ``feed_rate`` (``feed``: droplets
             per step); ``None`` takes the task's default (:data:`cohesive_hopper_envs.tasks.TASKS`),
-            and a setting of another task is refused.
+            and a setting of another task is refused. The settings of a task added to
+            ``TASKS`` without a named argument here are passed as further keywords.
         clog_indicator_speed: the clog indicator is on when droplets remain and every droplet
             above the exit moves slower than ``clog_indicator_speed * g_s`` [-] (a stalled,
             static packing).
@@ -316,9 +323,15 @@ class HopperCore:
         test_pool: int | None = None,
         sticky_actions: float = 0.0,
         tilt_noise: float = 0.0,
+        **task_settings: Any,
     ) -> None:
         # every argument as given (for the provenance of stored runs: :meth:`arguments`)
-        self._given = {k: v for k, v in locals().items() if k not in ("self", "params")}
+        self._given = {
+            k: v for k, v in locals().items() if k not in ("self", "params", "task_settings")
+        }
+        # the settings of tasks defined after these named ones (tasks.TASKS) come as keywords
+        check_env_kwargs(task_settings, ())
+        self._given.update(task_settings)
         self.num = check_int("num_envs", num, 1, 100_000)
         if not isinstance(params, Params):
             raise ValueError(f"params must be a cohesive_hopper.Params, got {type(params)!r}")
@@ -350,6 +363,7 @@ class HopperCore:
             raise ValueError(f"the scene needs n >= 2 droplets, got {n}")
         given = {"dose_target": dose_target, "time_cost": time_cost, "tilt_cost": tilt_cost}
         given["feed_rate"] = feed_rate
+        given.update(task_settings)
         self.task_settings = self.task_spec.settings(given, n)
         self.clog_indicator_speed = check_real(
             "clog_indicator_speed", clog_indicator_speed, 0.0, 1.0, lo_open=True

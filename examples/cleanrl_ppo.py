@@ -26,16 +26,12 @@ import time
 from typing import Any
 
 import numpy as np
-
-ENV_IDS = {
-    "discharge": "cohesive_hopper_envs:CohesiveHopper-v1",
-    "dose": "cohesive_hopper_envs:CohesiveHopperDose-v1",
-}
+from cohesive_hopper_envs import task_id, tasks
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--task", default="discharge", choices=sorted(ENV_IDS))
+    ap.add_argument("--task", default="discharge", choices=sorted(tasks.TASKS))
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--total-timesteps", type=int, default=100_000)
     ap.add_argument("--num-envs", type=int, default=8)
@@ -140,7 +136,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     torch.manual_seed(a.seed)
     torch.set_num_threads(1)
     envs = gym.make_vec(
-        ENV_IDS[a.task], num_envs=a.num_envs, vectorization_mode="sync", backend=a.backend
+        task_id(a.task), num_envs=a.num_envs, vectorization_mode="sync", backend=a.backend
     )
     envs = gym.wrappers.vector.RecordEpisodeStatistics(envs)
     envs = gym.wrappers.vector.ClipAction(envs)

@@ -9,15 +9,15 @@ from __future__ import annotations
 
 import argparse
 
-import cohesive_hopper_envs  # noqa: F401  (registers the environments)
 import gymnasium as gym
 import numpy as np
+from cohesive_hopper_envs import tasks  # importing the package registers the environments
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--task", default="discharge", choices=["discharge", "dose"])
+    ap.add_argument("--task", default="discharge", choices=sorted(tasks.TASKS))
     ap.add_argument("--backend", default=None, help="engine backend (default: fastest available)")
     ap.add_argument("--frame", default=None, help="save the last frame to this PNG")
     a = ap.parse_args()

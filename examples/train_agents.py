@@ -36,12 +36,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from cohesive_hopper_envs import task_id, tasks
 
-ENV_IDS = {
-    "discharge": "cohesive_hopper_envs:CohesiveHopper-v1",
-    "dose": "cohesive_hopper_envs:CohesiveHopperDose-v1",
-    "feed": "cohesive_hopper_envs:CohesiveHopperFeed-v1",
-}
 TRAIN_SEED_STRIDE = 10_000
 INSTALL_HINT = (
     "this example needs stable-baselines3 and PyTorch: pip install torch==2.13.0 && "
@@ -119,7 +115,7 @@ def train(a: argparse.Namespace, seed: int) -> Path:
             return gym.wrappers.TransformReward(env, lambda r: scale * r)
 
     venv = make_vec_env(
-        ENV_IDS[a.task],
+        task_id(a.task),
         n_envs=a.n_envs,
         seed=seed * TRAIN_SEED_STRIDE,
         env_kwargs={**kw, "start_split": "train"},
@@ -175,7 +171,7 @@ def train(a: argparse.Namespace, seed: int) -> Path:
         done = int(model.num_timesteps)
     cpu = time.process_time() - cpu0
     final = evaluation.evaluate_policy(policy_now(), a.task, a.episodes, "test", **kw)
-    probe = gym.make(ENV_IDS[a.task], **kw)
+    probe = gym.make(task_id(a.task), **kw)
     group = group_name(a)
     run = evaluation.run_from(
         final,
@@ -235,7 +231,7 @@ def _pairs(ap: argparse.ArgumentParser, items: list[str], flag: str) -> dict[str
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--task", default="feed", choices=sorted(ENV_IDS))
+    ap.add_argument("--task", default="feed", choices=sorted(tasks.TASKS))
     ap.add_argument("--algo", default="ppo", choices=["ppo", "sac", "td3"])
     ap.add_argument("--obs", default="state", choices=["state", "rgb"])
     ap.add_argument("--seeds", type=int, nargs="+", default=[0])
