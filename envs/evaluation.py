@@ -185,6 +185,25 @@ def evaluate_policy(
     )
 
 
+def parse_pairs(items: Sequence[str], flag: str) -> dict[str, Any]:
+    """``NAME=VALUE`` command-line items (``--env-arg``, ``--scene`` of the examples) as a dict,
+    values read as JSON where they parse (numbers, true/false, null, lists), else as text.
+
+    Raises:
+        ValueError: for an item without ``=`` or a name, naming ``flag``.
+    """
+    out: dict[str, Any] = {}
+    for kv in items:
+        name, sep, value = kv.partition("=")
+        if not sep or not name:
+            raise ValueError(f"{flag} items must look like NAME=VALUE, got {kv!r}")
+        try:
+            out[name] = json.loads(value)
+        except ValueError:
+            out[name] = value
+    return out
+
+
 # -- provenance -------------------------------------------------------------------------------
 def _git(*args: str) -> str | None:
     here = Path(__file__).resolve().parent

@@ -30,7 +30,11 @@ from cohesive_hopper_envs.vector_env import CohesiveHopperVectorEnv
 def plan(a: argparse.Namespace) -> Path:
     E, M, H, hold = a.episodes, a.samples, a.horizon, a.hold
     segs = -(-H // hold)
-    kw = {"task": a.task, "backend": a.backend, "max_episode_steps": None}
+    kw = {"task": a.task, "backend": a.backend, "max_episode_steps": None, **a.env_args}
+    if a.scene:
+        from cohesive_hopper_envs import default_params
+
+        kw["params"] = default_params(**a.scene)
     real = CohesiveHopperVectorEnv(num_envs=E, start_split="test", **kw)
     model = CohesiveHopperVectorEnv(num_envs=E * M, start_split="test", **kw)
     obs, _ = real.reset(options={"start": list(range(E))})
@@ -115,7 +119,7 @@ def plan(a: argparse.Namespace) -> Path:
     return path
 
 
-def main(argv: list[str] | None = None) -> None:
+def main(argv: list[str] | None = None) -> Path:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--task", default="feed")
     ap.add_argument("--episodes", type=int, default=evaluation.EPISODES)
@@ -126,12 +130,23 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--hold", type=int, default=5)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--backend", default=None)
+    ap.add_argument(
+        "--env-arg", action="append", default=[], metavar="NAME=VALUE", help="env argument"
+    )
+    ap.add_argument(
+        "--scene", action="append", default=[], metavar="NAME=VALUE", help="scene parameter"
+    )
     ap.add_argument("--out", default="studies/env/runs")
     a = ap.parse_args(argv)
+    try:
+        a.env_args = evaluation.parse_pairs(a.env_arg, "--env-arg")
+        a.scene = evaluation.parse_pairs(a.scene, "--scene")
+    except ValueError as e:
+        ap.error(str(e))
     for name in ("episodes", "samples", "iters", "elite", "horizon", "hold"):
         if getattr(a, name) < 1:
             ap.error(f"--{name} must be >= 1")
-    plan(a)
+    return plan(a)
 
 
 if __name__ == "__main__":

@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from cohesive_hopper_envs import task_id, tasks
+from cohesive_hopper_envs import evaluation, task_id, tasks
 
 TRAIN_SEED_STRIDE = 10_000
 INSTALL_HINT = (
@@ -213,22 +213,6 @@ def train(a: argparse.Namespace, seed: int) -> Path:
     return path
 
 
-def _pairs(ap: argparse.ArgumentParser, items: list[str], flag: str) -> dict[str, Any]:
-    """NAME=VALUE items as a dict (values read as JSON where they parse, else as text)."""
-    import json
-
-    out: dict[str, Any] = {}
-    for kv in items:
-        name, sep, value = kv.partition("=")
-        if not sep or not name:
-            ap.error(f"{flag} items must look like NAME=VALUE, got {kv!r}")
-        try:
-            out[name] = json.loads(value)
-        except ValueError:
-            out[name] = value
-    return out
-
-
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--task", default="feed", choices=sorted(tasks.TASKS))
@@ -264,7 +248,11 @@ def main(argv: list[str] | None = None) -> None:
     )
     ap.add_argument("--out", default="studies/env/runs")
     a = ap.parse_args(argv)
-    a.env_args, a.scene = _pairs(ap, a.env_arg, "--env-arg"), _pairs(ap, a.scene, "--scene")
+    try:
+        a.env_args = evaluation.parse_pairs(a.env_arg, "--env-arg")
+        a.scene = evaluation.parse_pairs(a.scene, "--scene")
+    except ValueError as e:
+        ap.error(str(e))
     for name, lo in (
         ("total_steps", 1),
         ("eval_every", 1),

@@ -88,3 +88,31 @@ def test_train_agents_scores_on_test_starts_and_records_provenance(tmp_path) -> 
     # the same policy on the same starts scores the same: the test set is fixed
     # feed returns lie in [-steps, 0]
     assert len(run.returns) == 3 and all(-200 <= r <= 0 for r in run.returns)
+
+
+def test_cem_planner_plans_on_test_starts_and_beats_doing_nothing(tmp_path) -> None:
+    from cohesive_hopper_envs import default_params, evaluation
+
+    plan = load_example("plan_cem")
+    args = ["--task", "feed", "--episodes", "2", "--samples", "6", "--iters", "2"]
+    args += ["--elite", "2", "--horizon", "4", "--hold", "2", "--scene", "n=10"]
+    args += ["--env-arg", "packing_pool=2", "--env-arg", "step_time=25.0"]
+    args += ["--env-arg", "settle_max_time=60.0", "--env-arg", "packing_cache=false"]
+    run = evaluation.Run.load(plan.main([*args, "--out", str(tmp_path)]))
+    assert run.kind == "planner" and run.split == "test" and run.starts == [0, 1]
+    assert run.extra["decisions"] == 100 and run.extra["sub_hopper_steps_per_decision"] == 48
+    assert run.provenance["env"]["arguments"]["start_split"] == "test"
+    # the lowest tilt all episode delivers almost nothing while the schedule asks 0.25 a step;
+    # the planner, scored on the same starts, follows the schedule far better
+    lowest = evaluation.evaluate_policy(
+        lambda o: -np.ones((len(o), 1), np.float32),
+        "feed",
+        episodes=2,
+        params=default_params(n=10),
+        packing_pool=2,
+        step_time=25.0,
+        settle_max_time=60.0,
+        packing_cache=None,
+    )
+    assert run.mean > lowest.returns.mean() + 5.0
+    assert all(-200 <= r <= 0 for r in run.returns)
