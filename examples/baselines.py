@@ -15,6 +15,8 @@ does not flatter its score:
 * open loop: the best constant tilt (a scan of tilts), and the best fixed schedule (a tilt for
   each of ``--segments`` equal stretches of the episode, found by the cross-entropy method from
   the best constant; ``--cem-*``);
+* open loop for ``dose`` also: the timed valve (full tilt for a tuned number of steps, then the
+  lowest tilt), the valve without its feedback;
 * closed loop: ``ClogBreaker`` (hold a tilt, kick while stalled), ``Valve`` (dose), ``Feeder``
   (proportional-integral on the deficit, kick on a clog), each over a grid of its settings.
 
@@ -71,6 +73,24 @@ CLOSED: dict[str, dict[str, tuple[Make, dict[str, list]]]] = {
 TILTS = [10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 50.0, 60.0, 75.0, 90.0]
 
 
+def switch(first_deg: float, steps: int, then_deg: float) -> baselines.Schedule:
+    """Open loop: ``first_deg`` for the first ``steps`` steps, ``then_deg`` after."""
+    acts = [baselines.tilt_action(first_deg)] * steps + [baselines.tilt_action(then_deg)]
+    return baselines.Schedule(acts, 1)
+
+
+#: open-loop families beyond the constant and the CEM schedule: name -> (make, grid). For dose,
+#: the valve without feedback: full tilt for a fixed number of steps, then the lowest tilt
+OPEN: dict[str, dict[str, tuple[Make, dict[str, list]]]] = {
+    "dose": {
+        "timed valve": (
+            lambda s: switch(90.0, s["steps"], 5.0),
+            {"steps": list(range(8, 62, 2))},
+        ),
+    },
+}
+
+
 def _grid(spec: dict[str, list]) -> list[dict[str, Any]]:
     keys = list(spec)
     return [dict(zip(keys, v, strict=True)) for v in itertools.product(*(spec[k] for k in keys))]
@@ -121,8 +141,8 @@ def cem_schedule(
 def run_task(task: str, a: argparse.Namespace) -> None:
     out = Path(a.out) / task
     t0 = time.process_time()
-    train = Scorer(task, "train", a.tune_episodes, a.backend)
-    test = Scorer(task, "test", a.episodes, a.backend)
+    train = Scorer(task, "train", a.tune_episodes, a.backend, **a.env_kw)
+    test = Scorer(task, "test", a.episodes, a.backend, **a.env_kw)
     n = train.envs.core.params.droplets.n
     prov = evaluation.provenance(test.envs)
     scored: dict[str, tuple[str, evaluation.Evaluation]] = {}
@@ -177,6 +197,23 @@ def run_task(task: str, a: argparse.Namespace) -> None:
             "cem_best_per_iter": hist,
         },
     )
+    # open loop with the task's own families (tuned like the closed loop, below)
+    for family, (make, spec) in OPEN.get(task, {}).items():
+        res = {}
+        for s in _grid(spec):
+            res[tuple(sorted(s.items()))] = train(make(s)).returns.mean()
+        bs = dict(max(res, key=res.get))
+        score_test(
+            family,
+            "open-loop",
+            make(bs),
+            {
+                "setting": ", ".join(f"{k} = {v:g}" for k, v in bs.items()),
+                "tuned_on": "train",
+                "settings": bs,
+                "tuning": [[dict(k), float(v)] for k, v in res.items()],
+            },
+        )
     # closed loop
     for family, (make, spec) in CLOSED.get(task, {}).items():
         res = {}
@@ -229,7 +266,7 @@ def controller_of(run: evaluation.Run) -> baselines.Controller:
     if fam == "fixed schedule":
         return baselines.Schedule(ex["actions"], ex["seg"])
     task = run.task
-    make, _ = CLOSED[task][fam]
+    make, _ = {**OPEN.get(task, {}), **CLOSED.get(task, {})}[fam]
     return make(ex["settings"])
 
 
@@ -240,11 +277,11 @@ def run_variants(a: argparse.Namespace) -> None:
     if not stored:
         raise SystemExit(f"no stored feed controllers in {a.out}/feed: run --task feed first")
     for variant, spec in VARIANTS.items():
-        kw: dict[str, Any] = {}
+        kw: dict[str, Any] = dict(a.env_kw)
         if "sticky_actions" in spec:
             kw["sticky_actions"] = spec["sticky_actions"]
         if "params_phi_c" in spec:
-            kw["params"] = default_params(phi_c=spec["params_phi_c"])
+            kw["params"] = default_params(**{**a.scene_kw, "phi_c": spec["params_phi_c"]})
         test = Scorer("feed", "test", a.episodes, a.backend, **kw)
         prov = evaluation.provenance(test.envs)
         for run in stored:
@@ -279,11 +316,26 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--backend", default=None)
     ap.add_argument("--out", default="studies/env/runs")
     ap.add_argument(
+        "--env-arg", action="append", default=[], metavar="NAME=VALUE", help="env argument"
+    )
+    ap.add_argument(
+        "--scene", action="append", default=[], metavar="NAME=VALUE", help="scene parameter"
+    )
+    ap.add_argument(
         "--variants",
         action="store_true",
         help="score the stored feed controllers on the registered variants instead",
     )
     a = ap.parse_args(argv)
+    try:
+        a.env_kw = evaluation.parse_pairs(a.env_arg, "--env-arg")
+        a.scene_kw = scene = evaluation.parse_pairs(a.scene, "--scene")
+    except ValueError as e:
+        ap.error(str(e))
+    if scene:
+        from cohesive_hopper_envs import default_params
+
+        a.env_kw["params"] = default_params(**scene)
     for name in ("episodes", "tune_episodes", "segments", "cem_iters", "cem_pop", "cem_elite"):
         if getattr(a, name) < 1:
             ap.error(f"--{name.replace('_', '-')} must be >= 1")

@@ -116,3 +116,41 @@ def test_cem_planner_plans_on_test_starts_and_beats_doing_nothing(tmp_path) -> N
     )
     assert run.mean > lowest.returns.mean() + 5.0
     assert all(-200 <= r <= 0 for r in run.returns)
+
+
+def test_baselines_tune_on_train_and_score_on_test_starts(tmp_path, capsys) -> None:
+    from cohesive_hopper_envs import evaluation
+
+    base = load_example("baselines")
+    args = ["--task", "dose", "--episodes", "3", "--tune-episodes", "2", "--segments", "2"]
+    args += ["--cem-iters", "1", "--cem-pop", "2", "--cem-elite", "1", "--scene", "n=10"]
+    args += ["--env-arg", "packing_pool=3", "--env-arg", "step_time=25.0"]
+    args += ["--env-arg", "settle_max_time=60.0", "--env-arg", "packing_cache=false"]
+    base.main([*args, "--out", str(tmp_path)])
+    runs = {r.extra["family"]: r for r in evaluation.load_runs(tmp_path / "dose")}
+    assert set(runs) == {"constant tilt", "fixed schedule", "timed valve", "valve"}
+    for r in runs.values():
+        assert r.split == "test" and r.starts == [0, 1, 2] and r.extra["tuned_on"] == "train"
+        assert r.provenance["env"]["arguments"]["start_split"] == "test"
+    # the scored member of a family is the best of its tuning on the train starts
+    for fam in ("timed valve", "valve"):
+        tuning = runs[fam].extra["tuning"]
+        best = max(tuning, key=lambda kv: kv[1])[0]
+        assert runs[fam].extra["settings"] == best
+    # a stored controller is rebuilt from its record: the same returns on the same starts
+    again = base.Scorer("dose", "test", 3, None, **base_kw(tmp_path))
+    ev = again(base.controller_of(runs["timed valve"]))
+    assert ev.returns.tolist() == runs["timed valve"].returns
+    assert "best closed-loop - best open-loop" in capsys.readouterr().out
+
+
+def base_kw(tmp_path) -> dict:
+    from cohesive_hopper_envs import default_params
+
+    return {
+        "params": default_params(n=10),
+        "packing_pool": 3,
+        "step_time": 25.0,
+        "settle_max_time": 60.0,
+        "packing_cache": None,
+    }
