@@ -185,6 +185,25 @@ def evaluate_policy(
     )
 
 
+def parse_pairs(items: Sequence[str], flag: str) -> dict[str, Any]:
+    """``NAME=VALUE`` command-line items (``--env-arg``, ``--scene`` of the examples) as a dict,
+    values read as JSON where they parse (numbers, true/false, null, lists), else as text.
+
+    Raises:
+        ValueError: for an item without ``=`` or a name, naming ``flag``.
+    """
+    out: dict[str, Any] = {}
+    for kv in items:
+        name, sep, value = kv.partition("=")
+        if not sep or not name:
+            raise ValueError(f"{flag} items must look like NAME=VALUE, got {kv!r}")
+        try:
+            out[name] = json.loads(value)
+        except ValueError:
+            out[name] = value
+    return out
+
+
 # -- provenance -------------------------------------------------------------------------------
 def _git(*args: str) -> str | None:
     here = Path(__file__).resolve().parent
@@ -228,14 +247,54 @@ def versions() -> dict[str, str | None]:
     return out
 
 
+#: arguments that change no episode's distribution (how it is run, stored, or shown)
+NOT_IDENTITY = (
+    "num",
+    "backend",
+    "packing_cache",
+    "start_split",
+    "obs_type",
+    "image_size",
+    "color_by",
+)
+
+
+def registered_id(core: Any) -> str | None:
+    """The registered id this core was made as, whether by ``gym.make`` or directly: the same
+    task, scene, resolved task settings and every other argument, except those that only say
+    how an episode is run or shown (:data:`NOT_IDENTITY`: the batch, the backend, the cache, the
+    split of the starts, the observation type); ``None`` if no id matches. Every argument is
+    recorded beside it (:func:`env_record`)."""
+    import inspect
+
+    from . import ENV_IDS
+    from . import tasks as task_mod
+    from .core import HopperCore
+    from .scene import default_params
+
+    given = core.arguments()
+    defaults = {k: p.default for k, p in inspect.signature(HopperCore).parameters.items()}
+    n = core.params.droplets.n
+    for env_id, kw in ENV_IDS.items():
+        if kw["task"] != core.task or core.params != kw.get("params", default_params()):
+            continue
+        registered = {k: v for k, v in kw.items() if k in task_mod.TASK_SETTINGS}
+        if dict(core.task_settings) != task_mod.get(core.task).settings(registered, n):
+            continue
+        keys = set(given) - set(NOT_IDENTITY) - set(task_mod.TASK_SETTINGS) - {"task", "params"}
+        if all(given[k] == kw.get(k, defaults.get(k)) for k in keys):
+            return env_id
+    return None
+
+
 def env_record(env: Any) -> dict[str, Any]:
-    """Everything that defines an environment: its id (if made by ``gym.make``), the class, every
-    argument of its core (task settings included), the scene parameters and the backend."""
+    """Everything that defines an environment: the registered id it is (:func:`registered_id`),
+    the class, every argument of its core (task settings included), the scene parameters and
+    the backend."""
     u = getattr(env, "unwrapped", env)
     core = u.core
-    spec = getattr(env, "spec", None) or getattr(u, "spec", None)
     return {
-        "id": getattr(spec, "id", None),
+        "id": registered_id(core),
         "class": type(u).__name__,
         "task": core.task,
         "task_settings": dict(core.task_settings),

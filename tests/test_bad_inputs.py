@@ -31,6 +31,7 @@ CHEAP += ["--set", "max_time=20", "--no-progress", "--backend", "numpy"]
 SWEEP = ["sweep", "--grid", "g_s=0.03", "--trials", "1", "--workers", "1"] + CHEAP
 REPRO = ["reproduce", "fig2", "--quick", "--no-progress", "--backend", "numpy"]
 PCN = ["reproduce", "pcn", "--quick", "--no-progress", "--backend", "numpy"]
+CAL = ["calibrate", "--quick", "--no-progress", "--backend", "numpy", "--out", "{tmp}/c"]
 
 
 def _grid(*grid: str) -> list[str]:
@@ -191,9 +192,18 @@ CLI_CASES = [
     ("pcn-sizes-zero", PCN + ["--sizes", "0,95"], "sizes"),
     ("pcn-sizes-huge", PCN + ["--sizes", "95,1000000"], "sizes"),
     ("pcn-sizes-on-fig2", REPRO + ["--sizes", "95,190"], "--sizes"),
+    ("pcn-sigmoid-trials-zero", PCN + ["--sigmoid-trials", "0"], "--sigmoid-trials"),
+    ("pcn-sigmoid-trials-on-fig2", REPRO + ["--sigmoid-trials", "4"], "--sigmoid-trials"),
     ("pcn-set-n", PCN + ["--set", "n=50"], "n"),
     ("pcn-set-g", PCN + ["--set", "g_s=0.02"], "g_s"),
     ("pcn-out-file", PCN + ["--out", "{txt}"], "--out"),
+    # calibrate: its executor options are checked before any work, named as typed
+    ("calibrate-workers-zero", CAL + ["--workers", "0"], "--workers"),
+    ("calibrate-batch-zero", CAL + ["--batch", "0"], "--batch"),
+    ("calibrate-seed-negative", CAL + ["--seed", "-1"], "--seed"),
+    ("calibrate-scheduler-empty", CAL + ["--scheduler", " "], "scheduler"),
+    ("calibrate-a-text", CAL + ["--a", "x"], "--a"),
+    ("calibrate-out-missing-parent", ["calibrate", "--quick", "--out", "{tmp}/a/b"], "out"),
     # play (argument parsing only: no window opens)
     ("play-size", ["play", "--size", "10"], "--size"),
     ("play-until", ["play", "--until", "never"], "--until"),
@@ -365,6 +375,9 @@ API_CASES = [
         T,
         "params must be a cohesive_hopper.Params",
     ),
+    ("store-path-none", lambda: ResultStore(None), T, "path must be a path (str or os.PathLike)"),
+    ("store-path-number", lambda: ResultStore(3, readonly=True), T, "path must be a path"),
+    ("store-readonly-text", lambda: ResultStore("s.sqlite", readonly="yes"), T, "readonly"),
     ("sweep_seed-trial", lambda: sweep_seed(0, "0" * 32, -1), V, "trial"),
     ("sweep_seed-float", lambda: sweep_seed(0, "0" * 32, 1.5), T, "trial"),
 ]
@@ -386,6 +399,9 @@ SWEEP_CASES = [
     ("sweep-lease", _sweep(lease=0.0), V, "lease"),
     ("sweep-store-none", _sweep(store=None), T, "store must be a path (str or os.PathLike)"),
     ("sweep-store-number", _sweep(store=3), T, "store must be a path"),
+    ("sweep-base-dict", _sweep(base=P.to_dict()), T, "base must be a cohesive_hopper.Params"),
+    ("sweep-base-none", _sweep(base=None), T, "base must be a cohesive_hopper.Params"),
+    ("sweep-run-dict", _sweep(run={"backend": "numpy"}), T, "run must be a"),
 ]
 
 

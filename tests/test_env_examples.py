@@ -77,7 +77,9 @@ def test_train_agents_scores_on_test_starts_and_records_provenance(tmp_path) -> 
     assert run.provenance["training"]["start_split"] == "train"
     assert [p["timesteps"] for p in run.extra["curve"]] == [0, 512]
     prov = run.provenance
-    assert prov["env"]["id"] == "CohesiveHopperFeed-v1"
+    # a 10-droplet scene with small pools is no registered id: it is recorded as none, with
+    # the task and every argument beside it
+    assert prov["env"]["id"] is None and prov["env"]["task"] == "feed"
     assert prov["env"]["arguments"]["start_split"] == "train"
     assert prov["versions"]["stable_baselines3"] and prov["versions"]["torch"]
     assert prov["versions"]["gymnasium"] and "numba" in prov["versions"]
@@ -86,3 +88,69 @@ def test_train_agents_scores_on_test_starts_and_records_provenance(tmp_path) -> 
     # the same policy on the same starts scores the same: the test set is fixed
     # feed returns lie in [-steps, 0]
     assert len(run.returns) == 3 and all(-200 <= r <= 0 for r in run.returns)
+
+
+def test_cem_planner_plans_on_test_starts_and_beats_doing_nothing(tmp_path) -> None:
+    from cohesive_hopper_envs import default_params, evaluation
+
+    plan = load_example("plan_cem")
+    args = ["--task", "feed", "--episodes", "2", "--samples", "6", "--iters", "2"]
+    args += ["--elite", "2", "--horizon", "4", "--hold", "2", "--scene", "n=10"]
+    args += ["--env-arg", "packing_pool=2", "--env-arg", "step_time=25.0"]
+    args += ["--env-arg", "settle_max_time=60.0", "--env-arg", "packing_cache=false"]
+    run = evaluation.Run.load(plan.main([*args, "--out", str(tmp_path)]))
+    assert run.kind == "planner" and run.split == "test" and run.starts == [0, 1]
+    assert run.extra["decisions"] == 100 and run.extra["sub_hopper_steps_per_decision"] == 48
+    assert run.provenance["env"]["arguments"]["start_split"] == "test"
+    # the lowest tilt all episode delivers almost nothing while the schedule asks 0.25 a step;
+    # the planner, scored on the same starts, follows the schedule far better
+    lowest = evaluation.evaluate_policy(
+        lambda o: -np.ones((len(o), 1), np.float32),
+        "feed",
+        episodes=2,
+        params=default_params(n=10),
+        packing_pool=2,
+        step_time=25.0,
+        settle_max_time=60.0,
+        packing_cache=None,
+    )
+    assert run.mean > lowest.returns.mean() + 5.0
+    assert all(-200 <= r <= 0 for r in run.returns)
+
+
+def test_baselines_tune_on_train_and_score_on_test_starts(tmp_path, capsys) -> None:
+    from cohesive_hopper_envs import evaluation
+
+    base = load_example("baselines")
+    args = ["--task", "dose", "--episodes", "3", "--tune-episodes", "2", "--segments", "2"]
+    args += ["--cem-iters", "1", "--cem-pop", "2", "--cem-elite", "1", "--scene", "n=10"]
+    args += ["--env-arg", "packing_pool=3", "--env-arg", "step_time=25.0"]
+    args += ["--env-arg", "settle_max_time=60.0", "--env-arg", "packing_cache=false"]
+    base.main([*args, "--out", str(tmp_path)])
+    runs = {r.extra["family"]: r for r in evaluation.load_runs(tmp_path / "dose")}
+    assert set(runs) == {"constant tilt", "fixed schedule", "timed valve", "valve"}
+    for r in runs.values():
+        assert r.split == "test" and r.starts == [0, 1, 2] and r.extra["tuned_on"] == "train"
+        assert r.provenance["env"]["arguments"]["start_split"] == "test"
+    # the scored member of a family is the best of its tuning on the train starts
+    for fam in ("timed valve", "valve"):
+        tuning = runs[fam].extra["tuning"]
+        best = max(tuning, key=lambda kv: kv[1])[0]
+        assert runs[fam].extra["settings"] == best
+    # a stored controller is rebuilt from its record: the same returns on the same starts
+    again = base.Scorer("dose", "test", 3, None, **base_kw(tmp_path))
+    ev = again(base.controller_of(runs["timed valve"]))
+    assert ev.returns.tolist() == runs["timed valve"].returns
+    assert "best closed-loop - best open-loop" in capsys.readouterr().out
+
+
+def base_kw(tmp_path) -> dict:
+    from cohesive_hopper_envs import default_params
+
+    return {
+        "params": default_params(n=10),
+        "packing_pool": 3,
+        "step_time": 25.0,
+        "settle_max_time": 60.0,
+        "packing_cache": None,
+    }

@@ -32,6 +32,7 @@ from cohesive_hopper.campaigns.store import (
     point_key,
     version_tag,
 )
+from cohesive_hopper.campaigns.store import schema as store_schema  # where version_tag reads it
 from cohesive_hopper.campaigns.sweep import expand_grid, run_sweep, sweep_seed
 
 
@@ -167,7 +168,7 @@ def test_a_resume_refused_for_another_version_leaves_no_file_beside_the_store(
 ):
     db = tmp_path / "s.sqlite"
     _filled(db)
-    monkeypatch.setattr(store_mod, "MODEL_REVISION", store_mod.MODEL_REVISION + 1)
+    monkeypatch.setattr(store_schema, "MODEL_REVISION", store_mod.MODEL_REVISION + 1)
     with pytest.raises(ValueError, match="a resume would mix"):
         run_sweep(presets.paper(n=8), {"n": [8]}, 3, db, executor=_NoWork(), progress=False)
     assert _beside(tmp_path) == ["s.sqlite"]
@@ -182,7 +183,7 @@ def test_a_failed_export_leaves_the_previous_csv(tmp_path, monkeypatch):
     def boom(*a, **k):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(store_mod.os, "fsync", boom)
+    monkeypatch.setattr(os, "fsync", boom)
     with ResultStore(db, readonly=True) as s, pytest.raises(OSError, match="No space"):
         s.export_csv(out)
     assert out.read_text() == "previous\n"
@@ -193,15 +194,16 @@ def _stored_calibration(out: Path) -> dict:
     """Keyword arguments of a quick calibration into ``out`` whose trials are all stored
     already (made-up outcomes), so that a call runs no trial and only analyses and writes."""
     from cohesive_hopper.campaigns import calibrate as cal
+    from cohesive_hopper.campaigns.run_config import RunConfig
 
-    kw = {"a_values": [0.046], "quick": True, "trials": 3, "backend": "numpy"}
-    pl = cal.plan(**{k: v for k, v in kw.items() if k != "backend"})
+    kw = {"a_values": [0.046], "quick": True, "trials": 3}
+    pl = cal.plan(**kw)
     out.mkdir()
     with ResultStore(out / "calibration.sqlite") as db:
         for j, pt in enumerate(expand_grid(pl.base, pl.points())):
             res = [(i, _res(100 * j + i)) for i in range(3)]
             db.add(pt.key, "numpy", pt.values, pt.params, res)
-    return {**kw, "progress": False}
+    return {**kw, "run": RunConfig(backend="numpy", progress=False)}
 
 
 def test_a_failed_calibration_figure_leaves_the_previous_one(tmp_path, monkeypatch):
@@ -232,6 +234,22 @@ def test_a_failed_calibration_figure_leaves_the_previous_one(tmp_path, monkeypat
     assert {f.name: _digest(f) for f in (first.table, first.figure, first.report)} == before
     assert not [p.name for p in out.iterdir() if p.name.startswith(".")]  # no temporary
     assert matplotlib.pyplot.get_fignums() == []  # the failed figure was closed
+
+
+def test_calibrate_honours_allow_version_mix(tmp_path, monkeypatch, capsys):
+    """``calibrate --allow-version-mix`` was accepted and ignored: a calibration store of
+    another model revision is refused unless it is given."""
+    from cohesive_hopper import cli
+
+    out = tmp_path / "cal"
+    _stored_calibration(out)
+    monkeypatch.setattr(store_schema, "MODEL_REVISION", store_mod.MODEL_REVISION + 1)
+    argv = ["calibrate", "--quick", "--a", "0.046", "--trials", "3", "--out", str(out)]
+    argv += ["--backend", "numpy", "--no-progress"]
+    assert cli.main(argv) == 2
+    assert "a resume would mix" in capsys.readouterr().err
+    assert cli.main([*argv, "--allow-version-mix"]) == 0
+    assert "ran 0 trials (57 stored)" in capsys.readouterr().out
 
 
 # -- damage is detected ----------------------------------------------------------------------
@@ -308,7 +326,7 @@ def test_resume_across_code_versions_is_refused_unless_allowed(tmp_path, monkeyp
     # the same code: the three stored trials are simply skipped
     assert run_sweep(base, grid, 3, db, executor=_NoWork(), progress=False).skipped == 3
     stored = store_mod.MODEL_REVISION
-    monkeypatch.setattr(store_mod, "MODEL_REVISION", stored + 1)
+    monkeypatch.setattr(store_schema, "MODEL_REVISION", stored + 1)
     with pytest.raises(ValueError, match=r"holds 3 trials of .*a resume would mix"):
         run_sweep(base, grid, 3, db, executor=_NoWork(), progress=False)
     s = run_sweep(base, grid, 3, db, executor=_NoWork(), progress=False, allow_version_mix=True)

@@ -28,8 +28,8 @@ settling at 3 t0), placement at area fraction 0.5 so settling is short, and the 
 every 20 steps. Driven through the environment with fixed tilt schedules, these numerics are
 indistinguishable from the paper's RK4 at 0.1 t0 with the lagged solve in clog probability,
 discharge-time distributions and per-step outflow, while RK4 at 2 t0 (the earlier setting) and
-Euler at 4.0 t0 are not (``benchmarks/env_numerics.py``, ``docs/environment.md``). The agent tilts
-the chamber between decisions, so the clog indicator is the environment's own.
+Euler at 4.0 t0 are not (``studies/numerics/env_numerics.py``, ``docs/environment.md``). The
+agent tilts the chamber between decisions, so the clog indicator is the environment's own.
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ def paper(**overrides: Any) -> Params:
     """The paper's settings; keyword overrides by short or dotted name (e.g. ``phi_c=2e-4``)."""
     p = Params(
         droplets=Droplets(n=190, radius=1.0, polydispersity=0.01),
-        interactions=Interactions(f0=10.0, b=1.0, c=1.0, phi_c=1e-4),
+        interactions=Interactions(f0=10.0, b=1.0, c=1.0),  # phi_c: the default, 1e-4
         hopper=Hopper(w_over_d=3.0, wall_angle_deg=45.0),
         gravity=Gravity(g_s=0.01),
         protocol=Protocol(clog_speed=1e-10),
