@@ -31,7 +31,7 @@ import time
 import numpy as np
 
 from cohesive_hopper import make_simulator, presets, trial_seed
-from cohesive_hopper.engine.backends.pymunk_backend import PymunkSimulator
+from cohesive_hopper.engine.backends.pymunk import PymunkSimulator
 
 
 def warm_piles(params, seeds, warm: float) -> np.ndarray:

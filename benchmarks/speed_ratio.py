@@ -32,7 +32,7 @@ def cost_per_time(params, backend: str, state, sim_time: float) -> float:
 
 def pymunk_cost_per_time(params, state, sim_time: float) -> float:
     """Wall seconds per unit of simulated time of plain pymunk hard disks from ``state``."""
-    from cohesive_hopper.engine.backends.pymunk_backend import PymunkSimulator
+    from cohesive_hopper.engine.backends.pymunk import PymunkSimulator
 
     sim = PymunkSimulator(params, attraction="off", iterations=10)
     st = sim.init([int(x) for x in state.seed])

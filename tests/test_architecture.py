@@ -21,7 +21,7 @@ CONFINED = {
     "gymnasium": ("cohesive_hopper_envs",),
     "pygame": ("cohesive_hopper.render.pygame_draw", "cohesive_hopper.interactive.app"),
     "numba": ("cohesive_hopper.engine.backends.numba_backend",),
-    "pymunk": ("cohesive_hopper.engine.backends.pymunk_backend",),
+    "pymunk": ("cohesive_hopper.engine.backends.pymunk",),
     "stable_baselines3": ("cohesive_hopper_envs",),
     "torch": ("cohesive_hopper_envs",),
 }

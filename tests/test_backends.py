@@ -74,7 +74,7 @@ def test_auto_is_numba_exactly_when_numba_imports():
 
 def test_pymunk_without_attraction_runs():
     pytest.importorskip("pymunk")
-    from cohesive_hopper.engine.backends.pymunk_backend import run_trials_pymunk
+    from cohesive_hopper.engine.backends.pymunk import run_trials_pymunk
 
     (r,) = run_trials_pymunk(_scene(), [trial_seed(2, 0)], attraction="off")
     assert r.status == "empty" and r.avalanche == 6

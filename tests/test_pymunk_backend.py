@@ -31,7 +31,7 @@ from cohesive_hopper.engine.runner import settled_piles as settled
 from cohesive_hopper.model.cohesion import cohesion_force, equilibrium_distance
 
 pytest.importorskip("pymunk")
-from cohesive_hopper.engine.backends import pymunk_backend as pb  # noqa: E402
+from cohesive_hopper.engine.backends import pymunk as pb  # noqa: E402
 
 MODES = ("callback", "batched")
 SLOW = pytest.mark.skipif(
@@ -55,10 +55,10 @@ def tiny(**kw):
 
 def test_the_callbacks_use_the_reference_laws():
     """The callbacks call cohesive_hopper.model.laws (whose scalar and array evaluations agree, see
-    test_laws.py), not a copy: the module has no force law of its own."""
+    test_laws.py), not a copy: the package has no force law of its own."""
     import inspect
 
-    src = inspect.getsource(pb)
+    src = "".join(inspect.getsource(m) for m in (pb, pb.space, pb.forces, pb.simulator))
     assert "laws.depletion_force(" in src and "laws.wall_depletion_force(" in src
     assert "math.pi / 12" not in src and "def pair_depletion" not in src
 

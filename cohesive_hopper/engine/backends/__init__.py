@@ -73,7 +73,7 @@ def make_simulator(params: Params, backend: str = "numpy") -> Backend:
         from .numba_backend import NumbaSimulator
 
         return NumbaSimulator(params)
-    from .pymunk_backend import PymunkSimulator
+    from .pymunk import PymunkSimulator
 
     mode = "batched" if name == "pymunk-batched" else "callback"
     return PymunkSimulator(params, attraction=mode)
