@@ -17,6 +17,7 @@ from typing import Any
 from ..engine.backends import BACKEND_NAMES
 from ..engine.diagnostics import NumericalInstabilityError
 from ..model.checks import InvalidTypeError
+from ..model.params import INTEGRATORS
 from .commands import (
     cmd_calibrate,
     cmd_export,
@@ -110,7 +111,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--n", type=int, default=None, help="droplets (default: the preset's)")
     t.add_argument("--dt", type=float, default=None, help="time step in units of t0")
     t.add_argument("--solver", default=None, help="exact, lagged, jacobi or none")
-    t.add_argument("--integrator", default=None, help="euler, heun, rk4")
+    t.add_argument("--integrator", default=None, help=", ".join(INTEGRATORS))
     t.add_argument("--trials", type=int, default=4)
     t.add_argument("--seed", type=int, default=0, help="root seed")
     t.add_argument("--batch", type=int, default=8, help="trials integrated together")
@@ -207,7 +208,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     pl.add_argument("--dt", type=float, default=None, help="time step in units of t0")
     pl.add_argument("--solver", default=None, help="exact, lagged, jacobi or none")
-    pl.add_argument("--integrator", default=None, help="euler, heun, rk4")
+    pl.add_argument("--integrator", default=None, help=", ".join(INTEGRATORS))
     pl.add_argument("--speed", type=float, default=500.0, help="target simulated time per second")
     pl.add_argument(
         "--min-fps",

@@ -278,8 +278,10 @@ class Numerics:
     """Time integration and velocity solve.
 
     Attributes:
-        integrator: ``"euler"`` (order 1), ``"heun"`` (order 2), ``"rk4"`` (classical, order 4,
-            the paper's), ``"bs32"`` (Bogacki-Shampine 3(2), adaptive).
+        integrator: the name of an explicit Runge-Kutta method, a tableau of
+            :data:`cohesive_hopper.model.tableaux.REGISTRY` (:data:`INTEGRATORS`; the table of
+            that module gives each one's order and stability limit): ``"rk4"`` (classical,
+            order 4) is the paper's, ``"bs32"`` (Bogacki-Shampine 3(2)) the adaptive one.
         dt: time step in units of t0 = B R / f0 [-]. Paper: 0.1. For ``bs32`` it is the first
             step; later steps follow ``rtol``.
         solver: overdamped velocity solve (see :mod:`cohesive_hopper.engine.velocity`): ``"exact"``
