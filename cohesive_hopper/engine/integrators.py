@@ -327,8 +327,19 @@ class BS32(RungeKutta):
     tableau = tableaux.BS32
 
 
-#: the methods by name (one per tableau of :data:`cohesive_hopper.model.tableaux.REGISTRY`)
-METHODS: dict[str, type[RungeKutta]] = {m.tableau.name: m for m in (Euler, Heun, RK4, BS32)}
+def method_class(tab: Tableau) -> type[RungeKutta]:
+    """A :class:`RungeKutta` class whose tableau is ``tab`` (a method made of its tableau)."""
+    return type(tab.name, (RungeKutta,), {"tableau": tab, "__doc__": f"The {tab.name} method."})
+
+
+_NAMED = {m.tableau.name: m for m in (Euler, Heun, RK4, BS32)}
+#: the methods by name, one per tableau of :data:`cohesive_hopper.model.tableaux.REGISTRY`: the
+#: classes above, and for any other tableau of the registry a class made of it (a new method is
+#: one tableau)
+METHODS: dict[str, type[RungeKutta]] = {
+    name: _NAMED[name] if name in _NAMED else method_class(tab)
+    for name, tab in tableaux.REGISTRY.items()
+}
 
 
 def make_integrator(method: str | Tableau, atol: float = 1.0) -> RungeKutta:
@@ -336,7 +347,7 @@ def make_integrator(method: str | Tableau, atol: float = 1.0) -> RungeKutta:
     tab = method if isinstance(method, Tableau) else tableaux.get(method)
     cls = METHODS.get(tab.name)
     if cls is None or cls.tableau is not tab:
-        cls = type(tab.name, (RungeKutta,), {"tableau": tab, "__doc__": f"The {tab.name} method."})
+        cls = method_class(tab)
     return cls(atol)
 
 
