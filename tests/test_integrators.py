@@ -12,7 +12,7 @@ from cohesive_hopper import make_simulator, presets
 from cohesive_hopper.engine import integrators
 from cohesive_hopper.model import tableaux
 
-NOMINAL = {"euler": 1, "heun": 2, "rk4": 4, "bs32": 3}
+NOMINAL = {"euler": 1, "heun": 2, "rk4": 4, "bs32": 3, "ssprk3": 3}
 
 
 def _cluster(solver: str):
@@ -45,7 +45,7 @@ def _fixed(sim, s, name: str, h: float, T: float) -> np.ndarray:
 
 
 @pytest.mark.parametrize("solver", ["exact", "none"])
-@pytest.mark.parametrize("name", ["euler", "heun", "rk4", "bs32"])
+@pytest.mark.parametrize("name", list(tableaux.REGISTRY))
 def test_order_by_refinement(name, solver):
     """Global error at T = 1 t0 against a tiny-step RK4 solution falls as h^p."""
     sim, s = _cluster(solver)

@@ -16,6 +16,7 @@ euler     1      1 + z                                   2
 heun      2      1 + z + z^2/2                           2
 rk4       4      1 + z + z^2/2 + z^3/6 + z^4/24          2.785293563
 bs32      3      1 + z + z^2/2 + z^3/6                   2.512745327
+ssprk3    3      1 + z + z^2/2 + z^3/6                   2.512745327
 ========  =====  ======================================  ==============================
 
 The stiffest mode of a packing has lambda ~ f0 / (c R) times a geometric factor, so the limits
@@ -143,7 +144,21 @@ BS32 = Tableau(
     error_order=2,
 )
 
-REGISTRY: dict[str, Tableau] = {t.name: t for t in (EULER, HEUN, RK4, BS32)}
+# Shu-Osher's third-order strong-stability-preserving method (SSPRK(3,3)): a convex combination
+# of forward-Euler steps, x1 = x + h v(x), x2 = 3/4 x + 1/4 (x1 + h v(x1)),
+# x_new = 1/3 x + 2/3 (x2 + h v(x2)), whose Butcher form is below (C. W. Shu, S. Osher,
+# J. Comput. Phys. 77, 439 (1988), doi:10.1016/0021-9991(88)90177-5; S. Gottlieb, C. W. Shu,
+# E. Tadmor, SIAM Rev. 43, 89 (2001), doi:10.1137/S003614450036757X). Its R(z) is the
+# third-order Taylor polynomial, as for every three-stage third-order method.
+SSPRK3 = Tableau(
+    "ssprk3",
+    3,
+    ((), (1.0,), (0.25, 0.25)),
+    (1 / 6, 1 / 6, 2 / 3),
+    2.5127453266183286,
+)
+
+REGISTRY: dict[str, Tableau] = {t.name: t for t in (EULER, HEUN, RK4, BS32, SSPRK3)}
 
 
 def get(name: str) -> Tableau:
