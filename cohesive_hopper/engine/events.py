@@ -18,7 +18,7 @@ Every function is elementwise, written with arithmetic, comparisons and the oper
 :mod:`cohesive_hopper.engine.ops`, so one text serves every caller: the NumPy reference and the
 pymunk cross-check apply them to whole arrays (``[k, n]`` droplets, per-trial values broadcast),
 the compiled backend compiles them for one droplet at a time
-(:mod:`cohesive_hopper.engine.backends.numba.compiler`), and the protocol
+(:mod:`cohesive_hopper.engine.backends.numba_backend`), and the protocol
 (:mod:`~cohesive_hopper.engine.protocol`), the packings (:mod:`~cohesive_hopper.engine.packings`),
 the interactive session and the Gymnasium layer call the settle and clog tests.
 :func:`record_exits` is the exit bookkeeping of the array backends, on top of the two exit

@@ -7,19 +7,17 @@ counters (:attr:`~RungeKutta.nfev`, :attr:`~RungeKutta.n_accepted`,
 :attr:`~RungeKutta.n_rejected`). :data:`METHODS` finds a method by name; :func:`make_integrator`
 builds one for any tableau, so a new explicit method is one tableau.
 
-Written once for every backend. The step is made of the functions below, and every backend runs
-these same functions:
+The step is made of the functions below; the NumPy reference runs them, and the compiled backend
+(:mod:`cohesive_hopper.engine.backends.numba_backend`) runs the same stage loop as loops of its
+own over one trial, with the tableau's coefficient arrays:
 
 * :func:`stage_value`, :func:`combine`, :func:`advanced`, :func:`error_size` are the arithmetic of
-  one coordinate of one droplet (elementwise: NumPy applies them to whole ``[k, n, 2]`` arrays,
-  the compiled backend to one number at a time); :func:`step_control` is the error control of
-  one trial (elementwise over trials);
+  one coordinate of one droplet (elementwise: NumPy applies them to whole ``[k, n, 2]``
+  arrays); :func:`step_control` is the error control of one trial (elementwise over trials);
 * :func:`stages` (the stage loop) and :func:`attempt` (one attempted step: stages, update, error,
   control, accept or reject) are written on top of a few array operations,
   :func:`stage_points`, :func:`advanced_points`, :func:`error_norm`, :func:`choose` and
-  :func:`per_point`, whose NumPy forms are here and whose compiled forms are loops over one
-  trial's droplets (:mod:`cohesive_hopper.engine.backends.numba.stepping`, which compiles
-  :func:`stages` and :func:`attempt` with them, as it compiles the force laws).
+  :func:`per_point`, whose NumPy forms are here.
 
 The velocity field may use the last evaluated velocity as a warm start (the ``lagged`` and
 ``jacobi`` solvers do), so stages are evaluated in order, each starting from the previous one.
@@ -151,7 +149,7 @@ def choose(accepted: np.ndarray, new: np.ndarray, old: np.ndarray) -> np.ndarray
 
 
 # ---------------------------------------------------------------------------------------------
-# The step, on those operations (the same text runs compiled)
+# The step, on those operations
 # ---------------------------------------------------------------------------------------------
 
 
@@ -180,7 +178,7 @@ def attempt(
     xs: Any,
     xn: Any,
 ) -> tuple[Any, Any, Any, Any]:
-    """One attempted step of every trial (NumPy: the batch; compiled: one trial).
+    """One attempted step of every trial of the batch.
 
     Args:
         x: positions. v: warm start (the last evaluated velocities). h: step of each trial (0:

@@ -7,10 +7,9 @@ some droplet has moved more than skin / 2 since the build. Pairs are stored with
 the same order whatever else shares the batch (bit-for-bit batch independence).
 
 The cell list's algorithm is one for every backend: its grid, cell numbering, stencil, pair test
-and staleness rule are the functions and data below (elementwise, so the compiled backend
-compiles the same text), driven here by array sorts and searches over a whole batch and in the
-compiled backend by loops over one trial (an array driver compiled by numba builds a list 6 to
-11 times slower than the loops).
+and staleness rule are the functions and data below (elementwise), driven here by array sorts
+and searches over a whole batch; the compiled backend builds the same list by loops of its own
+over one trial (:mod:`cohesive_hopper.engine.backends.numba_backend`).
 """
 
 from __future__ import annotations
@@ -106,7 +105,7 @@ def cell_list_pairs(
     other cells of the :data:`HALF_STENCIL` looked at, the pairs closer than the cutoff
     (:func:`within`) sorted by (i, j). Here for a whole batch at once, by sorting and searching
     arrays; the compiled backend runs it with loops over one trial
-    (:mod:`cohesive_hopper.engine.backends.numba.pairs`).
+    (:mod:`cohesive_hopper.engine.backends.numba_backend`).
 
     Args:
         pos: positions [k, n, 2].

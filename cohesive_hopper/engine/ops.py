@@ -6,10 +6,11 @@ The force laws (:mod:`cohesive_hopper.model.laws`), the step's events
 (:mod:`~cohesive_hopper.engine.velocity`) and the cell geometry of the pair lists
 (:mod:`~cohesive_hopper.engine.neighbors`) are plain functions of numbers built from arithmetic,
 comparisons and the operations below: NumPy's ufuncs, which take whole arrays and single numbers
-alike. So one text serves every backend: the NumPy reference applies each function to whole
-arrays at once, and the compiled backend compiles the same function for numbers, with each name
-below bound to a scalar function of the same value
-(:mod:`cohesive_hopper.engine.backends.numba.compiler`; NaN propagates as in NumPy).
+alike. The NumPy reference applies each function to whole arrays at once; the compiled backend
+(:mod:`cohesive_hopper.engine.backends.numba_backend`) compiles the laws and the events for
+numbers, with each name below bound to a scalar function of the same value (NaN propagates as in
+NumPy), and runs the Runge-Kutta stages, the solves and the cell list as loops of its own, held
+to the reference by ``tests/test_numba_backend.py``.
 """
 
 from __future__ import annotations
