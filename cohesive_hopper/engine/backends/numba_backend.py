@@ -65,28 +65,30 @@ pnjit = numba.njit(cache=True, nogil=True, error_model="numpy", parallel=True)
 inline_njit = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 
 
-# scalar forms of the elementwise operations of the laws (NaN propagates as in NumPy)
-@njit
+# scalar forms of the elementwise operations of the laws and the events (NaN propagates as in
+# NumPy), inlined in numba's IR: called as ordinary functions from the step's events in the
+# compiled Euler loop, they cost about 3 % of a 190-droplet step (paired runs, one thread)
+@inline_njit
 def _where(c, x, y):  # pragma: no cover - compiled
     return x if c else y
 
 
-@njit
+@inline_njit
 def _maximum(x, y):  # pragma: no cover - compiled
     return x if (x > y or x != x) else y
 
 
-@njit
+@inline_njit
 def _minimum(x, y):  # pragma: no cover - compiled
     return x if (x < y or x != x) else y
 
 
-@njit
+@inline_njit
 def _absolute(x):  # pragma: no cover - compiled
     return abs(x)
 
 
-@njit
+@inline_njit
 def _logical_not(x):  # pragma: no cover - compiled
     return not x
 
