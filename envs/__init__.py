@@ -45,9 +45,17 @@ ENV_IDS: dict[str, dict] = {
     "CohesiveHopperFeedSticky-v1": {"task": "feed", "sticky_actions": 0.25},
     "CohesiveHopperFeedHard-v1": {"task": "feed", "params": default_params(phi_c=2e-4)},
 }
-#: reward thresholds (``gymnasium.EnvSpec.reward_threshold``): the return on the test starts of
-#: the best scripted closed-loop controller, where feedback pays (docs/environment.md)
-REWARD_THRESHOLDS: dict[str, float | None] = dict.fromkeys(ENV_IDS)
+#: reward thresholds (``gymnasium.EnvSpec.reward_threshold``): on the feed ids, the mean return on
+#: the first 200 test starts of the best scripted closed-loop controller of that id (the PI
+#: feeder tuned on train starts), rounded down to 0.1; none where the best controller is open
+#: loop or barely beats it (docs/environment.md, Baselines; tests/test_env_tables.py)
+REWARD_THRESHOLDS: dict[str, float | None] = {
+    "CohesiveHopper-v1": None,
+    "CohesiveHopperDose-v1": None,
+    "CohesiveHopperFeed-v1": -1.9,
+    "CohesiveHopperFeedSticky-v1": -2.0,
+    "CohesiveHopperFeedHard-v1": -3.2,
+}
 
 
 def task_id(task: str) -> str:
