@@ -197,42 +197,26 @@ def run_task(task: str, a: argparse.Namespace) -> None:
             "cem_best_per_iter": hist,
         },
     )
-    # open loop with the task's own families (tuned like the closed loop, below)
-    for family, (make, spec) in OPEN.get(task, {}).items():
-        res = {}
-        for s in _grid(spec):
-            res[tuple(sorted(s.items()))] = train(make(s)).returns.mean()
-        bs = dict(max(res, key=res.get))
-        score_test(
-            family,
-            "open-loop",
-            make(bs),
-            {
-                "setting": ", ".join(f"{k} = {v:g}" for k, v in bs.items()),
-                "tuned_on": "train",
-                "settings": bs,
-                "tuning": [[dict(k), float(v)] for k, v in res.items()],
-            },
-        )
-    # closed loop
-    for family, (make, spec) in CLOSED.get(task, {}).items():
-        res = {}
-        for s in _grid(spec):
-            s = {**s, "n": n}
-            res[tuple(sorted(s.items()))] = train(make(s)).returns.mean()
-        bs = dict(max(res, key=res.get))
-        setting = ", ".join(f"{k} = {v:g}" for k, v in bs.items() if k != "n")
-        score_test(
-            family,
-            "closed-loop",
-            make(bs),
-            {
-                "setting": setting,
-                "tuned_on": "train",
-                "settings": bs,
-                "tuning": [[dict(k), float(v)] for k, v in res.items()],
-            },
-        )
+    # the task's own families, open loop then closed loop, each tuned over its grid on the train
+    # starts (closed-loop controllers are also told N)
+    for kind, families, fixed in (("open-loop", OPEN, {}), ("closed-loop", CLOSED, {"n": n})):
+        for family, (make, spec) in families.get(task, {}).items():
+            res = {}
+            for s in _grid(spec):
+                s = {**s, **fixed}
+                res[tuple(sorted(s.items()))] = train(make(s)).returns.mean()
+            bs = dict(max(res, key=res.get))
+            score_test(
+                family,
+                kind,
+                make(bs),
+                {
+                    "setting": ", ".join(f"{k} = {v:g}" for k, v in bs.items() if k not in fixed),
+                    "tuned_on": "train",
+                    "settings": bs,
+                    "tuning": [[dict(k), float(v)] for k, v in res.items()],
+                },
+            )
     # the advantage of feedback, paired over the test starts
     open_best = max(
         (v for v in scored.values() if v[0] == "open-loop"), key=lambda v: v[1].returns.mean()
