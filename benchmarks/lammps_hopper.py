@@ -14,7 +14,7 @@ of ``--steps`` steps each, after a settling run of ``--settle`` steps. Beside th
 prints the process's CPU time per particle-step (one line above the last), which a shared,
 loaded machine inflates much less.
 
-How it maps onto the project's scene (shared/physics.md), as the peer:
+How it maps onto the project's scene (docs/model.md), as the peer:
   - N disks, radius 1 with 1 % Gaussian polydispersity (clipped at +-3 sigma, rescaled to a
     mean of 1), in a 2D V hopper: two 45-degree walls, opening w = 6 at the bottom, closed by a
     floor (the "temporary floor" phase), filled from the bottom on a hexagonal lattice of pitch

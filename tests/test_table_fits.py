@@ -37,7 +37,8 @@ def test_table2_has_19_entries_with_rounding_errors():
 
 
 def test_kT_from_table2_finds_the_published_default():
-    # physics.md: a = 0.04598, kT = 0.4206 reproduce Table 2 under the diameter reading
+    # docs/reproduction.md, Cohesion: a = 0.04598, kT = 0.4206 reproduce Table 2 under the
+    # diameter reading (the default calibration, a = 0.046 R, kT = 0.42)
     kT, chi2 = tf.kT_from_table2(0.04598)
     assert kT == pytest.approx(0.4206, rel=0.01)
     # and the kT it picks is a minimum of chi2_T2

@@ -468,7 +468,8 @@ def place_rows(
     gap: float = PLACEMENT_GAP,
     fit: Callable[..., int] | None = None,
 ) -> np.ndarray:
-    """Jittered rows from the bottom (the original code's placement, ``physics.md`` section 8).
+    """Jittered rows from the bottom (the original code's placement, ``docs/reproduction.md``:
+    Protocol).
 
     Droplet i takes slot i of :func:`row_slots` (the radii are already in random order) and is
     shifted by independent uniform jitters in [-j, j] in x and in y (j = ``protocol.row_jitter``).
