@@ -403,6 +403,17 @@ def _fmt(m: float, h: float) -> str:
     return f"{m:+.3f} +- {h:.3f}" if np.isfinite(h) else f"{m:+.3f}"
 
 
+def _cost(costs: list[str]) -> str:
+    """One cost for the seeds of an agent: ``"8-17 CPU min to train"`` where the seeds' costs are
+    numbers with the same unit and differ, the cost itself where they agree, else the first."""
+    parts = [c.split(" ", 1) for c in costs]
+    if len(parts) > 1 and all(len(q) == 2 and q[0].isdigit() for q in parts):
+        if len({q[1] for q in parts}) == 1:
+            lo, hi = min(int(q[0]) for q in parts), max(int(q[0]) for q in parts)
+            return f"{lo}-{hi} {parts[0][1]}" if lo != hi else costs[0]
+    return costs[0] if costs else ""
+
+
 def _best(runs: list[Run], kinds: tuple[str, ...]) -> Run | None:
     pick = [r for r in runs if r.kind in kinds]
     return max(pick, key=lambda r: r.mean) if pick else None
@@ -475,7 +486,7 @@ def render_tables(runs: list[Run]) -> dict[str, str]:
                 avg = np.mean([r.returns for r in seeds], axis=0)
                 m, lo, hi = paired_difference(avg, scripted.returns)
                 diff = f"{m:+.3f} [{lo:+.3f}, {hi:+.3f}]"
-            cost = seeds[0].extra.get("cost", "")
+            cost = _cost([r.extra.get("cost", "") for r in seeds])
             best = f"{scripted.name}: {scripted.mean:+.3f}" if scripted else ""
             rows.append(f"| {t} | {group} | {ret} | {per} | {best} | {diff} | {cost} |")
     tables["agents"] = "\n".join(rows)

@@ -33,6 +33,19 @@ def test_paired_difference_is_the_t_interval_of_the_differences() -> None:
     assert evaluation.ci95(a) > m
 
 
+def test_an_agents_cost_is_the_range_over_its_seeds() -> None:
+    cost = evaluation._cost
+    assert cost(["8 CPU min to train", "16 CPU min to train", "11 CPU min to train"]) == (
+        "8-16 CPU min to train"
+    )
+    assert cost(["9 CPU min to train", "9 CPU min to train"]) == "9 CPU min to train"
+    assert cost(["10 CPU min to train"]) == "10 CPU min to train"
+    # units that differ, or costs that are no count, are not merged
+    assert cost(["8 CPU min to train", "2 CPU h to train"]) == "8 CPU min to train"
+    assert cost(["0.05 CPU s per decision", "0.06 CPU s per decision"]) == "0.05 CPU s per decision"
+    assert cost([]) == ""
+
+
 @pytest.mark.parametrize("env_id", sorted(ENV_IDS))
 def test_a_registered_env_records_its_id(env_id: str) -> None:
     env = gym.make(f"cohesive_hopper_envs:{env_id}", start_split="test")
