@@ -13,6 +13,14 @@ around each chunk of steps, placement, the store), and of settling alone (the sa
 the opening, ``protocol.settled_piles``), and projects the campaign: each point's mean CPU per
 trial x 100 trials, summed, over 2 workers. The projection's main uncertainty is the sample: a
 point's trials differ by their discharge (a clog stops the trial early).
+
+    python benchmarks/campaign_cost.py --store OUT/results.sqlite --wall SECONDS
+
+reads a finished campaign's store instead (nothing is run): its droplet-steps (settling: N x the
+settle steps; discharge: the steps x the mean number of droplets not yet exited, from the exit
+times), the sum of the trials' own wall times per droplet-step, and, given the campaign's
+``--wall`` time, the cost per droplet-step that a 20-minute campaign on ``--workers`` workers
+would need.
 """
 
 from __future__ import annotations
@@ -26,6 +34,8 @@ import time
 from concurrent.futures import Executor, Future
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
@@ -69,13 +79,58 @@ def cumulative(stats: pstats.Stats, *names: str) -> float:
     return total
 
 
+def droplet_steps(store: Path) -> tuple[int, float, float, float]:
+    """(trials, settling droplet-steps, discharge droplet-steps, summed trial wall time [s]) of
+    a stored campaign. A droplet counts in a discharge step until its exit time (the few steps
+    it takes to leave the channel below are not counted, so the discharge figure is a floor)."""
+    n = 0
+    settle = discharge = wall = 0.0
+    with ResultStore(store, readonly=True) as db:
+        for t in db.trials():
+            r, size = t.result, t.params["droplets"]["n"]
+            span = r.discharge_time
+            gone = float(np.clip(span - r.exit_times, 0.0, None).sum()) / span if span > 0 else 0.0
+            settle += r.settle_steps * size
+            discharge += r.discharge_steps * (size - gone)
+            wall += r.wall_time
+            n += 1
+    return n, settle, discharge, wall
+
+
+def report_store(store: Path, wall: float | None, workers: int) -> list[str]:
+    """The lines of the ``--store`` report."""
+    n, settle, discharge, trial_wall = droplet_steps(store)
+    total = settle + discharge
+    lines = [
+        f"# stored campaign {store}: {n} trials",
+        f"droplet-steps: settling {settle:.3e}, discharge {discharge:.3e}, total {total:.3e}",
+        f"trials' own wall time: {trial_wall:.0f} s = {trial_wall / total * 1e9:.1f} ns per "
+        "droplet-step",
+    ]
+    if wall is not None:
+        lines.append(
+            f"campaign wall time {wall:.0f} s on {workers} workers: "
+            f"{wall * workers / total * 1e9:.1f} ns per droplet-step per worker, all in; "
+            f"20 minutes needs {1200 * workers / total * 1e9:.1f}"
+        )
+    return lines
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sample", type=int, default=2, help="trials per point (the first ones)")
     ap.add_argument("--workers", type=int, default=2, help="workers of the projected campaign")
     ap.add_argument("--points", type=int, default=None, help="only the first K points (a check)")
     ap.add_argument("--out", default=None)
+    ap.add_argument("--store", type=Path, default=None, help="a finished campaign's store")
+    ap.add_argument("--wall", type=float, default=None, help="its wall time [s] (with --store)")
     a = ap.parse_args()
+    if a.store is not None:
+        text = "\n".join(report_store(a.store, a.wall, a.workers))
+        print(text)
+        if a.out:
+            Path(a.out).write_text(text + "\n")
+        return
     base, points = campaign_points(100)
     points = points[: a.points]
     lines = [f"# campaign cost: {len(points)} points x 100 trials, sample {a.sample} per point"]
