@@ -1,0 +1,73 @@
+"""benchmarks/campaign_cost.py --store: a finished campaign's droplet-steps, against a count
+made step by step."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cohesive_hopper import TrialResult, presets
+from cohesive_hopper.campaigns.store import ResultStore
+from cohesive_hopper.campaigns.sweep import expand_grid
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _load():
+    spec = importlib.util.spec_from_file_location(
+        "campaign_cost", ROOT / "benchmarks" / "campaign_cost.py"
+    )
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_droplet_steps_match_a_count_step_by_step(tmp_path) -> None:
+    cost = _load()
+    rng = np.random.default_rng(5)
+    db = tmp_path / "c.sqlite"
+    expected_settle = expected_discharge = 0.0
+    with ResultStore(db) as st:
+        for n in (12, 20):  # two points of different N
+            (pt,) = expand_grid(presets.paper(), [{"n": n}])
+            rows = []
+            for i in range(4):
+                steps, h = int(rng.integers(50, 200)), 0.5
+                span = steps * h
+                s = int(rng.integers(0, n + 1))
+                exits = np.sort(rng.uniform(0.0, span, s))
+                rows.append(
+                    (
+                        i,
+                        TrialResult(
+                            seed=i,
+                            status="clogged" if s < n else "empty",
+                            clogged=s < n,
+                            avalanche=s,
+                            left=n - s,
+                            exit_times=exits,
+                            settle_time=10.0,
+                            discharge_time=span,
+                            settle_steps=30 + i,
+                            discharge_steps=steps,
+                            wall_time=1.5,
+                        ),
+                    )
+                )
+                expected_settle += n * (30 + i)
+                # step j runs from j h to (j + 1) h: the droplets not exited at its midpoint
+                mid = (np.arange(steps) + 0.5) * h
+                expected_discharge += float((n - (exits[None, :] < mid[:, None]).sum(1)).sum())
+            st.add(pt.key, "numpy", pt.values, pt.params, rows)
+    trials, settle, discharge, wall = cost.droplet_steps(db)
+    assert trials == 8 and wall == pytest.approx(12.0)
+    assert settle == expected_settle
+    # the exit-time integral and the midpoint count differ by at most half a step per exit
+    assert discharge == pytest.approx(expected_discharge, abs=0.5 * 2 * 20 * 4)
+    assert abs(discharge - expected_discharge) < 0.01 * expected_discharge
+    lines = cost.report_store(db, 100.0, 2)
+    assert f"{settle + discharge:.3e}" in lines[1]
+    assert f"{1200 * 2 / (settle + discharge) * 1e9:.1f}" in lines[3]
