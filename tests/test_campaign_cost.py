@@ -16,7 +16,12 @@ from cohesive_hopper.campaigns.sweep import expand_grid
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _load():
+def _load(monkeypatch):
+    # the script sets NUMBA_NUM_THREADS=1 where it is unset, as its campaign workers run; in this
+    # process numba's threads may already run with another count, which numba then refuses
+    import numba
+
+    monkeypatch.setenv("NUMBA_NUM_THREADS", str(numba.config.NUMBA_NUM_THREADS))
     spec = importlib.util.spec_from_file_location(
         "campaign_cost", ROOT / "benchmarks" / "campaign_cost.py"
     )
@@ -25,8 +30,8 @@ def _load():
     return mod
 
 
-def test_droplet_steps_match_a_count_step_by_step(tmp_path) -> None:
-    cost = _load()
+def test_droplet_steps_match_a_count_step_by_step(tmp_path, monkeypatch) -> None:
+    cost = _load(monkeypatch)
     rng = np.random.default_rng(5)
     db = tmp_path / "c.sqlite"
     expected_settle = expected_discharge = 0.0
