@@ -162,7 +162,9 @@ def test_cycle_finder_finds_a_cycle_and_accepts_a_tree():
 
 def test_the_import_graph_is_read_from_the_source():
     g = _graph()
-    assert "cohesive_hopper.model.laws" in g["cohesive_hopper.engine.backends.numba_backend"]
+    assert (
+        "cohesive_hopper.model.laws" in g["cohesive_hopper.engine.backends.numba_backend.compiler"]
+    )
     assert "cohesive_hopper.engine.state" in g["cohesive_hopper.engine.protocol"]
     assert "cohesive_hopper" in g["cohesive_hopper_envs.core"]
 

@@ -203,7 +203,7 @@ def _cg_dot(a: np.ndarray, b: np.ndarray, k: int, n: int) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------------------------
-# The solves, on those operations (the compiled backend's are loops: numba_backend._solve)
+# The solves, on those operations (the compiled backend's are loops: numba_backend/solvers.py)
 # ---------------------------------------------------------------------------------------------
 
 
