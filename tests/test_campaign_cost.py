@@ -19,9 +19,12 @@ ROOT = Path(__file__).resolve().parents[1]
 def _load(monkeypatch):
     # the script sets NUMBA_NUM_THREADS=1 where it is unset, as its campaign workers run; in this
     # process numba's threads may already run with another count, which numba then refuses
-    import numba
-
-    monkeypatch.setenv("NUMBA_NUM_THREADS", str(numba.config.NUMBA_NUM_THREADS))
+    try:
+        import numba
+    except ImportError:  # no numba: no thread count to keep
+        pass
+    else:
+        monkeypatch.setenv("NUMBA_NUM_THREADS", str(numba.config.NUMBA_NUM_THREADS))
     spec = importlib.util.spec_from_file_location(
         "campaign_cost", ROOT / "benchmarks" / "campaign_cost.py"
     )
