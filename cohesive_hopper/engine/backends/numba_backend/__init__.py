@@ -29,7 +29,10 @@ and the Runge-Kutta stage loop are the algorithms of :mod:`cohesive_hopper.engin
 versions are whole-batch array expressions; ``tests/test_numba_backend.py`` holds them to the
 reference.
 
-numba is an optional dependency (``pip install cohesive-hopper[fast]``); it is imported here only.
+numba is an optional dependency (``pip install cohesive-hopper[fast]``), imported in
+:mod:`.compiler` only. The files, by concept: :mod:`.compiler` (the shared sources compiled, the
+packed constants), :mod:`.pairs`, :mod:`.forces`, :mod:`.solvers`, :mod:`.stepping` (one trial's
+stages, step control and events; the loop over a batch), :mod:`.observables`, :mod:`.simulator`.
 """
 
 # the kernels' own names, for the tests that hold them to the reference
