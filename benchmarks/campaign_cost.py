@@ -125,12 +125,16 @@ def main() -> None:
     ap.add_argument("--store", type=Path, default=None, help="a finished campaign's store")
     ap.add_argument("--wall", type=float, default=None, help="its wall time [s] (with --store)")
     a = ap.parse_args()
-    if a.store is not None:
-        text = "\n".join(report_store(a.store, a.wall, a.workers))
-        print(text)
-        if a.out:
-            Path(a.out).write_text(text + "\n")
-        return
+    lines = report_store(a.store, a.wall, a.workers) if a.store is not None else report_sample(a)
+    text = "\n".join(lines)
+    print(text)
+    if a.out:
+        Path(a.out).write_text(text + "\n")
+
+
+def report_sample(a: argparse.Namespace) -> list[str]:
+    """The lines of the ``--sample`` report: the first ``a.sample`` trials of every point run
+    under the profiler, and the projected campaign."""
     base, points = campaign_points(100)
     points = points[: a.points]
     lines = [f"# campaign cost: {len(points)} points x 100 trials, sample {a.sample} per point"]
@@ -200,10 +204,7 @@ def main() -> None:
         f"{a.workers} workers (perfect split; the paper's 6,300 trials at 100 per point)",
         f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at the end",
     ]
-    text = "\n".join(lines)
-    print(text)
-    if a.out:
-        Path(a.out).write_text(text + "\n")
+    return lines
 
 
 if __name__ == "__main__":
