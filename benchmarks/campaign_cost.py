@@ -125,6 +125,10 @@ def main() -> None:
     ap.add_argument("--store", type=Path, default=None, help="a finished campaign's store")
     ap.add_argument("--wall", type=float, default=None, help="its wall time [s] (with --store)")
     a = ap.parse_args()
+    if a.store is not None and not a.store.is_file():
+        ap.error(f"--store: {a.store} is not a file (a finished campaign's results.sqlite)")
+    if a.wall is not None and (a.store is None or not a.wall > 0):
+        ap.error(f"--wall must be a wall time > 0 [s], given with --store; got {a.wall}")
     lines = report_store(a.store, a.wall, a.workers) if a.store is not None else report_sample(a)
     text = "\n".join(lines)
     print(text)

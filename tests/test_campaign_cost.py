@@ -79,3 +79,25 @@ def test_droplet_steps_match_a_count_step_by_step(tmp_path, monkeypatch) -> None
     lines = cost.report_store(db, 100.0, 2)
     assert f"{settle + discharge:.3e}" in lines[1]
     assert f"{1200 * 2 / (settle + discharge) * 1e9:.1f}" in lines[3]
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--store", "missing.sqlite"], "--store: missing.sqlite is not a file"),
+        (["--wall", "10"], "--wall must be a wall time > 0 [s], given with --store"),
+    ],
+)
+def test_bad_store_options_are_refused_before_work(tmp_path, args, message) -> None:
+    import subprocess
+    import sys
+
+    out = subprocess.run(
+        [sys.executable, ROOT / "benchmarks" / "campaign_cost.py", *args],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=120,
+    )
+    assert out.returncode == 2
+    assert message in out.stderr
