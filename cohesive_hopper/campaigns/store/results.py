@@ -39,6 +39,24 @@ from .schema import (
 )
 
 
+def _use_wal(conn: sqlite3.Connection, timeout: float) -> None:
+    """Put the store in WAL mode, waiting up to ``timeout`` seconds for other connections.
+
+    Switching to WAL needs the file to itself, and SQLite answers "database is locked" at once,
+    without its busy wait, when another connection opening the same new store holds it (two
+    sweeps started together): so the switch is retried until the timeout. A store already in
+    WAL mode (every store after its first opening) returns at the first try."""
+    end = time.monotonic() + timeout
+    while True:
+        try:
+            conn.execute("PRAGMA journal_mode=WAL")
+            return
+        except sqlite3.OperationalError as e:
+            if "locked" not in str(e) or time.monotonic() >= end:
+                raise
+            time.sleep(0.02)
+
+
 class ResultStore(Claims):
     """SQLite store of finished trials (see module doc). Use as a context manager.
 
@@ -102,7 +120,7 @@ class ResultStore(Claims):
                 )
         self._conn = sqlite3.connect(str(self.path), timeout=60.0, isolation_level=None)
         try:
-            self._conn.execute("PRAGMA journal_mode=WAL")
+            _use_wal(self._conn, 60.0)
             self._conn.execute("PRAGMA synchronous=FULL")
             self._create()
         except sqlite3.Error as e:
