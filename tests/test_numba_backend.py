@@ -91,7 +91,7 @@ def test_trials_with_removed_droplets_match_reference(discharging_state):
     for k in range(b.k):
         cap = b.pairs.i.shape[1]
         pi, pj = np.zeros(cap, np.int32), np.zeros(cap, np.int32)
-        cnt = nbb._build_pairs(b.pairs.ref_pos[k], b.alive[k], fast._prm[nbb.P_CUTOFF], pi, pj)
+        cnt = nbb._build_pairs(b.pairs.ref_pos[k], b.alive[k], fast._spec.cutoff, pi, pj)
         assert cnt == b.pairs.count[k] > 0
         np.testing.assert_array_equal(b.pairs.i[k, :cnt], pi[:cnt])
         np.testing.assert_array_equal(b.pairs.j[k, :cnt], pj[:cnt])

@@ -5,7 +5,7 @@ in and out, same protocol); it runs the same model with the same code for the ph
 laws are the functions of :mod:`cohesive_hopper.model.laws` compiled as they are, the tableau's
 padded coefficient arrays and step-control constants come from
 :mod:`cohesive_hopper.model.tableaux`, and the choices (wall law, wall attraction, solver, sweeps)
-are resolved once when the simulator is built into the integer codes the kernel takes. One call
+are resolved once when the simulator is built into the kernel's :data:`~.records.Spec`. One call
 integrates every trial of the batch, the trials in parallel (``numba.prange``); each trial has its
 own Verlet list (cutoff = interaction range + skin, rebuilt when a droplet has moved more than
 skin / 2; built by a cell list, so a 20,000-droplet silo costs O(N) per rebuild), and is
@@ -30,9 +30,10 @@ versions are whole-batch array expressions; ``tests/test_numba_backend.py`` hold
 reference.
 
 numba is an optional dependency (``pip install cohesive-hopper[fast]``), imported in
-:mod:`.compiler` only. The files, by concept: :mod:`.compiler` (the shared sources compiled, the
-packed constants), :mod:`.pairs`, :mod:`.forces`, :mod:`.solvers`, :mod:`.stepping` (one trial's
-stages, step control and events; the loop over a batch), :mod:`.observables`, :mod:`.simulator`.
+:mod:`.compiler` only. The files, by concept: :mod:`.compiler` (the shared sources compiled),
+:mod:`.records` (the kernel's arguments), :mod:`.pairs`, :mod:`.forces`, :mod:`.solvers`,
+:mod:`.stepping` (one trial's stages, step control and events; the loop over a batch),
+:mod:`.observables`, :mod:`.simulator`.
 """
 
 # the kernels' own names, for the tests that hold them to the reference
@@ -40,7 +41,6 @@ from .compiler import (  # noqa: F401
     _EVENTS,
     _LAWS,
     _SCALAR_OPS,
-    P_CUTOFF,
     TrialPairs,
     _fit_attempts,
     _maximum,

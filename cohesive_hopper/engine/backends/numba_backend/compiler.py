@@ -1,7 +1,7 @@
-"""The compiler of the shared sources, the packed constants and the records of the compiled backend:
-the scalar forms of the elementwise operations, the laws and the events compiled from their one
-definition (:mod:`cohesive_hopper.model.laws`, :mod:`cohesive_hopper.engine.events`), the
-indices of the packed parameters and outputs, and the per-trial pair lists.
+"""The compiler of the shared sources of the compiled backend: the scalar forms of the elementwise
+operations, the laws and the events compiled from their one definition
+(:mod:`cohesive_hopper.model.laws`, :mod:`cohesive_hopper.engine.events`), and the per-trial
+pair lists of a :class:`~cohesive_hopper.State`.
 """
 
 from __future__ import annotations
@@ -21,7 +21,6 @@ except ImportError as exc:  # pragma: no cover - exercised only without numba
     raise ImportError("the 'numba' backend needs numba: pip install cohesive-hopper[fast]") from exc
 
 
-_OK, _OVERFLOW = 0, 1
 #: below this many droplets the pair list is built by the O(N^2) scan (cheaper than cells)
 _CELL_MIN = 64
 
@@ -113,16 +112,6 @@ _crosses_exit = _EVENTS["crosses_exit"]
 _exit_time = _EVENTS["exit_time"]
 _removed = _EVENTS["removed"]
 _coordinate_change = _EVENTS["coordinate_change"]
-
-# indices of the packed parameters: floats (prm) and integer codes (cfg)
-P_F0, P_B, P_C, P_A, P_PRESSURE, P_VISC, P_CLAMP, P_ATOL = range(8)
-P_ERR_EXP, P_SAFETY, P_MIN_FACTOR, P_MAX_FACTOR, P_CG_TOL, P_L, P_CUTOFF, P_SKIN = range(8, 16)
-N_PRM = 16
-C_WALL_LAW, C_WALL_ATTR, C_SOLVER, C_SWEEPS, C_ADAPTIVE, C_CG_MAX = range(6)
-N_CFG = 6
-# per-trial outputs of one call
-O_TIME, O_H_NEXT, O_LAST_SPEED, O_JUMP = range(4)
-O_STATUS, O_NPAIRS, O_STEPS, O_ITERS = range(4)
 
 
 @dataclasses.dataclass(frozen=True)

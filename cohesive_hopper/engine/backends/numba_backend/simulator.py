@@ -10,16 +10,12 @@ from ... import diagnostics, protocol
 from ...state import DONE, State
 from ...velocity import CG_MAX_ITER, solver_kind
 from ..base import SimulatorBase
-from .compiler import (
+from .compiler import TrialPairs, _fit_attempts, numba
+from .observables import _band_profile, _motion, _speed_in_hopper
+from .records import (
     _OVERFLOW,
-    C_ADAPTIVE,
-    C_CG_MAX,
-    C_SOLVER,
-    C_SWEEPS,
-    C_WALL_ATTR,
-    C_WALL_LAW,
-    N_CFG,
-    N_PRM,
+    N_OUT_F,
+    N_OUT_I,
     O_H_NEXT,
     O_ITERS,
     O_JUMP,
@@ -28,27 +24,11 @@ from .compiler import (
     O_STATUS,
     O_STEPS,
     O_TIME,
-    P_A,
-    P_ATOL,
-    P_B,
-    P_C,
-    P_CG_TOL,
-    P_CLAMP,
-    P_CUTOFF,
-    P_ERR_EXP,
-    P_F0,
-    P_L,
-    P_MAX_FACTOR,
-    P_MIN_FACTOR,
-    P_PRESSURE,
-    P_SAFETY,
-    P_SKIN,
-    P_VISC,
-    TrialPairs,
-    _fit_attempts,
-    numba,
+    Lists,
+    Out,
+    Spec,
+    Trials,
 )
-from .observables import _band_profile, _motion, _speed_in_hopper
 from .stepping import _advance_batch, _advance_batch_serial
 
 # ---------------------------------------------------------------------------------------------
@@ -70,32 +50,9 @@ class NumbaSimulator(SimulatorBase):
         super().__init__(params)
         self.placement_fit = _fit_attempts
         tab = self.tableau
-        self._ta = tab.a_matrix
-        self._tb = tab.b_array
-        self._te = tab.e_array
         inter = params.interactions
         num = params.numerics
-        prm = np.zeros(N_PRM)
-        prm[P_F0], prm[P_B], prm[P_C], prm[P_A] = inter.f0, inter.b, inter.c, inter.a
-        prm[P_PRESSURE], prm[P_VISC], prm[P_CLAMP] = (
-            self.pressure,
-            inter.visc_range,
-            inter.wall_clamp,
-        )
-        prm[P_ATOL] = num.rtol * params.droplets.radius
-        prm[P_ERR_EXP], prm[P_SAFETY] = tab.error_exponent, tab.safety
-        prm[P_MIN_FACTOR], prm[P_MAX_FACTOR] = tab.min_factor, tab.max_factor
-        prm[P_CG_TOL], prm[P_L] = num.cg_tol, params.hopper.channel_length
-        prm[P_CUTOFF], prm[P_SKIN] = self.range + self.skin, self.skin
-        cfg = np.zeros(N_CFG, np.int64)
-        cfg[C_WALL_LAW] = laws.WALL_LAW_CODES[inter.wall_law]
-        cfg[C_WALL_ATTR] = int(self.wall_attraction)
         kind = solver_kind(num.solver)
-        cfg[C_SOLVER] = kind.method
-        cfg[C_SWEEPS] = kind.sweeps(num.sweeps)
-        cfg[C_ADAPTIVE] = int(tab.adaptive)
-        cfg[C_CG_MAX] = CG_MAX_ITER
-        self._prm, self._cfg = prm, cfg
         # each wall segment's line: unit normal (nx, ny) and offset c, |n . x - c| its
         # distance; unit direction (ux, uy), offset u . a and length L, u . x - u . a the
         # position along it (beyond [0, L]: off its ends)
@@ -103,7 +60,7 @@ class NumbaSimulator(SimulatorBase):
         length = np.hypot(d[:, 0], d[:, 1])
         u = d / length[:, None]
         nrm = np.stack([-u[:, 1], u[:, 0]], axis=1)
-        self._wn = np.ascontiguousarray(
+        wn = np.ascontiguousarray(
             np.concatenate(
                 [
                     nrm,
@@ -115,6 +72,39 @@ class NumbaSimulator(SimulatorBase):
                 axis=1,
             )
         )
+        f = float
+        self._spec = Spec(
+            f0=f(inter.f0),
+            b=f(inter.b),
+            c=f(inter.c),
+            a=f(inter.a),
+            pressure=f(self.pressure),
+            visc=f(inter.visc_range),
+            clamp=f(inter.wall_clamp),
+            atol=f(num.rtol * params.droplets.radius),
+            err_exp=f(tab.error_exponent),
+            safety=f(tab.safety),
+            min_factor=f(tab.min_factor),
+            max_factor=f(tab.max_factor),
+            adaptive=bool(tab.adaptive),
+            ta=np.ascontiguousarray(tab.a_matrix, float),
+            tb=np.ascontiguousarray(tab.b_array, float),
+            te=np.ascontiguousarray(tab.e_array, float),
+            solver=int(kind.method),
+            sweeps=int(kind.sweeps(num.sweeps)),
+            cg_tol=f(num.cg_tol),
+            cg_max_iter=int(CG_MAX_ITER),
+            linear_wall=laws.WALL_LAW_CODES[inter.wall_law] == 1,
+            wall_attraction=bool(self.wall_attraction),
+            channel_length=f(params.hopper.channel_length),
+            cutoff=f(self.range + self.skin),
+            skin=f(self.skin),
+            wa=np.ascontiguousarray(self.walls.a, float),
+            wb=np.ascontiguousarray(self.walls.b, float),
+            wn=wn,
+        )
+        # numba types a plain tuple on its fast path (records.py): the kernel names it again
+        self._spec_args = tuple(self._spec)
 
     def _new_pairs(self, state: State, cap: int | None = None) -> TrialPairs:
         n = state.n
@@ -156,8 +146,8 @@ class NumbaSimulator(SimulatorBase):
             pi, pj = pairs.i.copy(), pairs.j.copy()
             ref = pairs.ref_pos.copy()
             path = np.zeros(state.alive.shape)
-            out_f = np.zeros((state.k, 4))
-            out_i = np.zeros((state.k, 4), np.int64)
+            out_f = np.zeros((state.k, N_OUT_F))
+            out_i = np.zeros((state.k, N_OUT_I), np.int64)
             threads = numba.get_num_threads()
             parallel = state.k > 1 and threads > 1
             kernel = _advance_batch if parallel else _advance_batch_serial
@@ -168,36 +158,24 @@ class NumbaSimulator(SimulatorBase):
             # steps per second. The results do not depend on it (each trial is integrated alone).
             prev_chunk = numba.set_parallel_chunksize(max(1, state.k // (4 * threads)))
             try:
-                kernel(
-                    pos,
-                    vel,
-                    np.ascontiguousarray(state.radius, float),
-                    alive,
-                    exited,
-                    exit_time,
-                    np.ascontiguousarray(state.floor, bool),
-                    np.ascontiguousarray(run, bool),
-                    hvec,
-                    weight,
-                    ref,
-                    pi,
-                    pj,
-                    pairs.count,
-                    self.walls.a,
-                    self.walls.b,
-                    self._wn,
-                    self._ta,
-                    self._tb,
-                    self._te,
-                    self._prm,
-                    self._cfg,
-                    int(n_steps),
-                    state.time.astype(float),
-                    state.steps.astype(np.int64),
-                    path,
-                    out_f,
-                    out_i,
+                trials = Trials(
+                    pos=pos,
+                    vel=vel,
+                    rad=np.ascontiguousarray(state.radius, float),
+                    alive=alive,
+                    exited=exited,
+                    exit_time=exit_time,
+                    weight=weight,
+                    path=path,
+                    floor=np.ascontiguousarray(state.floor, bool),
+                    run=np.ascontiguousarray(run, bool),
+                    h=hvec,
+                    time=state.time.astype(float),
+                    steps=state.steps.astype(np.int64),
                 )
+                lists = Lists(i=pi, j=pj, count=pairs.count, ref=ref)
+                out = Out(f=out_f, i=out_i)
+                kernel(self._spec_args, tuple(trials), tuple(lists), tuple(out), int(n_steps))
             finally:
                 numba.set_parallel_chunksize(prev_chunk)
             if not (out_i[:, O_STATUS] == _OVERFLOW).any():

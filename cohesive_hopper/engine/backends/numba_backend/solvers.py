@@ -5,7 +5,7 @@
 from __future__ import annotations
 
 from ...velocity import JACOBI, UNCOUPLED
-from .compiler import C_CG_MAX, C_SOLVER, C_SWEEPS, P_CG_TOL, _dot, inline_njit
+from .compiler import _dot, inline_njit
 
 
 @inline_njit
@@ -54,14 +54,17 @@ def _neighbour_sum(v, ci, cj, w, nc, out, isum):  # pragma: no cover - compiled
 
 
 @inline_njit
-def _solve(F, diag, drag, ci, cj, w, nc, v, prm, cfg, work):  # pragma: no cover
-    """Overdamped velocities in place of the warm start v (reference: :mod:`velocity`), with the
-    coupled pairs (ci, cj, w) [nc] of :func:`_forces`.
+def _solve(spec, s, nc):  # pragma: no cover - compiled
+    """Overdamped velocities in place of the warm start ``s.v`` [n, 2] (reference:
+    :mod:`velocity`): D v - B v = F with the forces ``s.F``, the diagonal ``s.diag`` (drag
+    ``s.drag``) and the coupled pairs (``s.ci``, ``s.cj``, ``s.w``) [nc] of :func:`_forces`, by
+    ``spec.solver``; returns the iterations (sweeps) taken.
 
-    ``work`` [7, n, 2] holds the neighbour sum, the CG vectors r, z, p, Ap (the Jacobi sweeps'
+    ``s.work`` [7, n, 2] holds the neighbour sum, the CG vectors r, z, p, Ap (the Jacobi sweeps'
     second buffer is r), 1 / diag and the scratch of :func:`_neighbour_sum`."""
+    F, diag, drag, ci, cj, w, v, work = s.F, s.diag, s.drag, s.ci, s.cj, s.w, s.v, s.work
     n = F.shape[0]
-    solver = cfg[C_SOLVER]
+    solver = spec.solver
     ns = work[0]
     isum = work[6]
     if solver == UNCOUPLED:
@@ -70,7 +73,7 @@ def _solve(F, diag, drag, ci, cj, w, nc, v, prm, cfg, work):  # pragma: no cover
             v[q, 1] = F[q, 1] / drag[q]
         return 0
     if solver == JACOBI:  # (lagged: one sweep)
-        nsw = cfg[C_SWEEPS]
+        nsw = spec.sweeps
         inv = work[5, :, 0]
         for q in range(n):
             inv[q] = 1.0 / diag[q]
@@ -100,10 +103,10 @@ def _solve(F, diag, drag, ci, cj, w, nc, v, prm, cfg, work):  # pragma: no cover
             z[q, cc] = r[q, cc] * inv
             pv[q, cc] = z[q, cc]
     rz = _dot(r, z)
-    target = (prm[P_CG_TOL] ** 2) * _dot(F, F)
+    target = (spec.cg_tol**2) * _dot(F, F)
     active = _dot(r, r) > target
     it = 0
-    while active and it < cfg[C_CG_MAX]:
+    while active and it < spec.cg_max_iter:
         _neighbour_sum(pv, ci, cj, w, nc, ns, isum)
         for q in range(n):
             ap[q, 0] = diag[q] * pv[q, 0] - ns[q, 0]

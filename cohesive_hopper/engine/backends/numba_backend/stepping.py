@@ -1,5 +1,10 @@
-"""The compiled backend's step loop: one trial's Runge-Kutta stages, step control, exits and list
-checks (:func:`_advance_trial`), and the loop over the trials of a batch, threaded and serial.
+"""The compiled backend's step loop: one trial's Runge-Kutta stages (:func:`_stages`), update
+(:func:`_combine`), step control (:func:`_control`), exits and list checks (:func:`_move`), the
+loop over its steps (:func:`_run`), and the loop over the trials of a batch, threaded and serial
+(:func:`_advance_batch`, :func:`_advance_batch_serial`).
+
+The kernel's arguments are the records of :mod:`.records`, passed from Python as plain tuples and
+named again at the entry.
 """
 
 from __future__ import annotations
@@ -10,9 +15,21 @@ import types
 import numpy as np
 
 from .compiler import (
+    _coordinate_change,
+    _crosses_exit,
+    _exit_time,
+    _norm,
+    _removed,
+    inline_njit,
+    njit,
+    numba,
+    pnjit,
+)
+from .forces import _forces, _wall_mask, _wall_reach
+from .pairs import _build_pairs, _needs_rebuild
+from .records import (
     _OK,
     _OVERFLOW,
-    C_ADAPTIVE,
     O_H_NEXT,
     O_ITERS,
     O_JUMP,
@@ -21,137 +38,198 @@ from .compiler import (
     O_STATUS,
     O_STEPS,
     O_TIME,
-    P_ATOL,
-    P_CUTOFF,
-    P_ERR_EXP,
-    P_L,
-    P_MAX_FACTOR,
-    P_MIN_FACTOR,
-    P_SAFETY,
-    P_SKIN,
-    _coordinate_change,
-    _crosses_exit,
-    _exit_time,
-    _norm,
-    _removed,
-    njit,
-    numba,
-    pnjit,
+    Drops,
+    Lists,
+    Out,
+    Scratch,
+    Spec,
+    Trials,
 )
-from .forces import _forces, _wall_mask, _wall_reach
-from .pairs import _build_pairs, _needs_rebuild
 from .solvers import _solve
 
 
-@njit
-def _advance_trial(
-    x,
-    vel,
-    rad,
-    alive,
-    exited,
-    exit_time,
-    floor,
-    run,
-    h0,
-    weight,
-    ref,
-    pi,
-    pj,
-    npairs0,
-    wa,
-    wb,
-    wn,
-    ta,
-    tb,
-    te,
-    prm,
-    cfg,
-    n_steps,
-    t_start,
-    steps0,
-    path,
-    out_f,
-    out_i,
-):  # pragma: no cover - compiled
-    """``n_steps`` steps of one trial, in place; ``path`` [n] accumulates each droplet's path.
+@inline_njit
+def _scratch(n, cap, stages, index):  # pragma: no cover - compiled
+    """A trial's scratch (:data:`~.records.Scratch`) for n droplets, a list of ``cap`` pairs of
+    the integer type of ``index`` and a method of ``stages`` stages."""
+    return Scratch(
+        np.empty((n, 2)),
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        np.empty((n, 6)),
+        np.empty(cap, index.dtype),
+        np.empty(cap, index.dtype),
+        np.empty(cap),
+        np.empty(n, np.int64),
+        np.empty((7, n, 2)),
+        np.empty((stages, n, 2)),
+        np.empty((n, 2)),
+        np.empty((n, 2)),
+        np.empty((n, 2)),
+    )
 
-    Writes into ``out_f`` (time, next step size, largest displacement speed of the last step,
-    largest coordinate change of any step) and ``out_i`` (status, pair count, steps, solve
-    iterations).
 
-    Droplets removed in earlier calls take no part in any force, solve or update, but each loop
-    over droplets would still pass them; so when some are gone the living ones are packed, in
-    their order, into arrays of their own for the steps, and unpacked after. Their order is kept,
-    so the pair list (sorted by (i, j), renumbered) and every sum run in the same order: the
-    results are the same, bit for bit."""
-    n_all = x.shape[0]
-    m = 0
-    for q in range(n_all):
-        if alive[q]:
-            m += 1
-    packed = m < n_all
-    # the caller's arrays; with ``packed`` the steps run on packed copies
-    x_all, vel_all, alive_all, exited_all, time_all, ref_all, path_all = (
-        x, vel, alive, exited, exit_time, ref, path,
-    )  # fmt: skip
-    idx = np.empty(m, np.int64)
-    if packed:
-        new = np.full(n_all, -1, np.int64)
-        c = 0
-        for q in range(n_all):
-            if alive[q]:
-                idx[c] = q
-                new[q] = c
-                c += 1
-        x = np.empty((m, 2))
-        vel = np.empty((m, 2))
-        rad_p = np.empty(m)
-        alive = np.ones(m, np.bool_)
-        exited = np.empty(m, np.bool_)
-        exit_time = np.empty(m)
-        weight_p = np.empty(m)
-        ref = np.empty((m, 2))
-        path = np.zeros(m)
-        for c in range(m):
-            q = idx[c]
-            x[c, 0] = x_all[q, 0]
-            x[c, 1] = x_all[q, 1]
-            vel[c, 0] = vel_all[q, 0]
-            vel[c, 1] = vel_all[q, 1]
-            rad_p[c] = rad[q]
-            exited[c] = exited_all[q]
-            exit_time[c] = time_all[q]
-            weight_p[c] = weight[q]
-            ref[c, 0] = ref_all[q, 0]
-            ref[c, 1] = ref_all[q, 1]
-        rad = rad_p
-        weight = weight_p
-        # a list holds living droplets only (it is rebuilt after every removal)
-        for p in range(max(npairs0, 0)):
-            pi[p] = new[pi[p]]
-            pj[p] = new[pj[p]]
-    n = x.shape[0]
+@inline_njit
+def _stages(spec, d, s, pi, pj, npairs, floor, h, fused):  # pragma: no cover - compiled
+    """The stages of one step from ``d.x`` with step h: xs = x + sum_l (h a_sl) k_l, then
+    k_s = v(xs) into ``s.ks`` [s, n, 2], each solve warm-started from the last velocities
+    ``s.v``; returns the solve iterations. ``fused`` (explicit Euler) keeps its one stage in
+    ``s.v``.
+
+    At the first stage x is the trial's positions, within skin / 2 of ``d.ref``, so each
+    droplet looks only at the wall segments of its mask; a later stage that strays further
+    than a skin looks at every segment."""
+    iters = 0
+    xs = s.xs
+    ks = s.ks
+    n = xs.shape[0]
+    for st in range(spec.tb.shape[0]):
+        xst = d.x  # the first stage is at x itself
+        use_mask = True
+        if st > 0:
+            xs[:, :] = d.x
+            for l in range(st):
+                coef = spec.ta[st, l]
+                if coef != 0.0:
+                    hc = h * coef
+                    for q in range(n):
+                        xs[q, 0] = xs[q, 0] + hc * ks[l, q, 0]
+                        xs[q, 1] = xs[q, 1] + hc * ks[l, q, 1]
+            xst = xs
+            far2 = 0.0
+            for q in range(n):
+                if d.alive[q]:
+                    ex = xs[q, 0] - d.ref[q, 0]
+                    ey = xs[q, 1] - d.ref[q, 1]
+                    far2 = max(far2, ex * ex + ey * ey)
+            use_mask = far2 <= spec.skin * spec.skin  # (NaN: every segment)
+        nc = _forces(spec, d, s, xst, floor, pi, pj, npairs, use_mask)
+        iters += _solve(spec, s, nc)
+        if not fused:
+            ks[st] = s.v
+    return iters
+
+
+@inline_njit
+def _combine(tb, ks, x, h, xn):  # pragma: no cover - compiled
+    """The update xn = x + h sum_l b_l k_l [n, 2], summed from the first stage."""
     S = tb.shape[0]
-    F = np.empty((n, 2))
-    diag = np.empty(n)
-    drag = np.empty(n)
-    reach_w = np.empty(n)
-    _wall_reach(rad, prm, drag, reach_w)
-    w = np.empty(pi.shape[0])
-    ci = np.empty(pi.shape[0], pi.dtype)
-    cj = np.empty(pi.shape[0], pi.dtype)
-    acc = np.empty((n, 6))
-    work = np.empty((7, n, 2))
-    ks = np.empty((S, n, 2))
-    xs = np.empty((n, 2))
-    xn = np.empty((n, 2))
-    v = vel.copy()
-    adaptive = cfg[C_ADAPTIVE] != 0
-    L = prm[P_L]
-    cutoff = prm[P_CUTOFF]
-    skin = prm[P_SKIN]
-    npairs = npairs0
+    for q in range(x.shape[0]):
+        for cc in range(2):
+            incr = ks[0, q, cc] * tb[0]
+            for l in range(1, S):
+                incr = incr + tb[l] * ks[l, q, cc]
+            xn[q, cc] = x[q, cc] + h * incr
+
+
+@inline_njit
+def _control(spec, d, s, h):  # pragma: no cover - compiled
+    """The step control of an embedded pair: the error of the step h (largest |h sum_l e_l k_l|
+    over the living droplets' coordinates, over ``spec.atol``) accepts or rejects it and sets the
+    next step. Returns (the step taken, 0 if rejected; the next step). A rejected attempt (or a
+    non-finite error) leaves x in place (``s.xn`` = x) and keeps the previous warm start."""
+    ks = s.ks
+    te = spec.te
+    S = te.shape[0]
+    err = 0.0
+    bad = False
+    for q in range(d.x.shape[0]):
+        if not d.alive[q]:
+            continue
+        for cc in range(2):
+            ev = ks[0, q, cc] * te[0]
+            for l in range(1, S):
+                ev = ev + te[l] * ks[l, q, cc]
+            ev = abs(h * ev)
+            if not math.isfinite(ev):
+                bad = True
+            elif ev > err:
+                err = ev
+    err = err / spec.atol
+    ok = (not bad) and err <= 1.0 and h > 0
+    if bad:
+        fac = spec.min_factor
+    elif err > 0:
+        fac = min(max(spec.safety * err ** (-spec.err_exp), spec.min_factor), spec.max_factor)
+    else:
+        fac = spec.max_factor
+    h_next = h * fac if h > 0 else 0.0
+    if ok:
+        return h, h_next
+    s.xn[:, :] = d.x
+    s.v[:, :] = d.vel  # a rejected attempt keeps the previous warm start
+    return 0.0, h_next
+
+
+@inline_njit
+def _move(d, s, fused, b0, h, h_used, t, open_, L, jump):  # pragma: no cover - compiled
+    """The step's move of the living droplets to their new positions (``s.xn``, or for
+    ``fused`` explicit Euler x + h v b_0 computed here, with the same arithmetic), taken in a
+    time ``h_used`` from time t: adds each one's step length to ``d.path``, records exits
+    (:func:`~cohesive_hopper.engine.events.crosses_exit`, interpolated times) and removals
+    below y = -L, and measures the next step's list check on the way.
+
+    Returns (a droplet was removed, the longest step, the largest squared distance from
+    ``d.ref`` of the droplets left, the largest coordinate change so far, ``jump`` included
+    (NaN counts as infinite))."""
+    x = d.x
+    gone = False
+    big = 0.0
+    far = 0.0
+    for q in range(x.shape[0]):
+        if not d.alive[q]:
+            continue
+        if fused:  # x + h k_0 b_0 with k_0 = v, as the general update
+            xn0 = x[q, 0] + h * (s.v[q, 0] * b0)
+            xn1 = x[q, 1] + h * (s.v[q, 1] * b0)
+        else:
+            xn0 = s.xn[q, 0]
+            xn1 = s.xn[q, 1]
+        ddx = xn0 - x[q, 0]
+        ddy = xn1 - x[q, 1]
+        dl = _norm(ddx, ddy)
+        d.path[q] += dl
+        if dl > big:
+            big = dl
+        # the jump check of the reference: largest coordinate change (NaN counts as a jump)
+        cm = _coordinate_change(ddx, ddy)
+        if not cm <= jump:
+            jump = cm if math.isfinite(cm) else math.inf
+        y0 = x[q, 1]
+        if _crosses_exit(d.exited[q], True, open_, y0, xn1):
+            d.exit_time[q] = _exit_time(t, y0, xn1, h_used)
+            d.exited[q] = True
+        x[q, 0] = xn0
+        x[q, 1] = xn1
+        if _removed(True, xn1, L):
+            d.alive[q] = False
+            gone = True
+        else:  # the list check of the next step (_needs_rebuild), on the way
+            ex = xn0 - d.ref[q, 0]
+            ey = xn1 - d.ref[q, 1]
+            d2 = ex * ex + ey * ey
+            if d2 > far:
+                far = d2
+    return gone, big, far, jump
+
+
+@inline_njit
+def _run(
+    spec, d, pi, pj, npairs, floor, run, h0, t_start, steps0, n_steps, out_f, out_i
+):  # pragma: no cover - compiled
+    """``n_steps`` steps of the droplets ``d`` of one trial, in place, from its list (pi, pj)
+    [npairs] (-1: none), its step h0 and its time and step count; the outputs to ``out_f``
+    (time, next step size, largest displacement speed of the last step, largest coordinate
+    change of any step) and ``out_i`` (status, pair count, steps, solve iterations). Returns the
+    pair count, or -1 if the list outgrew its room (status overflow)."""
+    n = d.x.shape[0]
+    S = spec.tb.shape[0]
+    s = _scratch(n, pi.shape[0], S, pi)
+    _wall_reach(d.rad, spec, s.drag, s.reach_w)
+    s.v[:, :] = d.vel
+    adaptive = spec.adaptive
+    skin = spec.skin
     tk = t_start
     steps = steps0
     h = h0 if run else 0.0
@@ -162,153 +240,33 @@ def _advance_trial(
     # the next step's list check run in one pass over the droplets, with the same arithmetic
     fused = S == 1 and not adaptive
     open_ = (not floor) and run  # the exit is open in a running trial
-    b0 = tb[0]
     lim = 0.25 * skin * skin
-    stale = npairs >= 0 and _needs_rebuild(x, alive, ref, skin)
+    stale = npairs >= 0 and _needs_rebuild(d.x, d.alive, d.ref, skin)
     # the wall segments near each droplet, refreshed with the list: between two builds every
-    # droplet stays within skin / 2 of ref at the start of a step; a later stage that strays
-    # further than a skin looks at every segment
-    wmask = np.empty(n, np.int64)
+    # droplet stays within skin / 2 of ref at the start of a step
     if npairs >= 0 and not stale:  # (a stale or missing list is rebuilt, with the mask, first)
-        _wall_mask(ref, alive, wn, reach_w, skin, wmask)
+        _wall_mask(d.ref, d.alive, spec.wn, s.reach_w, skin, s.wmask)
     for _ in range(n_steps):
         if npairs < 0 or stale:
-            npairs = _build_pairs(x, alive, cutoff, pi, pj)
+            npairs = _build_pairs(d.x, d.alive, spec.cutoff, pi, pj)
             if npairs < 0:
                 out_i[O_STATUS] = _OVERFLOW
-                return
-            ref[:, :] = x
-            _wall_mask(ref, alive, wn, reach_w, skin, wmask)
-        # stages: xs = x + sum_l (h a_sl) k_l, then k_s = v(xs) warm-started from the last v
-        for st in range(S):
-            xst = x  # the first stage is at x itself
-            use_mask = True
-            if st > 0:
-                xs[:, :] = x
-                for l in range(st):
-                    coef = ta[st, l]
-                    if coef != 0.0:
-                        hc = h * coef
-                        for q in range(n):
-                            xs[q, 0] = xs[q, 0] + hc * ks[l, q, 0]
-                            xs[q, 1] = xs[q, 1] + hc * ks[l, q, 1]
-                xst = xs
-                far2 = 0.0
-                for q in range(n):
-                    if alive[q]:
-                        ex = xs[q, 0] - ref[q, 0]
-                        ey = xs[q, 1] - ref[q, 1]
-                        far2 = max(far2, ex * ex + ey * ey)
-                use_mask = far2 <= skin * skin  # (NaN: every segment)
-            nc = _forces(
-                xst,
-                rad,
-                alive,
-                floor,
-                weight,
-                pi,
-                pj,
-                npairs,
-                wa,
-                wb,
-                wn,
-                prm,
-                cfg,
-                F,
-                diag,
-                drag,
-                reach_w,
-                wmask,
-                use_mask,
-                ci,
-                cj,
-                w,
-                acc,
-            )
-            iters += _solve(F, diag, drag, ci, cj, w, nc, v, prm, cfg, work)
-            if not fused:
-                ks[st] = v
+                return -1
+            d.ref[:, :] = d.x
+            _wall_mask(d.ref, d.alive, spec.wn, s.reach_w, skin, s.wmask)
+        iters += _stages(spec, d, s, pi, pj, npairs, floor, h, fused)
         if not fused:
-            for q in range(n):
-                for cc in range(2):
-                    incr = ks[0, q, cc] * tb[0]
-                    for l in range(1, S):
-                        incr = incr + tb[l] * ks[l, q, cc]
-                    xn[q, cc] = x[q, cc] + h * incr
+            _combine(spec.tb, s.ks, d.x, h, s.xn)
         h_used = h
         h_next = h
         if adaptive:
-            err = 0.0
-            bad = False
-            for q in range(n):
-                if not alive[q]:
-                    continue
-                for cc in range(2):
-                    ev = ks[0, q, cc] * te[0]
-                    for l in range(1, S):
-                        ev = ev + te[l] * ks[l, q, cc]
-                    ev = abs(h * ev)
-                    if not math.isfinite(ev):
-                        bad = True
-                    elif ev > err:
-                        err = ev
-            err = err / prm[P_ATOL]
-            ok = (not bad) and err <= 1.0 and h > 0
-            if bad:
-                fac = prm[P_MIN_FACTOR]
-            elif err > 0:
-                fac = min(
-                    max(prm[P_SAFETY] * err ** (-prm[P_ERR_EXP]), prm[P_MIN_FACTOR]),
-                    prm[P_MAX_FACTOR],
-                )
-            else:
-                fac = prm[P_MAX_FACTOR]
-            h_next = h * fac if h > 0 else 0.0
-            if not ok:
-                h_used = 0.0
-                xn[:, :] = x
-                v[:, :] = vel  # a rejected attempt keeps the previous warm start
-        gone = False
-        big = 0.0
-        far = 0.0
-        for q in range(n):
-            if not alive[q]:
-                continue
-            if fused:  # x + h k_0 b_0 with k_0 = v, as the general update
-                xn0 = x[q, 0] + h * (v[q, 0] * b0)
-                xn1 = x[q, 1] + h * (v[q, 1] * b0)
-            else:
-                xn0 = xn[q, 0]
-                xn1 = xn[q, 1]
-            ddx = xn0 - x[q, 0]
-            ddy = xn1 - x[q, 1]
-            dl = _norm(ddx, ddy)
-            path[q] += dl
-            if dl > big:
-                big = dl
-            # the jump check of the reference: largest coordinate change (NaN counts as a jump)
-            cm = _coordinate_change(ddx, ddy)
-            if not cm <= jump:
-                jump = cm if math.isfinite(cm) else math.inf
-            y0 = x[q, 1]
-            y1 = xn1
-            if _crosses_exit(exited[q], True, open_, y0, y1):
-                exit_time[q] = _exit_time(tk, y0, y1, h_used)
-                exited[q] = True
-            x[q, 0] = xn0
-            x[q, 1] = xn1
-            if _removed(True, y1, L):
-                alive[q] = False
-                gone = True
-            else:  # the list check of the next step (_needs_rebuild), on the way
-                ex = xn0 - ref[q, 0]
-                ey = xn1 - ref[q, 1]
-                d2 = ex * ex + ey * ey
-                if d2 > far:
-                    far = d2
+            h_used, h_next = _control(spec, d, s, h)
+        gone, big, far, jump = _move(
+            d, s, fused, spec.tb[0], h, h_used, tk, open_, spec.channel_length, jump
+        )
         stale = far > lim
         if adaptive:  # (a rejected attempt restarts from the last accepted velocities)
-            vel[:, :] = v
+            d.vel[:, :] = s.v
         last_speed = big / h_used if h_used > 0 else 0.0
         tk = tk + h_used
         if run:
@@ -316,20 +274,20 @@ def _advance_trial(
         h = h_next
         if gone:
             for q in range(n):
-                if not alive[q]:
-                    vel[q, 0] = 0.0
-                    vel[q, 1] = 0.0
-                    v[q, 0] = 0.0
-                    v[q, 1] = 0.0
+                if not d.alive[q]:
+                    d.vel[q, 0] = 0.0
+                    d.vel[q, 1] = 0.0
+                    s.v[q, 0] = 0.0
+                    s.v[q, 1] = 0.0
             npairs = -1  # rebuild at the next step (removed droplets leave the list)
     if not adaptive:
-        vel[:, :] = v
+        d.vel[:, :] = s.v
     if npairs < 0:
-        npairs = _build_pairs(x, alive, cutoff, pi, pj)
+        npairs = _build_pairs(d.x, d.alive, spec.cutoff, pi, pj)
         if npairs < 0:
             out_i[O_STATUS] = _OVERFLOW
-            return
-        ref[:, :] = x
+            return -1
+        d.ref[:, :] = d.x
     out_f[O_TIME] = tk
     out_f[O_H_NEXT] = h
     out_f[O_LAST_SPEED] = last_speed
@@ -338,92 +296,142 @@ def _advance_trial(
     out_i[O_NPAIRS] = npairs
     out_i[O_STEPS] = steps
     out_i[O_ITERS] = iters
-    if packed:
-        for c in range(m):
-            q = idx[c]
-            x_all[q, 0] = x[c, 0]
-            x_all[q, 1] = x[c, 1]
-            vel_all[q, 0] = vel[c, 0]
-            vel_all[q, 1] = vel[c, 1]
-            alive_all[q] = alive[c]
-            exited_all[q] = exited[c]
-            time_all[q] = exit_time[c]
-            ref_all[q, 0] = ref[c, 0]
-            ref_all[q, 1] = ref[c, 1]
-            path_all[q] += path[c]
-        for p in range(npairs):
-            pi[p] = idx[pi[p]]
-            pj[p] = idx[pj[p]]
+    return npairs
 
 
-def _batch_loop(
-    pos,
-    vel,
-    rad,
-    alive,
-    exited,
-    exit_time,
-    floor,
-    run,
-    hvec,
-    weight,
-    ref,
-    pi,
-    pj,
-    count,
-    wa,
-    wb,
-    wn,
-    ta,
-    tb,
-    te,
-    prm,
-    cfg,
-    n_steps,
-    t,
-    steps,
-    path,
-    out_f,
-    out_i,
-):  # pragma: no cover - compiled
+@inline_njit
+def _pack(d, alive, pi, pj, npairs):  # pragma: no cover - compiled
+    """The living droplets of ``d`` in arrays of their own, in their order: (their indices in
+    ``d``, the packed droplets); the list (pi, pj) [npairs] is renumbered in place (a list holds
+    living droplets only: it is rebuilt after every removal)."""
+    n_all = alive.shape[0]
+    m = 0
+    for q in range(n_all):
+        if alive[q]:
+            m += 1
+    idx = np.empty(m, np.int64)
+    new = np.full(n_all, -1, np.int64)
+    c = 0
+    for q in range(n_all):
+        if alive[q]:
+            idx[c] = q
+            new[q] = c
+            c += 1
+    p = Drops(
+        np.empty((m, 2)),
+        np.empty((m, 2)),
+        np.empty(m),
+        np.ones(m, np.bool_),
+        np.empty(m, np.bool_),
+        np.empty(m),
+        np.empty(m),
+        np.empty((m, 2)),
+        np.zeros(m),
+    )
+    for c in range(m):
+        q = idx[c]
+        p.x[c, 0] = d.x[q, 0]
+        p.x[c, 1] = d.x[q, 1]
+        p.vel[c, 0] = d.vel[q, 0]
+        p.vel[c, 1] = d.vel[q, 1]
+        p.rad[c] = d.rad[q]
+        p.exited[c] = d.exited[q]
+        p.exit_time[c] = d.exit_time[q]
+        p.weight[c] = d.weight[q]
+        p.ref[c, 0] = d.ref[q, 0]
+        p.ref[c, 1] = d.ref[q, 1]
+    for k in range(max(npairs, 0)):
+        pi[k] = new[pi[k]]
+        pj[k] = new[pj[k]]
+    return idx, p
+
+
+@inline_njit
+def _unpack(d, p, idx, pi, pj, npairs):  # pragma: no cover - compiled
+    """The packed droplets ``p`` back into their slots ``idx`` of ``d`` (removed ones untouched,
+    paths added), the list (pi, pj) [npairs] renumbered back."""
+    for c in range(idx.shape[0]):
+        q = idx[c]
+        d.x[q, 0] = p.x[c, 0]
+        d.x[q, 1] = p.x[c, 1]
+        d.vel[q, 0] = p.vel[c, 0]
+        d.vel[q, 1] = p.vel[c, 1]
+        d.alive[q] = p.alive[c]
+        d.exited[q] = p.exited[c]
+        d.exit_time[q] = p.exit_time[c]
+        d.ref[q, 0] = p.ref[c, 0]
+        d.ref[q, 1] = p.ref[c, 1]
+        d.path[q] += p.path[c]
+    for k in range(npairs):
+        pi[k] = idx[pi[k]]
+        pj[k] = idx[pj[k]]
+
+
+@njit
+def _advance_trial(spec, trials, lists, out, k, n_steps):  # pragma: no cover - compiled
+    """``n_steps`` steps of trial k of the batch, in place (:func:`_run`); ``trials.path`` [k, n]
+    accumulates each droplet's path.
+
+    Droplets removed in earlier calls take no part in any force, solve or update, but each loop
+    over droplets would still pass them; so when some are gone the living ones are packed, in
+    their order, into arrays of their own for the steps, and unpacked after. Their order is kept,
+    so the pair list (sorted by (i, j), renumbered) and every sum run in the same order: the
+    results are the same, bit for bit."""
+    d = Drops(
+        trials.pos[k],
+        trials.vel[k],
+        trials.rad[k],
+        trials.alive[k],
+        trials.exited[k],
+        trials.exit_time[k],
+        trials.weight[k],
+        lists.ref[k],
+        trials.path[k],
+    )
+    pi = lists.i[k]
+    pj = lists.j[k]
+    npairs = lists.count[k]
+    alive = d.alive
+    n_all = alive.shape[0]
+    m = 0
+    for q in range(n_all):
+        if alive[q]:
+            m += 1
+    if m == n_all:
+        _run(spec, d, pi, pj, npairs, trials.floor[k], trials.run[k], trials.h[k],
+             trials.time[k], trials.steps[k], n_steps, out.f[k], out.i[k])  # fmt: skip
+        return
+    idx, p = _pack(d, alive, pi, pj, npairs)
+    npairs = _run(spec, p, pi, pj, npairs, trials.floor[k], trials.run[k], trials.h[k],
+                  trials.time[k], trials.steps[k], n_steps, out.f[k], out.i[k])  # fmt: skip
+    if npairs >= 0:
+        _unpack(d, p, idx, pi, pj, npairs)
+
+
+def _batch_loop(spec, trials, lists, out, n_steps):  # pragma: no cover - compiled
     """:func:`_advance_trial` for every trial of the batch (``prange``: in parallel when
     compiled with ``parallel=True``, one after the other otherwise)."""
-    for k in numba.prange(pos.shape[0]):
-        _advance_trial(
-            pos[k],
-            vel[k],
-            rad[k],
-            alive[k],
-            exited[k],
-            exit_time[k],
-            floor[k],
-            run[k],
-            hvec[k],
-            weight[k],
-            ref[k],
-            pi[k],
-            pj[k],
-            count[k],
-            wa,
-            wb,
-            wn,
-            ta,
-            tb,
-            te,
-            prm,
-            cfg,
-            n_steps,
-            t[k],
-            steps[k],
-            path[k],
-            out_f[k],
-            out_i[k],
-        )
+    for k in numba.prange(trials.pos.shape[0]):
+        _advance_trial(spec, trials, lists, out, k, n_steps)
 
 
 # the same loop twice: spread over threads, and serial (a batch of one, or one thread, would
 # only pay the threads' start-up and barrier, which on a loaded machine costs milliseconds)
-_advance_batch = pnjit(_batch_loop)
+_batch_parallel = pnjit(_batch_loop)
 _serial_loop = types.FunctionType(_batch_loop.__code__, _batch_loop.__globals__, "_serial_loop")
 _serial_loop.__qualname__ = "_serial_loop"  # its own entry in numba's disk cache
-_advance_batch_serial = njit(_serial_loop)
+_batch_serial = njit(_serial_loop)
+
+
+@njit
+def _advance_batch(spec, trials, lists, out, n_steps):  # pragma: no cover - compiled
+    """The kernel: ``n_steps`` steps of every trial of a batch, the trials in parallel. Its
+    arguments are the records of :mod:`.records` as plain tuples (:data:`~.records.Spec`,
+    :data:`~.records.Trials`, :data:`~.records.Lists`, :data:`~.records.Out`), named here."""
+    _batch_parallel(Spec(*spec), Trials(*trials), Lists(*lists), Out(*out), n_steps)
+
+
+@njit
+def _advance_batch_serial(spec, trials, lists, out, n_steps):  # pragma: no cover - compiled
+    """:func:`_advance_batch` with the trials one after the other."""
+    _batch_serial(Spec(*spec), Trials(*trials), Lists(*lists), Out(*out), n_steps)

@@ -1,0 +1,81 @@
+"""The compiled kernel's arguments, grouped into a few records (named tuples).
+
+The kernel (:func:`.stepping._advance_batch`) takes
+
+* a :data:`Spec`, built once when the simulator is built: the interaction constants, the
+  choices made then (wall law, wall attraction, solver and its sweeps), the integrator's tableau
+  and step control, and the walls;
+* the state arrays of the batch (:data:`Trials`);
+* the pair lists of the batch (:data:`Lists`), each trial's own;
+* the per-trial outputs (:data:`Out`, indexed by the ``O_*`` constants);
+
+and each trial of it works on its droplets (:data:`Drops`, the living ones packed when some are
+gone) with scratch arrays of its own (:data:`Scratch`), allocated once per call.
+
+numba reads a field of a named tuple at no cost (the tuple is a struct of its fields). Only the
+crossing from Python costs: numba types a plain tuple of arrays and numbers by its fast
+fingerprint path, but a named tuple by the slow generic one, about 3 us more per call for these
+four records, a tenth of a small env step. So the simulator passes each record as a plain
+``tuple(record)`` and the kernel's entry names its fields again (:func:`named`).
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+
+#: built once per simulator.
+#:
+#: * the interactions: ``f0`` (repulsion scale), ``b`` (viscous coupling), ``c`` (drag per R^2),
+#:   ``a`` (depletion range), ``pressure`` (the depletion pressure Pi), ``visc`` (viscous range
+#:   in units of R_i + R_j), ``clamp`` (the Durian wall law's clamp);
+#: * the integrator's step control: ``atol`` (rtol R), ``err_exp``, ``safety``, ``min_factor``,
+#:   ``max_factor``, ``adaptive``; its tableau ``ta`` [s, s], ``tb``, ``te`` [s];
+#: * the solve: ``solver`` (a method code of :mod:`cohesive_hopper.engine.velocity`), ``sweeps``,
+#:   ``cg_tol``, ``cg_max_iter``;
+#: * the choices: ``linear_wall``, ``wall_attraction``;
+#: * the scene: ``channel_length`` L, the list's ``cutoff`` (range + skin) and ``skin``; the wall
+#:   segments ``wa``, ``wb`` [5, 2] and their lines ``wn`` [5, 7] (unit normal, offset; unit
+#:   direction, offset, length).
+Spec = namedtuple(
+    "Spec",
+    "f0 b c a pressure visc clamp"
+    " atol err_exp safety min_factor max_factor adaptive ta tb te"
+    " solver sweeps cg_tol cg_max_iter"
+    " linear_wall wall_attraction"
+    " channel_length cutoff skin wa wb wn",
+)
+
+#: the state of the batch: ``pos``, ``vel`` [k, n, 2]; ``rad``, ``alive``, ``exited``,
+#: ``exit_time``, ``weight`` (g R^3), ``path`` (path lengths, accumulated) [k, n]; ``floor``,
+#: ``run`` (not DONE), ``h`` (the step), ``time``, ``steps`` [k]
+Trials = namedtuple(
+    "Trials", "pos vel rad alive exited exit_time weight path floor run h time steps"
+)
+
+#: the batch's pair lists: ``i``, ``j`` [k, cap] (droplets of the trial, i < j, sorted by
+#: (i, j)), ``count`` [k] (-1: build on the next step), ``ref`` [k, n, 2] (positions at the
+#: last build)
+Lists = namedtuple("Lists", "i j count ref")
+
+#: the per-trial outputs: floats ``f`` [k, 4] (O_TIME, O_H_NEXT, O_LAST_SPEED, O_JUMP) and
+#: integers ``i`` [k, 4] (O_STATUS, O_NPAIRS, O_STEPS, O_ITERS)
+Out = namedtuple("Out", "f i")
+
+#: one trial's droplets, the arrays the steps run on: ``x``, ``vel``, ``ref`` [n, 2] and ``rad``,
+#: ``alive``, ``exited``, ``exit_time``, ``weight``, ``path`` [n] (views of the batch's arrays,
+#: or packed copies of the living droplets)
+Drops = namedtuple("Drops", "x vel rad alive exited exit_time weight ref path")
+
+#: a trial's scratch: forces ``F`` [n, 2], the viscous diagonal ``diag``, the drag c R^2 ``drag``
+#: and the wall reach ``reach_w`` [n], the pair sums ``acc`` [n, 6], the coupled pairs ``ci``,
+#: ``cj``, ``w`` [cap], the wall-segment masks ``wmask`` [n], the solver's ``work`` [7, n, 2], the
+#: stage velocities ``ks`` [s, n, 2], a stage point ``xs``, the new positions ``xn`` and the
+#: velocities being solved ``v`` [n, 2]
+Scratch = namedtuple("Scratch", "F diag drag reach_w acc ci cj w wmask work ks xs xn v")
+
+# indices of the outputs
+O_TIME, O_H_NEXT, O_LAST_SPEED, O_JUMP = range(4)
+O_STATUS, O_NPAIRS, O_STEPS, O_ITERS = range(4)
+N_OUT_F, N_OUT_I = 4, 4
+#: the status of a trial's call: done, or its pair list outgrew its room (the call is redone)
+_OK, _OVERFLOW = 0, 1
