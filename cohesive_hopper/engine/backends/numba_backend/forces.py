@@ -32,7 +32,8 @@ def _pair_sums(spec, x, rad, pi, pj, npairs, s):  # pragma: no cover - compiled
     adds exact zeros to every sum (a sum that starts at +0.0 never becomes -0.0, and
     x + 0.0 = x), so it is skipped; so is an uncoupled pair in the velocity solve (its weight is
     0)."""
-    acc = s.acc
+    acc, ci, cj, w = s.acc, s.ci, s.cj, s.w  # (read once: see _forces)
+    f0, a, pressure, visc, b = spec.f0, spec.a, spec.pressure, spec.visc, spec.b
     acc[:, :] = 0.0
     nc = 0
     # the pairs are sorted by i, so each droplet's i-side sums (bincount over pi) run over one
@@ -58,16 +59,16 @@ def _pair_sums(spec, x, rad, pi, pj, npairs, s):  # pragma: no cover - compiled
         r2 = dx * dx + dy * dy
         ri = rad[i]
         rj = rad[j]
-        reach = max(_pair_range(ri, rj, spec.a), spec.visc * (ri + rj))
+        reach = max(_pair_range(ri, rj, a), visc * (ri + rj))
         # beyond every pair law's reach, with a margin for the rounding of r^2 (NaN is kept)
         if r2 > reach * reach * (1.0 + 1e-9):
             continue
         r = math.sqrt(r2)
         # beyond its range the law is exactly zero: skip evaluating it
         f = 0.0
-        if r < _pair_range(ri, rj, spec.a):
-            f = _pair_force(r, ri, rj, spec.f0, spec.a, spec.pressure)
-        wv = _viscous_weight(r, ri + rj, spec.visc)
+        if r < _pair_range(ri, rj, a):
+            f = _pair_force(r, ri, rj, f0, a, pressure)
+        wv = _viscous_weight(r, ri + rj, visc)
         scale = f / max(r, 1e-12)
         fx = scale * dx
         fy = scale * dy
@@ -79,9 +80,9 @@ def _pair_sums(spec, x, rad, pi, pj, npairs, s):  # pragma: no cover - compiled
         s4 += wv
         acc[j, 5] += wv
         if wv != 0.0:
-            s.ci[nc] = i
-            s.cj[nc] = j
-            s.w[nc] = spec.b * wv
+            ci[nc] = i
+            cj[nc] = j
+            w[nc] = b * wv
             nc += 1
     if cur >= 0:
         acc[cur, 0] += s0
@@ -91,98 +92,96 @@ def _pair_sums(spec, x, rad, pi, pj, npairs, s):  # pragma: no cover - compiled
 
 
 @inline_njit
-def _wall_sum(spec, px, py, rq, reach, m, use_mask, floor):  # pragma: no cover - compiled
-    """The force (x, y) of the walls on a droplet of radius ``rq`` at (px, py) and the sum of its
-    wall viscous weights: (wx, wy, wnb).
-
-    The three objects (left wall, right wall, floor) are summed left to right, as ``np.sum``
-    over the object axis of the reference; an open floor adds exact zeros and is skipped. Each
-    object's closest point is on one of its segments (0, 1), (2, 3) or (4,): a segment is no
-    nearer than its line, nor than the distance beyond its ends along it (``wn`` [5, 7] holds
-    each segment's line and extent), so a segment farther than ``reach`` (every wall law's
-    reach) is skipped, and an object with no segment within reach too. With ``use_mask``, only
-    the segments whose bit is set in ``m`` are looked at (:func:`_wall_mask`: the others are
-    beyond reach), and a droplet with no bit set (most of them) costs nothing here."""
-    wn = spec.wn
-    wx = 0.0
-    wy = 0.0
-    wnb = 0.0
-    for obj in range(0 if use_mask and m == 0 else (3 if floor else 2)):
-        s0 = 2 * obj
-        s1 = 2 * obj + 1 if obj < 2 else 2 * obj
-        bsx = 0.0
-        bsy = 0.0
-        bd2 = 0.0
-        near = False
-        for sg in range(s0, s1 + 1):
-            if use_mask and (m >> sg) & 1 == 0:
-                continue
-            along = wn[sg, 3] * px + wn[sg, 4] * py - wn[sg, 5]
-            lb = max(
-                abs(wn[sg, 0] * px + wn[sg, 1] * py - wn[sg, 2]),
-                max(-along, along - wn[sg, 6]),
-            )
-            if not lb < reach:
-                continue
-            sx, sy, d2 = _segment_offset(
-                px, py, spec.wa[sg, 0], spec.wa[sg, 1], spec.wb[sg, 0], spec.wb[sg, 1]
-            )
-            if not near or d2 < bd2:
-                bd2 = d2
-                bsx = sx
-                bsy = sy
-            near = True
-        if not near:
-            continue
-        dist = math.sqrt(bd2)
-        # each law is exactly zero beyond its range: evaluate it only within
-        fw = 0.0
-        if dist < rq:
-            if spec.linear_wall:
-                fw = _wall_linear(dist, rq, spec.f0, spec.clamp)
-            else:
-                fw = _wall_durian(dist, rq, spec.f0, spec.clamp)
-        if spec.wall_attraction and dist < _wall_depletion_range(rq, spec.a):
-            fw = fw + _wall_depletion(dist, rq, spec.a, spec.pressure)
-        wvw = _wall_viscous_weight(dist, rq, spec.visc)
-        sc2 = fw / max(dist, 1e-12)
-        if obj == 0:
-            wx = sc2 * bsx
-            wy = sc2 * bsy
-        else:
-            wx = wx + sc2 * bsx
-            wy = wy + sc2 * bsy
-        wnb = wnb + wvw
-    return wx, wy, wnb
-
-
-@inline_njit
 def _forces(spec, d, s, x, floor, pi, pj, npairs, use_mask):  # pragma: no cover - compiled
     """Conservative forces ``s.F`` [n, 2] and the diagonal of the viscous matrix ``s.diag`` [n]
     of the droplets ``d`` at positions x [n, 2] (reference: ``SimulatorBase.forces``): the pair
-    sums (:func:`_pair_sums`, whose coupled-pair count is returned), the walls
-    (:func:`_wall_sum`) and the weight. ``s.drag`` [n] is the drag c R^2 of each droplet and
-    ``s.reach_w`` [n] the distance from a wall beyond which every wall law is zero
-    (:func:`_wall_reach`), both fixed per trial; ``s.wmask`` the wall segments near each
-    droplet, used with ``use_mask``."""
+    sums (:func:`_pair_sums`, whose coupled-pair count is returned), then per droplet the walls
+    and the weight. ``s.drag`` [n] is the drag c R^2 of each droplet and ``s.reach_w`` [n] the
+    distance from a wall beyond which every wall law is zero (:func:`_wall_reach`), both fixed
+    per trial.
+
+    The three wall objects (left wall, right wall, floor) are summed left to right, as
+    ``np.sum`` over the object axis of the reference; an open floor adds exact zeros and is
+    skipped. Each object's closest point is on one of its segments (0, 1), (2, 3) or (4,): a
+    segment is no nearer than its line, nor than the distance beyond its ends along it (``wn``
+    [5, 7] holds each segment's line and extent), so a segment farther than every wall law's
+    reach is skipped, and an object with no segment within reach too. With ``use_mask``, only
+    the segments whose bit is set in the droplet's ``s.wmask`` are looked at
+    (:func:`_wall_mask`: the others are beyond reach), and a droplet with no bit set (most of
+    them) costs nothing here."""
     nc = _pair_sums(spec, x, d.rad, pi, pj, npairs, s)
-    acc = s.acc
+    # the arrays read per droplet, taken from their records once (a record's array read in the
+    # loop would be a reference count taken and dropped per droplet)
+    rad, alive, weight = d.rad, d.alive, d.weight
+    F, diag, drag, reach_w, wmask, acc = s.F, s.diag, s.drag, s.reach_w, s.wmask, s.acc
+    wa, wb, wn = spec.wa, spec.wb, spec.wn
+    f0, a, pressure, visc, clamp, b = spec.f0, spec.a, spec.pressure, spec.visc, spec.clamp, spec.b
+    linear_wall, wall_attr = spec.linear_wall, spec.wall_attraction
     for q in range(x.shape[0]):
         fxq = acc[q, 0] - acc[q, 2]
         fyq = acc[q, 1] - acc[q, 3]
         nb = acc[q, 4] + acc[q, 5]
-        if d.alive[q]:
-            wx, wy, wnb = _wall_sum(
-                spec, x[q, 0], x[q, 1], d.rad[q], s.reach_w[q], s.wmask[q], use_mask, floor
-            )
-            s.F[q, 0] = fxq + wx
-            s.F[q, 1] = (fyq + wy) - d.weight[q]
-            nb = nb + wnb
-            s.diag[q] = s.drag[q] + spec.b * nb
-        else:
-            s.F[q, 0] = 0.0
-            s.F[q, 1] = 0.0
-            s.diag[q] = s.drag[q]  # (no pairs: a removed droplet is in no list)
+        if not alive[q]:
+            F[q, 0] = 0.0
+            F[q, 1] = 0.0
+            diag[q] = drag[q]  # (no pairs: a removed droplet is in no list)
+            continue
+        rq = rad[q]
+        px = x[q, 0]
+        py = x[q, 1]
+        reach = reach_w[q]
+        m = wmask[q]
+        wx = 0.0
+        wy = 0.0
+        wnb = 0.0
+        for obj in range(0 if use_mask and m == 0 else (3 if floor else 2)):
+            s0 = 2 * obj
+            s1 = 2 * obj + 1 if obj < 2 else 2 * obj
+            bsx = 0.0
+            bsy = 0.0
+            bd2 = 0.0
+            near = False
+            for sg in range(s0, s1 + 1):
+                if use_mask and (m >> sg) & 1 == 0:
+                    continue
+                along = wn[sg, 3] * px + wn[sg, 4] * py - wn[sg, 5]
+                lb = max(
+                    abs(wn[sg, 0] * px + wn[sg, 1] * py - wn[sg, 2]),
+                    max(-along, along - wn[sg, 6]),
+                )
+                if not lb < reach:
+                    continue
+                sx, sy, d2 = _segment_offset(px, py, wa[sg, 0], wa[sg, 1], wb[sg, 0], wb[sg, 1])
+                if not near or d2 < bd2:
+                    bd2 = d2
+                    bsx = sx
+                    bsy = sy
+                near = True
+            if not near:
+                continue
+            dist = math.sqrt(bd2)
+            # each law is exactly zero beyond its range: evaluate it only within
+            fw = 0.0
+            if dist < rq:
+                if linear_wall:
+                    fw = _wall_linear(dist, rq, f0, clamp)
+                else:
+                    fw = _wall_durian(dist, rq, f0, clamp)
+            if wall_attr and dist < _wall_depletion_range(rq, a):
+                fw = fw + _wall_depletion(dist, rq, a, pressure)
+            wvw = _wall_viscous_weight(dist, rq, visc)
+            sc2 = fw / max(dist, 1e-12)
+            if obj == 0:
+                wx = sc2 * bsx
+                wy = sc2 * bsy
+            else:
+                wx = wx + sc2 * bsx
+                wy = wy + sc2 * bsy
+            wnb = wnb + wvw
+        F[q, 0] = fxq + wx
+        F[q, 1] = (fyq + wy) - weight[q]
+        nb = nb + wnb
+        diag[q] = drag[q] + b * nb
     return nc
 
 

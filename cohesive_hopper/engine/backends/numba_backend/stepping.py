@@ -80,17 +80,21 @@ def _stages(spec, d, s, pi, pj, npairs, floor, h, fused):  # pragma: no cover - 
     At the first stage x is the trial's positions, within skin / 2 of ``d.ref``, so each
     droplet looks only at the wall segments of its mask; a later stage that strays further
     than a skin looks at every segment."""
+    # (each record's arrays are read once: a record's array read in a loop would be a
+    # reference count taken and dropped per pass)
+    x, alive, ref = d.x, d.alive, d.ref
+    xs, ks, v = s.xs, s.ks, s.v
+    ta = spec.ta
+    skin = spec.skin
     iters = 0
-    xs = s.xs
-    ks = s.ks
     n = xs.shape[0]
     for st in range(spec.tb.shape[0]):
-        xst = d.x  # the first stage is at x itself
+        xst = x  # the first stage is at x itself
         use_mask = True
         if st > 0:
-            xs[:, :] = d.x
+            xs[:, :] = x
             for l in range(st):
-                coef = spec.ta[st, l]
+                coef = ta[st, l]
                 if coef != 0.0:
                     hc = h * coef
                     for q in range(n):
@@ -99,15 +103,15 @@ def _stages(spec, d, s, pi, pj, npairs, floor, h, fused):  # pragma: no cover - 
             xst = xs
             far2 = 0.0
             for q in range(n):
-                if d.alive[q]:
-                    ex = xs[q, 0] - d.ref[q, 0]
-                    ey = xs[q, 1] - d.ref[q, 1]
+                if alive[q]:
+                    ex = xs[q, 0] - ref[q, 0]
+                    ey = xs[q, 1] - ref[q, 1]
                     far2 = max(far2, ex * ex + ey * ey)
-            use_mask = far2 <= spec.skin * spec.skin  # (NaN: every segment)
+            use_mask = far2 <= skin * skin  # (NaN: every segment)
         nc = _forces(spec, d, s, xst, floor, pi, pj, npairs, use_mask)
         iters += _solve(spec, s, nc)
         if not fused:
-            ks[st] = s.v
+            ks[st] = v
     return iters
 
 
@@ -129,13 +133,13 @@ def _control(spec, d, s, h):  # pragma: no cover - compiled
     over the living droplets' coordinates, over ``spec.atol``) accepts or rejects it and sets the
     next step. Returns (the step taken, 0 if rejected; the next step). A rejected attempt (or a
     non-finite error) leaves x in place (``s.xn`` = x) and keeps the previous warm start."""
-    ks = s.ks
+    ks, alive = s.ks, d.alive  # (read once: see _stages)
     te = spec.te
     S = te.shape[0]
     err = 0.0
     bad = False
-    for q in range(d.x.shape[0]):
-        if not d.alive[q]:
+    for q in range(alive.shape[0]):
+        if not alive[q]:
             continue
         for cc in range(2):
             ev = ks[0, q, cc] * te[0]
@@ -173,23 +177,24 @@ def _move(d, s, fused, b0, h, h_used, t, open_, L, jump):  # pragma: no cover - 
     Returns (a droplet was removed, the longest step, the largest squared distance from
     ``d.ref`` of the droplets left, the largest coordinate change so far, ``jump`` included
     (NaN counts as infinite))."""
-    x = d.x
+    x, alive, exited, exit_time, ref, path = d.x, d.alive, d.exited, d.exit_time, d.ref, d.path
+    v, xn = s.v, s.xn  # (read once: see _stages)
     gone = False
     big = 0.0
     far = 0.0
     for q in range(x.shape[0]):
-        if not d.alive[q]:
+        if not alive[q]:
             continue
         if fused:  # x + h k_0 b_0 with k_0 = v, as the general update
-            xn0 = x[q, 0] + h * (s.v[q, 0] * b0)
-            xn1 = x[q, 1] + h * (s.v[q, 1] * b0)
+            xn0 = x[q, 0] + h * (v[q, 0] * b0)
+            xn1 = x[q, 1] + h * (v[q, 1] * b0)
         else:
-            xn0 = s.xn[q, 0]
-            xn1 = s.xn[q, 1]
+            xn0 = xn[q, 0]
+            xn1 = xn[q, 1]
         ddx = xn0 - x[q, 0]
         ddy = xn1 - x[q, 1]
         dl = _norm(ddx, ddy)
-        d.path[q] += dl
+        path[q] += dl
         if dl > big:
             big = dl
         # the jump check of the reference: largest coordinate change (NaN counts as a jump)
@@ -197,17 +202,17 @@ def _move(d, s, fused, b0, h, h_used, t, open_, L, jump):  # pragma: no cover - 
         if not cm <= jump:
             jump = cm if math.isfinite(cm) else math.inf
         y0 = x[q, 1]
-        if _crosses_exit(d.exited[q], True, open_, y0, xn1):
-            d.exit_time[q] = _exit_time(t, y0, xn1, h_used)
-            d.exited[q] = True
+        if _crosses_exit(exited[q], True, open_, y0, xn1):
+            exit_time[q] = _exit_time(t, y0, xn1, h_used)
+            exited[q] = True
         x[q, 0] = xn0
         x[q, 1] = xn1
         if _removed(True, xn1, L):
-            d.alive[q] = False
+            alive[q] = False
             gone = True
         else:  # the list check of the next step (_needs_rebuild), on the way
-            ex = xn0 - d.ref[q, 0]
-            ey = xn1 - d.ref[q, 1]
+            ex = xn0 - ref[q, 0]
+            ey = xn1 - ref[q, 1]
             d2 = ex * ex + ey * ey
             if d2 > far:
                 far = d2
@@ -223,11 +228,14 @@ def _run(
     (time, next step size, largest displacement speed of the last step, largest coordinate
     change of any step) and ``out_i`` (status, pair count, steps, solve iterations). Returns the
     pair count, or -1 if the list outgrew its room (status overflow)."""
-    n = d.x.shape[0]
+    x, vel, alive, ref = d.x, d.vel, d.alive, d.ref  # (read once: see _stages)
+    n = x.shape[0]
     S = spec.tb.shape[0]
     s = _scratch(n, pi.shape[0], S, pi)
-    _wall_reach(d.rad, spec, s.drag, s.reach_w)
-    s.v[:, :] = d.vel
+    v, reach_w, wmask = s.v, s.reach_w, s.wmask
+    wn = spec.wn
+    _wall_reach(d.rad, spec, s.drag, reach_w)
+    v[:, :] = vel
     adaptive = spec.adaptive
     skin = spec.skin
     tk = t_start
@@ -241,22 +249,22 @@ def _run(
     fused = S == 1 and not adaptive
     open_ = (not floor) and run  # the exit is open in a running trial
     lim = 0.25 * skin * skin
-    stale = npairs >= 0 and _needs_rebuild(d.x, d.alive, d.ref, skin)
+    stale = npairs >= 0 and _needs_rebuild(x, alive, ref, skin)
     # the wall segments near each droplet, refreshed with the list: between two builds every
     # droplet stays within skin / 2 of ref at the start of a step
     if npairs >= 0 and not stale:  # (a stale or missing list is rebuilt, with the mask, first)
-        _wall_mask(d.ref, d.alive, spec.wn, s.reach_w, skin, s.wmask)
+        _wall_mask(ref, alive, wn, reach_w, skin, wmask)
     for _ in range(n_steps):
         if npairs < 0 or stale:
-            npairs = _build_pairs(d.x, d.alive, spec.cutoff, pi, pj)
+            npairs = _build_pairs(x, alive, spec.cutoff, pi, pj)
             if npairs < 0:
                 out_i[O_STATUS] = _OVERFLOW
                 return -1
-            d.ref[:, :] = d.x
-            _wall_mask(d.ref, d.alive, spec.wn, s.reach_w, skin, s.wmask)
+            ref[:, :] = x
+            _wall_mask(ref, alive, wn, reach_w, skin, wmask)
         iters += _stages(spec, d, s, pi, pj, npairs, floor, h, fused)
         if not fused:
-            _combine(spec.tb, s.ks, d.x, h, s.xn)
+            _combine(spec.tb, s.ks, x, h, s.xn)
         h_used = h
         h_next = h
         if adaptive:
@@ -266,7 +274,7 @@ def _run(
         )
         stale = far > lim
         if adaptive:  # (a rejected attempt restarts from the last accepted velocities)
-            d.vel[:, :] = s.v
+            vel[:, :] = v
         last_speed = big / h_used if h_used > 0 else 0.0
         tk = tk + h_used
         if run:
@@ -274,20 +282,20 @@ def _run(
         h = h_next
         if gone:
             for q in range(n):
-                if not d.alive[q]:
-                    d.vel[q, 0] = 0.0
-                    d.vel[q, 1] = 0.0
-                    s.v[q, 0] = 0.0
-                    s.v[q, 1] = 0.0
+                if not alive[q]:
+                    vel[q, 0] = 0.0
+                    vel[q, 1] = 0.0
+                    v[q, 0] = 0.0
+                    v[q, 1] = 0.0
             npairs = -1  # rebuild at the next step (removed droplets leave the list)
     if not adaptive:
-        d.vel[:, :] = s.v
+        vel[:, :] = v
     if npairs < 0:
-        npairs = _build_pairs(d.x, d.alive, spec.cutoff, pi, pj)
+        npairs = _build_pairs(x, alive, spec.cutoff, pi, pj)
         if npairs < 0:
             out_i[O_STATUS] = _OVERFLOW
             return -1
-        d.ref[:, :] = d.x
+        ref[:, :] = x
     out_f[O_TIME] = tk
     out_f[O_H_NEXT] = h
     out_f[O_LAST_SPEED] = last_speed
@@ -300,10 +308,11 @@ def _run(
 
 
 @inline_njit
-def _pack(d, alive, pi, pj, npairs):  # pragma: no cover - compiled
+def _pack(d, pi, pj, npairs):  # pragma: no cover - compiled
     """The living droplets of ``d`` in arrays of their own, in their order: (their indices in
     ``d``, the packed droplets); the list (pi, pj) [npairs] is renumbered in place (a list holds
     living droplets only: it is rebuilt after every removal)."""
+    x, vel, rad, alive, exited, exit_time, weight, ref, _ = d
     n_all = alive.shape[0]
     m = 0
     for q in range(n_all):
@@ -317,32 +326,29 @@ def _pack(d, alive, pi, pj, npairs):  # pragma: no cover - compiled
             idx[c] = q
             new[q] = c
             c += 1
-    p = Drops(
-        np.empty((m, 2)),
-        np.empty((m, 2)),
-        np.empty(m),
-        np.ones(m, np.bool_),
+    px, pvel, prad = np.empty((m, 2)), np.empty((m, 2)), np.empty(m)
+    pexited, ptime, pweight, pref = (
         np.empty(m, np.bool_),
         np.empty(m),
         np.empty(m),
         np.empty((m, 2)),
-        np.zeros(m),
     )
     for c in range(m):
         q = idx[c]
-        p.x[c, 0] = d.x[q, 0]
-        p.x[c, 1] = d.x[q, 1]
-        p.vel[c, 0] = d.vel[q, 0]
-        p.vel[c, 1] = d.vel[q, 1]
-        p.rad[c] = d.rad[q]
-        p.exited[c] = d.exited[q]
-        p.exit_time[c] = d.exit_time[q]
-        p.weight[c] = d.weight[q]
-        p.ref[c, 0] = d.ref[q, 0]
-        p.ref[c, 1] = d.ref[q, 1]
+        px[c, 0] = x[q, 0]
+        px[c, 1] = x[q, 1]
+        pvel[c, 0] = vel[q, 0]
+        pvel[c, 1] = vel[q, 1]
+        prad[c] = rad[q]
+        pexited[c] = exited[q]
+        ptime[c] = exit_time[q]
+        pweight[c] = weight[q]
+        pref[c, 0] = ref[q, 0]
+        pref[c, 1] = ref[q, 1]
     for k in range(max(npairs, 0)):
         pi[k] = new[pi[k]]
         pj[k] = new[pj[k]]
+    p = Drops(px, pvel, prad, np.ones(m, np.bool_), pexited, ptime, pweight, pref, np.zeros(m))
     return idx, p
 
 
@@ -350,18 +356,20 @@ def _pack(d, alive, pi, pj, npairs):  # pragma: no cover - compiled
 def _unpack(d, p, idx, pi, pj, npairs):  # pragma: no cover - compiled
     """The packed droplets ``p`` back into their slots ``idx`` of ``d`` (removed ones untouched,
     paths added), the list (pi, pj) [npairs] renumbered back."""
+    x, vel, _, alive, exited, exit_time, _, ref, path = d
+    px, pvel, _, palive, pexited, ptime, _, pref, ppath = p
     for c in range(idx.shape[0]):
         q = idx[c]
-        d.x[q, 0] = p.x[c, 0]
-        d.x[q, 1] = p.x[c, 1]
-        d.vel[q, 0] = p.vel[c, 0]
-        d.vel[q, 1] = p.vel[c, 1]
-        d.alive[q] = p.alive[c]
-        d.exited[q] = p.exited[c]
-        d.exit_time[q] = p.exit_time[c]
-        d.ref[q, 0] = p.ref[c, 0]
-        d.ref[q, 1] = p.ref[c, 1]
-        d.path[q] += p.path[c]
+        x[q, 0] = px[c, 0]
+        x[q, 1] = px[c, 1]
+        vel[q, 0] = pvel[c, 0]
+        vel[q, 1] = pvel[c, 1]
+        alive[q] = palive[c]
+        exited[q] = pexited[c]
+        exit_time[q] = ptime[c]
+        ref[q, 0] = pref[c, 0]
+        ref[q, 1] = pref[c, 1]
+        path[q] += ppath[c]
     for k in range(npairs):
         pi[k] = idx[pi[k]]
         pj[k] = idx[pj[k]]
@@ -377,7 +385,7 @@ def _advance_trial(spec, trials, lists, out, k, n_steps):  # pragma: no cover - 
     their order, into arrays of their own for the steps, and unpacked after. Their order is kept,
     so the pair list (sorted by (i, j), renumbered) and every sum run in the same order: the
     results are the same, bit for bit."""
-    d = Drops(
+    whole = Drops(
         trials.pos[k],
         trials.vel[k],
         trials.rad[k],
@@ -391,21 +399,17 @@ def _advance_trial(spec, trials, lists, out, k, n_steps):  # pragma: no cover - 
     pi = lists.i[k]
     pj = lists.j[k]
     npairs = lists.count[k]
-    alive = d.alive
-    n_all = alive.shape[0]
-    m = 0
-    for q in range(n_all):
-        if alive[q]:
-            m += 1
-    if m == n_all:
-        _run(spec, d, pi, pj, npairs, trials.floor[k], trials.run[k], trials.h[k],
-             trials.time[k], trials.steps[k], n_steps, out.f[k], out.i[k])  # fmt: skip
-        return
-    idx, p = _pack(d, alive, pi, pj, npairs)
-    npairs = _run(spec, p, pi, pj, npairs, trials.floor[k], trials.run[k], trials.h[k],
-                  trials.time[k], trials.steps[k], n_steps, out.f[k], out.i[k])  # fmt: skip
-    if npairs >= 0:
-        _unpack(d, p, idx, pi, pj, npairs)
+    packed = not whole.alive.all()
+    d = whole
+    idx = np.empty(0, np.int64)
+    if packed:
+        idx, d = _pack(whole, pi, pj, npairs)
+    npairs = _run(
+        spec, d, pi, pj, npairs, trials.floor[k], trials.run[k], trials.h[k], trials.time[k],
+        trials.steps[k], n_steps, out.f[k], out.i[k],
+    )  # fmt: skip
+    if packed and npairs >= 0:
+        _unpack(whole, d, idx, pi, pj, npairs)
 
 
 def _batch_loop(spec, trials, lists, out, n_steps):  # pragma: no cover - compiled
