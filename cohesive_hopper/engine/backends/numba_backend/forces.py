@@ -22,17 +22,17 @@ from .compiler import (
 
 
 @inline_njit
-def _pair_sums(spec, x, rad, pi, pj, npairs, s):  # pragma: no cover - compiled
+def _pair_sums(spec, x, rad, pi, pj, npairs, acc, ci, cj, w):  # pragma: no cover - compiled
     """The pair forces and the viscous neighbour weights of one trial's list, summed per droplet
-    into ``s.acc`` [n, 6] (i-side force x, y; j-side force x, y; i-side and j-side weight sums);
-    the viscously coupled pairs go to ``s.ci``, ``s.cj`` with their weight b in ``s.w``, in list
-    order, and their number is returned.
+    into ``acc`` [n, 6] (i-side force x, y; j-side force x, y; i-side and j-side weight sums) at
+    positions x [n, 2] with radii ``rad`` [n], over the list (pi, pj) [npairs]; the viscously
+    coupled pairs go to ``ci``, ``cj`` with their weight b in ``w``, in list order, and their
+    number is returned.
 
     A listed pair farther than the reach of every pair law (depletion range and viscous range)
     adds exact zeros to every sum (a sum that starts at +0.0 never becomes -0.0, and
     x + 0.0 = x), so it is skipped; so is an uncoupled pair in the velocity solve (its weight is
     0)."""
-    acc, ci, cj, w = s.acc, s.ci, s.cj, s.w  # (read once: see _forces)
     f0, a, pressure, visc, b = spec.f0, spec.a, spec.pressure, spec.visc, spec.b
     acc[:, :] = 0.0
     nc = 0
@@ -92,29 +92,26 @@ def _pair_sums(spec, x, rad, pi, pj, npairs, s):  # pragma: no cover - compiled
 
 
 @inline_njit
-def _forces(spec, d, s, x, floor, pi, pj, npairs, use_mask):  # pragma: no cover - compiled
-    """Conservative forces ``s.F`` [n, 2] and the diagonal of the viscous matrix ``s.diag`` [n]
-    of the droplets ``d`` at positions x [n, 2] (reference: ``SimulatorBase.forces``): the pair
-    sums (:func:`_pair_sums`, whose coupled-pair count is returned), then per droplet the walls
-    and the weight. ``s.drag`` [n] is the drag c R^2 of each droplet and ``s.reach_w`` [n] the
-    distance from a wall beyond which every wall law is zero (:func:`_wall_reach`), both fixed
-    per trial.
+def _forces(
+    spec, x, rad, alive, weight, floor, walls, use_mask, wmask, acc, drag, reach_w, F, diag
+):  # pragma: no cover - compiled
+    """Conservative forces F [n, 2] and the diagonal of the viscous matrix ``diag`` [n] of the
+    droplets at positions x [n, 2] (radii ``rad``, living ``alive``, weights g R^3 ``weight``)
+    (reference: ``SimulatorBase.forces``): per droplet its pair sums ``acc`` (of
+    :func:`_pair_sums`), the walls and the weight. ``drag`` [n] is the drag c R^2 of each
+    droplet and ``reach_w`` [n] the distance from a wall beyond which every wall law is zero
+    (:func:`_wall_reach`), both fixed per trial; ``walls`` is (wa, wb [5, 2] the segments' ends,
+    wn [5, 7] their lines: unit normal, offset; unit direction, offset, length).
 
-    The three wall objects (left wall, right wall, floor) are summed left to right, as
-    ``np.sum`` over the object axis of the reference; an open floor adds exact zeros and is
-    skipped. Each object's closest point is on one of its segments (0, 1), (2, 3) or (4,): a
-    segment is no nearer than its line, nor than the distance beyond its ends along it (``wn``
-    [5, 7] holds each segment's line and extent), so a segment farther than every wall law's
-    reach is skipped, and an object with no segment within reach too. With ``use_mask``, only
-    the segments whose bit is set in the droplet's ``s.wmask`` are looked at
-    (:func:`_wall_mask`: the others are beyond reach), and a droplet with no bit set (most of
-    them) costs nothing here."""
-    nc = _pair_sums(spec, x, d.rad, pi, pj, npairs, s)
-    # the arrays read per droplet, taken from their records once (a record's array read in the
-    # loop would be a reference count taken and dropped per droplet)
-    rad, alive, weight = d.rad, d.alive, d.weight
-    F, diag, drag, reach_w, wmask, acc = s.F, s.diag, s.drag, s.reach_w, s.wmask, s.acc
-    wa, wb, wn = spec.wa, spec.wb, spec.wn
+    The three wall objects (left wall, right wall, floor; ``floor``: closed) are summed left to
+    right, as ``np.sum`` over the object axis of the reference; an open floor adds exact zeros
+    and is skipped. Each object's closest point is on one of its segments (0, 1), (2, 3) or
+    (4,): a segment is no nearer than its line, nor than the distance beyond its ends along it,
+    so a segment farther than every wall law's reach is skipped, and an object with no segment
+    within reach too. With ``use_mask``, only the segments whose bit is set in the droplet's
+    ``wmask`` are looked at (:func:`_wall_mask`: the others are beyond reach), and a droplet
+    with no bit set (most of them) costs nothing here."""
+    wa, wb, wn = walls
     f0, a, pressure, visc, clamp, b = spec.f0, spec.a, spec.pressure, spec.visc, spec.clamp, spec.b
     linear_wall, wall_attr = spec.linear_wall, spec.wall_attraction
     for q in range(x.shape[0]):
@@ -182,7 +179,6 @@ def _forces(spec, d, s, x, floor, pi, pj, npairs, use_mask):  # pragma: no cover
         F[q, 1] = (fyq + wy) - weight[q]
         nb = nb + wnb
         diag[q] = drag[q] + b * nb
-    return nc
 
 
 @njit

@@ -2,9 +2,9 @@
 
 The kernel (:func:`.stepping._advance_batch`) takes
 
-* a :data:`Spec`, built once when the simulator is built: the interaction constants, the
-  choices made then (wall law, wall attraction, solver and its sweeps), the integrator's tableau
-  and step control, and the walls;
+* a :data:`Spec` and its :data:`Tables`, built once when the simulator is built: the numbers
+  (interaction constants, step control, the choices made then: wall law, wall attraction, solver
+  and its sweeps) and the arrays (the integrator's tableau, the walls);
 * the state arrays of the batch (:data:`Trials`);
 * the pair lists of the batch (:data:`Lists`), each trial's own;
 * the per-trial outputs (:data:`Out`, indexed by the ``O_*`` constants);
@@ -12,38 +12,46 @@ The kernel (:func:`.stepping._advance_batch`) takes
 and each trial of it works on its droplets (:data:`Drops`, the living ones packed when some are
 gone) with scratch arrays of its own (:data:`Scratch`), allocated once per call.
 
-numba reads a field of a named tuple at no cost (the tuple is a struct of its fields). Only the
-crossing from Python costs: numba types a plain tuple of arrays and numbers by its fast
-fingerprint path, but a named tuple by the slow generic one, about 3 us more per call for these
-four records, a tenth of a small env step. So the simulator passes each record as a plain
-``tuple(record)`` and the kernel's entry names its fields again (:func:`named`).
+What a record costs, measured. From Python: numba types a plain tuple of arrays and numbers on
+its fast fingerprint path, but a named tuple on the slow generic one, about 3 us more per call
+for these records (a tenth of a small env step); so the simulator passes each record as a plain
+``tuple(record)`` and the kernel's entry names its fields again. Inside the step loop: passing a
+record to a function takes and drops a reference count of each of its arrays, whether the
+function uses them or not; with records passed down to every part of the step, a 40-droplet
+Euler step ran 0.87-0.92 as fast. So the records stop at the step loop (:func:`.stepping._run`
+takes them apart once per call), and the step's parts take the arrays they use. The ``Spec``
+holds numbers only, so it goes everywhere for nothing.
 """
 
 from __future__ import annotations
 
 from collections import namedtuple
 
-#: built once per simulator.
+#: built once per simulator, numbers only.
 #:
 #: * the interactions: ``f0`` (repulsion scale), ``b`` (viscous coupling), ``c`` (drag per R^2),
 #:   ``a`` (depletion range), ``pressure`` (the depletion pressure Pi), ``visc`` (viscous range
 #:   in units of R_i + R_j), ``clamp`` (the Durian wall law's clamp);
 #: * the integrator's step control: ``atol`` (rtol R), ``err_exp``, ``safety``, ``min_factor``,
-#:   ``max_factor``, ``adaptive``; its tableau ``ta`` [s, s], ``tb``, ``te`` [s];
+#:   ``max_factor``, ``adaptive``;
 #: * the solve: ``solver`` (a method code of :mod:`cohesive_hopper.engine.velocity`), ``sweeps``,
 #:   ``cg_tol``, ``cg_max_iter``;
 #: * the choices: ``linear_wall``, ``wall_attraction``;
-#: * the scene: ``channel_length`` L, the list's ``cutoff`` (range + skin) and ``skin``; the wall
-#:   segments ``wa``, ``wb`` [5, 2] and their lines ``wn`` [5, 7] (unit normal, offset; unit
-#:   direction, offset, length).
+#: * the scene: ``channel_length`` L, the list's ``cutoff`` (range + skin) and ``skin``.
 Spec = namedtuple(
     "Spec",
     "f0 b c a pressure visc clamp"
-    " atol err_exp safety min_factor max_factor adaptive ta tb te"
+    " atol err_exp safety min_factor max_factor adaptive"
     " solver sweeps cg_tol cg_max_iter"
     " linear_wall wall_attraction"
-    " channel_length cutoff skin wa wb wn",
+    " channel_length cutoff skin",
 )
+
+#: built once per simulator, the arrays: the integrator's tableau ``ta`` [s, s], ``tb``, ``te``
+#: [s] (padded coefficients, :mod:`cohesive_hopper.model.tableaux`); the wall segments ``wa``,
+#: ``wb`` [5, 2] and their lines ``wn`` [5, 7] (unit normal, offset; unit direction, offset,
+#: length)
+Tables = namedtuple("Tables", "ta tb te wa wb wn")
 
 #: the state of the batch: ``pos``, ``vel`` [k, n, 2]; ``rad``, ``alive``, ``exited``,
 #: ``exit_time``, ``weight`` (g R^3), ``path`` (path lengths, accumulated) [k, n]; ``floor``,

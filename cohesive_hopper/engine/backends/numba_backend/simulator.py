@@ -27,6 +27,7 @@ from .records import (
     Lists,
     Out,
     Spec,
+    Tables,
     Trials,
 )
 from .stepping import _advance_batch, _advance_batch_serial
@@ -87,9 +88,6 @@ class NumbaSimulator(SimulatorBase):
             min_factor=f(tab.min_factor),
             max_factor=f(tab.max_factor),
             adaptive=bool(tab.adaptive),
-            ta=np.ascontiguousarray(tab.a_matrix, float),
-            tb=np.ascontiguousarray(tab.b_array, float),
-            te=np.ascontiguousarray(tab.e_array, float),
             solver=int(kind.method),
             sweeps=int(kind.sweeps(num.sweeps)),
             cg_tol=f(num.cg_tol),
@@ -99,12 +97,17 @@ class NumbaSimulator(SimulatorBase):
             channel_length=f(params.hopper.channel_length),
             cutoff=f(self.range + self.skin),
             skin=f(self.skin),
+        )
+        self._tables = Tables(
+            ta=np.ascontiguousarray(tab.a_matrix, float),
+            tb=np.ascontiguousarray(tab.b_array, float),
+            te=np.ascontiguousarray(tab.e_array, float),
             wa=np.ascontiguousarray(self.walls.a, float),
             wb=np.ascontiguousarray(self.walls.b, float),
             wn=wn,
         )
-        # numba types a plain tuple on its fast path (records.py): the kernel names it again
-        self._spec_args = tuple(self._spec)
+        # numba types a plain tuple on its fast path (records.py): the kernel names them again
+        self._kernel_spec = (tuple(self._spec), tuple(self._tables))
 
     def _new_pairs(self, state: State, cap: int | None = None) -> TrialPairs:
         n = state.n
@@ -175,7 +178,7 @@ class NumbaSimulator(SimulatorBase):
                 )
                 lists = Lists(i=pi, j=pj, count=pairs.count, ref=ref)
                 out = Out(f=out_f, i=out_i)
-                kernel(self._spec_args, tuple(trials), tuple(lists), tuple(out), int(n_steps))
+                kernel(*self._kernel_spec, tuple(trials), tuple(lists), tuple(out), int(n_steps))
             finally:
                 numba.set_parallel_chunksize(prev_chunk)
             if not (out_i[:, O_STATUS] == _OVERFLOW).any():

@@ -54,15 +54,14 @@ def _neighbour_sum(v, ci, cj, w, nc, out, isum):  # pragma: no cover - compiled
 
 
 @inline_njit
-def _solve(spec, s, nc):  # pragma: no cover - compiled
-    """Overdamped velocities in place of the warm start ``s.v`` [n, 2] (reference:
-    :mod:`velocity`): D v - B v = F with the forces ``s.F``, the diagonal ``s.diag`` (drag
-    ``s.drag``) and the coupled pairs (``s.ci``, ``s.cj``, ``s.w``) [nc] of :func:`_forces`, by
-    ``spec.solver``; returns the iterations (sweeps) taken.
+def _solve(spec, F, diag, drag, ci, cj, w, nc, v, work):  # pragma: no cover - compiled
+    """Overdamped velocities in place of the warm start v [n, 2] (reference: :mod:`velocity`):
+    D v - B v = F with the forces F [n, 2], the diagonal ``diag`` [n] (drag ``drag``) and the
+    coupled pairs (ci, cj, w) [nc] of :func:`_pair_sums`, by ``spec.solver``; returns the
+    iterations (sweeps) taken.
 
-    ``s.work`` [7, n, 2] holds the neighbour sum, the CG vectors r, z, p, Ap (the Jacobi sweeps'
+    ``work`` [7, n, 2] holds the neighbour sum, the CG vectors r, z, p, Ap (the Jacobi sweeps'
     second buffer is r), 1 / diag and the scratch of :func:`_neighbour_sum`."""
-    F, diag, drag, ci, cj, w, v, work = s.F, s.diag, s.drag, s.ci, s.cj, s.w, s.v, s.work
     n = F.shape[0]
     solver = spec.solver
     ns = work[0]

@@ -1,7 +1,8 @@
-"""The compiled backend's step loop: one trial's Runge-Kutta stages (:func:`_stages`), update
-(:func:`_combine`), step control (:func:`_control`), exits and list checks (:func:`_move`), the
-loop over its steps (:func:`_run`), and the loop over the trials of a batch, threaded and serial
-(:func:`_advance_batch`, :func:`_advance_batch_serial`).
+"""The compiled backend's step loop: one trial's Runge-Kutta stage points (:func:`_stage_point`),
+update (:func:`_combine`), step control (:func:`_control`), exits and list checks
+(:func:`_move`), the loop over its steps (:func:`_run`), the packing of its living droplets, and
+the loop over the trials of a batch, threaded and serial (:func:`_advance_batch`,
+:func:`_advance_batch_serial`).
 
 The kernel's arguments are the records of :mod:`.records`, passed from Python as plain tuples and
 named again at the entry.
@@ -25,7 +26,7 @@ from .compiler import (
     numba,
     pnjit,
 )
-from .forces import _forces, _wall_mask, _wall_reach
+from .forces import _forces, _pair_sums, _wall_mask, _wall_reach
 from .pairs import _build_pairs, _needs_rebuild
 from .records import (
     _OK,
@@ -43,6 +44,7 @@ from .records import (
     Out,
     Scratch,
     Spec,
+    Tables,
     Trials,
 )
 from .solvers import _solve
@@ -71,48 +73,26 @@ def _scratch(n, cap, stages, index):  # pragma: no cover - compiled
 
 
 @inline_njit
-def _stages(spec, d, s, pi, pj, npairs, floor, h, fused):  # pragma: no cover - compiled
-    """The stages of one step from ``d.x`` with step h: xs = x + sum_l (h a_sl) k_l, then
-    k_s = v(xs) into ``s.ks`` [s, n, 2], each solve warm-started from the last velocities
-    ``s.v``; returns the solve iterations. ``fused`` (explicit Euler) keeps its one stage in
-    ``s.v``.
-
-    At the first stage x is the trial's positions, within skin / 2 of ``d.ref``, so each
-    droplet looks only at the wall segments of its mask; a later stage that strays further
-    than a skin looks at every segment."""
-    # (each record's arrays are read once: a record's array read in a loop would be a
-    # reference count taken and dropped per pass)
-    x, alive, ref = d.x, d.alive, d.ref
-    xs, ks, v = s.xs, s.ks, s.v
-    ta = spec.ta
-    skin = spec.skin
-    iters = 0
-    n = xs.shape[0]
-    for st in range(spec.tb.shape[0]):
-        xst = x  # the first stage is at x itself
-        use_mask = True
-        if st > 0:
-            xs[:, :] = x
-            for l in range(st):
-                coef = ta[st, l]
-                if coef != 0.0:
-                    hc = h * coef
-                    for q in range(n):
-                        xs[q, 0] = xs[q, 0] + hc * ks[l, q, 0]
-                        xs[q, 1] = xs[q, 1] + hc * ks[l, q, 1]
-            xst = xs
-            far2 = 0.0
+def _stage_point(x, ks, ta, st, h, xs, alive, ref, skin):  # pragma: no cover - compiled
+    """The point of stage st > 0 of a step h from x [n, 2]: xs = x + sum_l (h a_sl) k_l over
+    the earlier stages' velocities ``ks`` [s, n, 2]. Returns whether every living droplet is
+    still within a skin of ``ref`` there (so that the wall masks hold; NaN: they do not)."""
+    n = x.shape[0]
+    xs[:, :] = x
+    for l in range(st):
+        coef = ta[st, l]
+        if coef != 0.0:
+            hc = h * coef
             for q in range(n):
-                if alive[q]:
-                    ex = xs[q, 0] - ref[q, 0]
-                    ey = xs[q, 1] - ref[q, 1]
-                    far2 = max(far2, ex * ex + ey * ey)
-            use_mask = far2 <= skin * skin  # (NaN: every segment)
-        nc = _forces(spec, d, s, xst, floor, pi, pj, npairs, use_mask)
-        iters += _solve(spec, s, nc)
-        if not fused:
-            ks[st] = v
-    return iters
+                xs[q, 0] = xs[q, 0] + hc * ks[l, q, 0]
+                xs[q, 1] = xs[q, 1] + hc * ks[l, q, 1]
+    far2 = 0.0
+    for q in range(n):
+        if alive[q]:
+            ex = xs[q, 0] - ref[q, 0]
+            ey = xs[q, 1] - ref[q, 1]
+            far2 = max(far2, ex * ex + ey * ey)
+    return far2 <= skin * skin
 
 
 @inline_njit
@@ -128,13 +108,10 @@ def _combine(tb, ks, x, h, xn):  # pragma: no cover - compiled
 
 
 @inline_njit
-def _control(spec, d, s, h):  # pragma: no cover - compiled
+def _control(spec, te, ks, alive, h):  # pragma: no cover - compiled
     """The step control of an embedded pair: the error of the step h (largest |h sum_l e_l k_l|
-    over the living droplets' coordinates, over ``spec.atol``) accepts or rejects it and sets the
-    next step. Returns (the step taken, 0 if rejected; the next step). A rejected attempt (or a
-    non-finite error) leaves x in place (``s.xn`` = x) and keeps the previous warm start."""
-    ks, alive = s.ks, d.alive  # (read once: see _stages)
-    te = spec.te
+    over the living droplets' coordinates, over ``spec.atol``) accepts or rejects it (a
+    non-finite error rejects it) and sets the next step. Returns (accepted, the next step)."""
     S = te.shape[0]
     err = 0.0
     bad = False
@@ -158,27 +135,22 @@ def _control(spec, d, s, h):  # pragma: no cover - compiled
         fac = min(max(spec.safety * err ** (-spec.err_exp), spec.min_factor), spec.max_factor)
     else:
         fac = spec.max_factor
-    h_next = h * fac if h > 0 else 0.0
-    if ok:
-        return h, h_next
-    s.xn[:, :] = d.x
-    s.v[:, :] = d.vel  # a rejected attempt keeps the previous warm start
-    return 0.0, h_next
+    return ok, h * fac if h > 0 else 0.0
 
 
 @inline_njit
-def _move(d, s, fused, b0, h, h_used, t, open_, L, jump):  # pragma: no cover - compiled
-    """The step's move of the living droplets to their new positions (``s.xn``, or for
-    ``fused`` explicit Euler x + h v b_0 computed here, with the same arithmetic), taken in a
-    time ``h_used`` from time t: adds each one's step length to ``d.path``, records exits
-    (:func:`~cohesive_hopper.engine.events.crosses_exit`, interpolated times) and removals
-    below y = -L, and measures the next step's list check on the way.
+def _move(x, xn, v, fused, b0, h, alive, exited, exit_time, ref, path, event):  # pragma: no cover
+    """The step's move of the living droplets of x [n, 2] to their new positions (``xn``, or
+    for ``fused`` explicit Euler x + h v b_0 computed here, with the same arithmetic): adds each
+    one's step length to ``path``, records exits (:func:`~cohesive_hopper.engine.events.
+    crosses_exit`, times interpolated in the step from time t of length h_used) and removals
+    below y = -L, and measures the next step's list check on the way; ``event`` is
+    (h_used, t, exit open, L, the largest coordinate change so far).
 
     Returns (a droplet was removed, the longest step, the largest squared distance from
-    ``d.ref`` of the droplets left, the largest coordinate change so far, ``jump`` included
-    (NaN counts as infinite))."""
-    x, alive, exited, exit_time, ref, path = d.x, d.alive, d.exited, d.exit_time, d.ref, d.path
-    v, xn = s.v, s.xn  # (read once: see _stages)
+    ``ref`` of the droplets left, the largest coordinate change so far (NaN counts as
+    infinite))."""
+    h_used, t, open_, L, jump = event
     gone = False
     big = 0.0
     far = 0.0
@@ -220,27 +192,29 @@ def _move(d, s, fused, b0, h, h_used, t, open_, L, jump):  # pragma: no cover - 
 
 
 @inline_njit
-def _run(
-    spec, d, pi, pj, npairs, floor, run, h0, t_start, steps0, n_steps, out_f, out_i
-):  # pragma: no cover - compiled
+def _run(spec, tables, d, pi, pj, npairs, clock, n_steps, out_f, out_i):  # pragma: no cover
     """``n_steps`` steps of the droplets ``d`` of one trial, in place, from its list (pi, pj)
-    [npairs] (-1: none), its step h0 and its time and step count; the outputs to ``out_f``
-    (time, next step size, largest displacement speed of the last step, largest coordinate
-    change of any step) and ``out_i`` (status, pair count, steps, solve iterations). Returns the
-    pair count, or -1 if the list outgrew its room (status overflow)."""
-    x, vel, alive, ref = d.x, d.vel, d.alive, d.ref  # (read once: see _stages)
+    [npairs] (-1: none) and its ``clock`` (floor closed, running, step h, time, step count);
+    the outputs to ``out_f`` (time, next step size, largest displacement speed of the last step,
+    largest coordinate change of any step) and ``out_i`` (status, pair count, steps, solve
+    iterations). Returns the pair count, or -1 if the list outgrew its room (status overflow).
+
+    The records are taken apart here, once per call, and the step's parts get the arrays they
+    use: a record passed in the step loop costs a reference count taken and dropped per array
+    of it, per pass (the kernel on records passed down was 0.87-0.92 as fast at 40 droplets)."""
+    x, vel, rad, alive, exited, exit_time, weight, ref, path = d
+    ta, tb, te, wa, wb, wn = tables
+    floor, run, h, tk, steps = clock
     n = x.shape[0]
-    S = spec.tb.shape[0]
-    s = _scratch(n, pi.shape[0], S, pi)
-    v, reach_w, wmask = s.v, s.reach_w, s.wmask
-    wn = spec.wn
-    _wall_reach(d.rad, spec, s.drag, reach_w)
+    S = tb.shape[0]
+    F, diag, drag, reach_w, acc, ci, cj, w, wmask, work, ks, xs, xn, v = _scratch(
+        n, pi.shape[0], S, pi
+    )
+    _wall_reach(rad, spec, drag, reach_w)
     v[:, :] = vel
     adaptive = spec.adaptive
     skin = spec.skin
-    tk = t_start
-    steps = steps0
-    h = h0 if run else 0.0
+    h = h if run else 0.0
     iters = 0
     last_speed = 0.0
     jump = 0.0
@@ -248,7 +222,6 @@ def _run(
     # the next step's list check run in one pass over the droplets, with the same arithmetic
     fused = S == 1 and not adaptive
     open_ = (not floor) and run  # the exit is open in a running trial
-    lim = 0.25 * skin * skin
     stale = npairs >= 0 and _needs_rebuild(x, alive, ref, skin)
     # the wall segments near each droplet, refreshed with the list: between two builds every
     # droplet stays within skin / 2 of ref at the start of a step
@@ -262,17 +235,49 @@ def _run(
                 return -1
             ref[:, :] = x
             _wall_mask(ref, alive, wn, reach_w, skin, wmask)
-        iters += _stages(spec, d, s, pi, pj, npairs, floor, h, fused)
+        # stages: k_s = v(x_s), each solve warm-started from the last v
+        for st in range(S):
+            xst = x  # the first stage is at x itself, where the wall masks hold
+            use_mask = True
+            if st > 0:
+                use_mask = _stage_point(x, ks, ta, st, h, xs, alive, ref, skin)
+                xst = xs
+            nc = _pair_sums(spec, xst, rad, pi, pj, npairs, acc, ci, cj, w)
+            walls = (wa, wb, wn)
+            _forces(
+                spec,
+                xst,
+                rad,
+                alive,
+                weight,
+                floor,
+                walls,
+                use_mask,
+                wmask,
+                acc,
+                drag,
+                reach_w,
+                F,
+                diag,
+            )
+            iters += _solve(spec, F, diag, drag, ci, cj, w, nc, v, work)
+            if not fused:
+                ks[st] = v
         if not fused:
-            _combine(spec.tb, s.ks, x, h, s.xn)
+            _combine(tb, ks, x, h, xn)
         h_used = h
         h_next = h
         if adaptive:
-            h_used, h_next = _control(spec, d, s, h)
+            ok, h_next = _control(spec, te, ks, alive, h)
+            if not ok:  # a rejected attempt stays at x and keeps the previous warm start
+                h_used = 0.0
+                xn[:, :] = x
+                v[:, :] = vel
+        event = (h_used, tk, open_, spec.channel_length, jump)
         gone, big, far, jump = _move(
-            d, s, fused, spec.tb[0], h, h_used, tk, open_, spec.channel_length, jump
+            x, xn, v, fused, tb[0], h, alive, exited, exit_time, ref, path, event
         )
-        stale = far > lim
+        stale = far > 0.25 * skin * skin
         if adaptive:  # (a rejected attempt restarts from the last accepted velocities)
             vel[:, :] = v
         last_speed = big / h_used if h_used > 0 else 0.0
@@ -283,10 +288,7 @@ def _run(
         if gone:
             for q in range(n):
                 if not alive[q]:
-                    vel[q, 0] = 0.0
-                    vel[q, 1] = 0.0
-                    v[q, 0] = 0.0
-                    v[q, 1] = 0.0
+                    vel[q, 0] = vel[q, 1] = v[q, 0] = v[q, 1] = 0.0
             npairs = -1  # rebuild at the next step (removed droplets leave the list)
     if not adaptive:
         vel[:, :] = v
@@ -296,14 +298,8 @@ def _run(
             out_i[O_STATUS] = _OVERFLOW
             return -1
         ref[:, :] = x
-    out_f[O_TIME] = tk
-    out_f[O_H_NEXT] = h
-    out_f[O_LAST_SPEED] = last_speed
-    out_f[O_JUMP] = jump
-    out_i[O_STATUS] = _OK
-    out_i[O_NPAIRS] = npairs
-    out_i[O_STEPS] = steps
-    out_i[O_ITERS] = iters
+    out_f[O_TIME], out_f[O_H_NEXT], out_f[O_LAST_SPEED], out_f[O_JUMP] = tk, h, last_speed, jump
+    out_i[O_STATUS], out_i[O_NPAIRS], out_i[O_STEPS], out_i[O_ITERS] = _OK, npairs, steps, iters
     return npairs
 
 
@@ -376,7 +372,7 @@ def _unpack(d, p, idx, pi, pj, npairs):  # pragma: no cover - compiled
 
 
 @njit
-def _advance_trial(spec, trials, lists, out, k, n_steps):  # pragma: no cover - compiled
+def _advance_trial(spec, tables, trials, lists, out, k, n_steps):  # pragma: no cover - compiled
     """``n_steps`` steps of trial k of the batch, in place (:func:`_run`); ``trials.path`` [k, n]
     accumulates each droplet's path.
 
@@ -404,19 +400,17 @@ def _advance_trial(spec, trials, lists, out, k, n_steps):  # pragma: no cover - 
     idx = np.empty(0, np.int64)
     if packed:
         idx, d = _pack(whole, pi, pj, npairs)
-    npairs = _run(
-        spec, d, pi, pj, npairs, trials.floor[k], trials.run[k], trials.h[k], trials.time[k],
-        trials.steps[k], n_steps, out.f[k], out.i[k],
-    )  # fmt: skip
+    clock = (trials.floor[k], trials.run[k], trials.h[k], trials.time[k], trials.steps[k])
+    npairs = _run(spec, tables, d, pi, pj, npairs, clock, n_steps, out.f[k], out.i[k])
     if packed and npairs >= 0:
         _unpack(whole, d, idx, pi, pj, npairs)
 
 
-def _batch_loop(spec, trials, lists, out, n_steps):  # pragma: no cover - compiled
+def _batch_loop(spec, tables, trials, lists, out, n_steps):  # pragma: no cover - compiled
     """:func:`_advance_trial` for every trial of the batch (``prange``: in parallel when
     compiled with ``parallel=True``, one after the other otherwise)."""
     for k in numba.prange(trials.pos.shape[0]):
-        _advance_trial(spec, trials, lists, out, k, n_steps)
+        _advance_trial(spec, tables, trials, lists, out, k, n_steps)
 
 
 # the same loop twice: spread over threads, and serial (a batch of one, or one thread, would
@@ -428,14 +422,17 @@ _batch_serial = njit(_serial_loop)
 
 
 @njit
-def _advance_batch(spec, trials, lists, out, n_steps):  # pragma: no cover - compiled
+def _advance_batch(spec, tables, trials, lists, out, n_steps):  # pragma: no cover - compiled
     """The kernel: ``n_steps`` steps of every trial of a batch, the trials in parallel. Its
     arguments are the records of :mod:`.records` as plain tuples (:data:`~.records.Spec`,
-    :data:`~.records.Trials`, :data:`~.records.Lists`, :data:`~.records.Out`), named here."""
-    _batch_parallel(Spec(*spec), Trials(*trials), Lists(*lists), Out(*out), n_steps)
+    :data:`~.records.Tables`, :data:`~.records.Trials`, :data:`~.records.Lists`,
+    :data:`~.records.Out`), named here."""
+    _batch_parallel(
+        Spec(*spec), Tables(*tables), Trials(*trials), Lists(*lists), Out(*out), n_steps
+    )
 
 
 @njit
-def _advance_batch_serial(spec, trials, lists, out, n_steps):  # pragma: no cover - compiled
+def _advance_batch_serial(spec, tables, trials, lists, out, n_steps):  # pragma: no cover
     """:func:`_advance_batch` with the trials one after the other."""
-    _batch_serial(Spec(*spec), Trials(*trials), Lists(*lists), Out(*out), n_steps)
+    _batch_serial(Spec(*spec), Tables(*tables), Trials(*trials), Lists(*lists), Out(*out), n_steps)
