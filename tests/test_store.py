@@ -8,6 +8,7 @@ import pytest
 
 from cohesive_hopper import TrialResult, presets
 from cohesive_hopper.campaigns.store import SCHEMA, ResultStore, point_key
+from cohesive_hopper.model.params import Params
 
 
 def _res(seed: int, clogged: bool = True) -> TrialResult:
@@ -61,6 +62,24 @@ def test_point_key_is_canonical():
     b = presets.paper(phi_c=2e-4).updated(n=8)
     assert point_key(a) == point_key(b)
     assert point_key(a) != point_key(a.updated(g_s=0.011))
+
+
+#: the point keys of the two presets, as the code before ``contact_law`` existed made them
+KEYS_BEFORE_CONTACT_LAW = {
+    "paper": "78c81d9c93bc4600dde201890698e599",
+    "fast": "36a801ad2f76036ce6ab1dc61c60fc53",
+}
+
+
+def test_a_parameter_at_its_default_keeps_the_stored_keys():
+    """``contact_law`` was added after stores were written: at its default it is left out of
+    the params dict, so the keys (and the stored params text) of earlier trials stay valid."""
+    for name, key in KEYS_BEFORE_CONTACT_LAW.items():
+        p = getattr(presets, name)()
+        assert point_key(p) == key
+        d = p.to_dict()
+        assert "contact_law" not in d["interactions"]
+        assert Params.from_dict(d) == p
 
 
 @pytest.mark.parametrize("kind", ["text", "truncated_sqlite", "foreign_sqlite", "other_schema"])

@@ -103,6 +103,8 @@ def pair_kernel(
 ) -> tuple[np.ndarray, np.ndarray]:
     """The pair law lifted to a pair list: force along the separation and coupling weight.
 
+    The contact repulsion is the law ``inter.contact_law`` (:func:`laws.contact_repulsion`).
+
     Args:
         d: centre distances [P]; ri, rj: radii of the pair members [P].
 
@@ -110,7 +112,8 @@ def pair_kernel(
         (f, wv): force magnitude (positive = repulsive) [P] and 1.0 where the pair is viscously
         coupled (d < visc_range (R_i + R_j)), else 0.0 [P].
     """
-    f = laws.pair_force(d, ri, rj, inter.f0, inter.a, pressure)
+    law = laws.CONTACT_LAW_CODES[inter.contact_law]
+    f = laws.pair_force(d, ri, rj, inter.f0, inter.a, pressure, law)
     return f, laws.viscous_weight(d, ri + rj, inter.visc_range)
 
 

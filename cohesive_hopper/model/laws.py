@@ -6,9 +6,9 @@ the elementwise operations :func:`where`, :func:`maximum`, :func:`minimum` and :
 
 * the NumPy reference evaluates them on whole pair lists at once (arrays broadcast elementwise);
 * the compiled backend compiles these same functions for scalars
-  (:mod:`cohesive_hopper.engine.backends.numba_backend` compiles them with ``numba.njit``, with the
-  four elementwise operations bound to their scalar forms, which give the same values: NaN
-  propagates as in NumPy);
+  (:mod:`cohesive_hopper.engine.backends.numba_backend.compiler` compiles them with
+  ``numba.njit``, with the elementwise operations bound to their scalar forms, which give the same
+  values: NaN propagates as in NumPy);
 * the pymunk cross-check calls them from its collision callbacks, one pair at a time.
 
 ``tests/test_laws.py`` checks that the three evaluations agree and that each force is minus the
@@ -37,8 +37,11 @@ Real = Any  # a float, or an array of floats broadcast elementwise
 
 #: the wall laws by name (``Interactions.wall_law``); the code is what the compiled kernel takes
 WALL_LAW_CODES = {"durian": 0, "linear": 1}
+#: the contact laws by name (``Interactions.contact_law``), each a member of the soft-sphere
+#: family F = f0 (1 - r / (R_i + R_j))^(alpha - 1); the code is what :func:`pair_force` takes
+CONTACT_LAW_CODES = {"durian": 0}
 
-# the elementwise operations the laws are written with (the compiled backend rebinds these four
+# the elementwise operations the laws are written with (the compiled backend rebinds these
 # names to scalar functions of the same values)
 where = np.where
 maximum = np.maximum
@@ -86,9 +89,20 @@ def depletion_force(r: Real, ri: Real, rj: Real, a: float, pressure: float) -> R
     return pressure * lens_volume_derivative(r, ri + a, rj + a)
 
 
-def pair_force(r: Real, ri: Real, rj: Real, f0: float, a: float, pressure: float) -> Real:
-    """Total pair force along the separation: contact repulsion plus depletion [force]."""
-    f = contact_force(r, ri + rj, f0)
+def contact_repulsion(r: Real, rsum: Real, f0: float, law: int) -> Real:
+    """The contact law of code ``law`` (:data:`CONTACT_LAW_CODES`) along the separation [force].
+
+    ``law`` is one number for every pair, the choice the simulator made when it was built.
+    """
+    return contact_force(r, rsum, f0)
+
+
+def pair_force(
+    r: Real, ri: Real, rj: Real, f0: float, a: float, pressure: float, law: int = 0
+) -> Real:
+    """Total pair force along the separation: contact repulsion (the contact law of code
+    ``law``, :func:`contact_repulsion`) plus depletion [force]."""
+    f = contact_repulsion(r, ri + rj, f0, law)
     if pressure > 0:
         f = f + depletion_force(r, ri, rj, a, pressure)
     return f

@@ -16,14 +16,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import MISSING, dataclass, field, fields
 from typing import Any
 
 import numpy as np
 
 from .calibrations import CALIBRATIONS, DEFAULT_CALIBRATION
 from .checks import InvalidTypeError, check_bool, check_choice, check_int, check_real
-from .laws import WALL_LAW_CODES
+from .laws import CONTACT_LAW_CODES, WALL_LAW_CODES
 from .tableaux import REGISTRY as INTEGRATOR_REGISTRY
 
 #: the names of the registries (the tableaux and the wall laws are listed there, once)
@@ -33,6 +33,11 @@ INTEGRATORS = tuple(INTEGRATOR_REGISTRY)
 #: them equal): the names are what the model is, the solvers how the engine moves
 SOLVERS = ("exact", "lagged", "jacobi", "none")
 WALL_LAWS = tuple(WALL_LAW_CODES)
+CONTACT_LAWS = tuple(CONTACT_LAW_CODES)
+#: field metadata of a parameter added after stores were written: :meth:`Params.to_dict` leaves
+#: it out while it has its default, so the point keys of the trials stored before it stay the
+#: same (their runs had that default); any other value is in the dict, and in the key
+KEYED_WHEN_SET = {"keyed_when_set": True}
 #: allowed mean radius R: it is the length unit (1), other lengths are given in units of it
 RADIUS_RANGE = (0.1, 10.0)
 #: smallest time step (numerics.dt, settle_dt) in units of t0
@@ -108,6 +113,12 @@ class Interactions:
             the wall's excluded slab of thickness a).
         visc_range: viscous coupling acts between droplets with centre distance
             < visc_range (R_i + R_j), and with a wall for s < visc_range R_i (original code: 1.1).
+        contact_law: the droplet-droplet contact repulsion for r < R_i + R_j, a member of the
+            soft-sphere family F = f0 (1 - r / (R_i + R_j))^(alpha - 1) along the centre line,
+            by name (:data:`CONTACT_LAWS`, the laws of
+            :data:`cohesive_hopper.model.laws.CONTACT_LAW_CODES`); ``"durian"`` (alpha = 2,
+            Durian's bubble model) is the paper's. Left out of :meth:`Params.to_dict` while it
+            is the default, so the stored keys of earlier runs stay valid.
         calibration: name of the depletion calibration (a, kT and the reading of F_c) in
             :data:`cohesive_hopper.model.cohesion.CALIBRATIONS`, or ``"custom"`` for any other
             a, kT. A named calibration fixes a and kT: other values are refused, so a stored trial's
@@ -131,6 +142,7 @@ class Interactions:
     wall_attraction: bool = True
     visc_range: float = 1.1
     calibration: str = DEFAULT_CALIBRATION
+    contact_law: str = field(default="durian", metadata=KEYED_WHEN_SET)
 
     def __post_init__(self) -> None:
         _real(self, "f0", 0.0, None, lo_open=True)
@@ -140,6 +152,7 @@ class Interactions:
         _real(self, "a", 0.0, 0.5, lo_open=True)
         _real(self, "kT", 0.0, None)
         check_choice("wall_law", self.wall_law, WALL_LAWS)
+        check_choice("contact_law", self.contact_law, CONTACT_LAWS)
         _real(self, "wall_clamp", 0.0, 0.5, lo_open=True)
         _set(self, "wall_attraction", check_bool("wall_attraction", self.wall_attraction))
         _real(self, "visc_range", 1.0, 2.0)
@@ -473,8 +486,16 @@ class Params:
         return dataclasses.replace(self, **new)
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
-        """Nested plain dict of all fields (JSON-serialisable)."""
-        return dataclasses.asdict(self)
+        """Nested plain dict of the fields (JSON-serialisable): all of them, except a field
+        marked :data:`KEYED_WHEN_SET` while it has its default (the dict, and the store's point
+        key made from it, are then those of the code before the field existed)."""
+        out = dataclasses.asdict(self)
+        for sec in _SECTIONS:
+            for f in fields(getattr(self, sec)):
+                if f.metadata.get("keyed_when_set") and f.default is not MISSING:
+                    if out[sec][f.name] == f.default:
+                        del out[sec][f.name]
+        return out
 
     @classmethod
     def from_dict(cls, d: dict[str, dict[str, Any]]) -> Params:

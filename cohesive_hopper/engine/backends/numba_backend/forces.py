@@ -34,6 +34,7 @@ def _pair_sums(spec, x, rad, pi, pj, npairs, acc, ci, cj, w):  # pragma: no cove
     x + 0.0 = x), so it is skipped; so is an uncoupled pair in the velocity solve (its weight is
     0)."""
     f0, a, pressure, visc, b = spec.f0, spec.a, spec.pressure, spec.visc, spec.b
+    contact = spec.contact
     acc[:, :] = 0.0
     nc = 0
     # the pairs are sorted by i, so each droplet's i-side sums (bincount over pi) run over one
@@ -67,7 +68,7 @@ def _pair_sums(spec, x, rad, pi, pj, npairs, acc, ci, cj, w):  # pragma: no cove
         # beyond its range the law is exactly zero: skip evaluating it
         f = 0.0
         if r < _pair_range(ri, rj, a):
-            f = _pair_force(r, ri, rj, f0, a, pressure)
+            f = _pair_force(r, ri, rj, f0, a, pressure, contact)
         wv = _viscous_weight(r, ri + rj, visc)
         scale = f / max(r, 1e-12)
         fx = scale * dx

@@ -36,14 +36,15 @@ from collections import namedtuple
 #:   ``max_factor``, ``adaptive``;
 #: * the solve: ``solver`` (a method code of :mod:`cohesive_hopper.engine.velocity`), ``sweeps``,
 #:   ``cg_tol``, ``cg_max_iter``;
-#: * the choices: ``linear_wall``, ``wall_attraction``;
+#: * the choices: ``contact`` (the contact law's code, of
+#:   :data:`~cohesive_hopper.model.laws.CONTACT_LAW_CODES`), ``linear_wall``, ``wall_attraction``;
 #: * the scene: ``channel_length`` L, the list's ``cutoff`` (range + skin) and ``skin``.
 Spec = namedtuple(
     "Spec",
     "f0 b c a pressure visc clamp"
     " atol err_exp safety min_factor max_factor adaptive"
     " solver sweeps cg_tol cg_max_iter"
-    " linear_wall wall_attraction"
+    " contact linear_wall wall_attraction"
     " channel_length cutoff skin",
 )
 

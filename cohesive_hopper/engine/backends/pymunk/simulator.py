@@ -69,6 +69,12 @@ class PymunkSimulator(ProtocolMethods):
             raise ValueError(f"iterations must be an integer in [1, 10000], got {iterations!r}")
         if not (isinstance(collision_slop, (int, float)) and 0.0 <= collision_slop <= 0.1):
             raise ValueError(f"collision_slop must be a number in [0, 0.1], got {collision_slop!r}")
+        law = params.interactions.contact_law
+        if law != "durian":
+            raise ValueError(
+                "the pymunk backends take contact_law 'durian' only (their contacts are hard "
+                f"discs); got contact_law={law!r}: run it on the numpy or numba backend"
+            )
         self.pm = import_pymunk()
         self.params = params
         self.attraction = attraction
