@@ -14,13 +14,13 @@ gone) with scratch arrays of its own (:data:`Scratch`), allocated once per call.
 
 What a record costs, measured. From Python: numba types a plain tuple of arrays and numbers on
 its fast fingerprint path, but a named tuple on the slow generic one, about 3 us more per call
-for these records (a tenth of a small env step); so the simulator passes each record as a plain
-``tuple(record)`` and the kernel's entry names its fields again. Inside the step loop: passing a
-record to a function takes and drops a reference count of each of its arrays, whether the
-function uses them or not; with records passed down to every part of the step, a 40-droplet
-Euler step ran 0.87-0.92 as fast. So the records stop at the step loop (:func:`.stepping._run`
-takes them apart once per call), and the step's parts take the arrays they use. The ``Spec``
-holds numbers only, so it goes everywhere for nothing.
+for these records, and building one from keywords another 2 us; so the simulator passes each
+record as a plain tuple of its fields in order and the kernel's entry names them again. Inside
+the step loop: passing a record to a function takes and drops a reference count of each of its
+arrays, whether the function uses them or not; with records passed down to every part of the
+step, a 40-droplet Euler step ran 0.87-0.92 as fast. So the records stop at the step loop
+(:func:`.stepping._run` takes them apart once per call), and the step's parts take the arrays
+they use. The ``Spec`` holds numbers only, so it goes everywhere for nothing.
 """
 
 from __future__ import annotations

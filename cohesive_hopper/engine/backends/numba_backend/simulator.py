@@ -24,11 +24,8 @@ from .records import (
     O_STATUS,
     O_STEPS,
     O_TIME,
-    Lists,
-    Out,
     Spec,
     Tables,
-    Trials,
 )
 from .stepping import _advance_batch, _advance_batch_serial
 
@@ -162,24 +159,26 @@ class NumbaSimulator(SimulatorBase):
             # steps per second. The results do not depend on it (each trial is integrated alone).
             prev_chunk = numba.set_parallel_chunksize(max(1, state.k // (4 * threads)))
             try:
-                trials = Trials(
-                    pos=pos,
-                    vel=vel,
-                    rad=np.ascontiguousarray(state.radius, float),
-                    alive=alive,
-                    exited=exited,
-                    exit_time=exit_time,
-                    weight=weight,
-                    path=path,
-                    floor=np.ascontiguousarray(state.floor, bool),
-                    run=np.ascontiguousarray(run, bool),
-                    h=hvec,
-                    time=state.time.astype(float),
-                    steps=state.steps.astype(np.int64),
+                # the fields of records.Trials, Lists and Out, in order, as plain tuples
+                # (records.py says why)
+                trials = (
+                    pos,
+                    vel,
+                    np.ascontiguousarray(state.radius, float),
+                    alive,
+                    exited,
+                    exit_time,
+                    weight,
+                    path,
+                    np.ascontiguousarray(state.floor, bool),
+                    np.ascontiguousarray(run, bool),
+                    hvec,
+                    state.time.astype(float),
+                    state.steps.astype(np.int64),
                 )
-                lists = Lists(i=pi, j=pj, count=pairs.count, ref=ref)
-                out = Out(f=out_f, i=out_i)
-                kernel(*self._kernel_spec, tuple(trials), tuple(lists), tuple(out), int(n_steps))
+                lists = (pi, pj, pairs.count, ref)
+                out = (out_f, out_i)
+                kernel(*self._kernel_spec, trials, lists, out, int(n_steps))
             finally:
                 numba.set_parallel_chunksize(prev_chunk)
             if not (out_i[:, O_STATUS] == _OVERFLOW).any():
