@@ -133,7 +133,7 @@ CLI_CASES = [
     (
         "set-contact-law",
         SWEEP + ["--store", "{tmp}/s", "--set", "contact_law=soft"],
-        "contact_law must be one of durian",
+        "contact_law must be one of durian, hertz",
     ),
     ("set-radius", SWEEP + ["--store", "{tmp}/s", "--set", "radius=1e-8"], "radius"),
     ("set-check-every", SWEEP + ["--store", "{tmp}/s", "--set", "check_every=0"], "check_every"),
@@ -328,7 +328,7 @@ API_CASES = [
     ("kT-negative", _upd(kT=-0.1), V, "kT"),
     ("wall_law", _upd(wall_law="soft"), V, "wall_law"),
     ("wall_law-int", _upd(wall_law=1), V, "wall_law"),
-    ("contact_law", _upd(contact_law="soft"), V, "contact_law must be one of durian"),
+    ("contact_law", _upd(contact_law="soft"), V, "contact_law must be one of durian, hertz"),
     ("contact_law-int", _upd(contact_law=0), V, "contact_law"),
     ("wall_attraction-maybe", _upd(wall_attraction="maybe"), T, "wall_attraction"),
     ("wall_attraction-no", _upd(wall_attraction="no"), T, "wall_attraction"),

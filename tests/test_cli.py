@@ -60,3 +60,18 @@ def test_module_entry_point():
         check=False,
     )
     assert r.returncode == 0 and "trial" in r.stdout
+
+
+def test_sweep_sets_the_contact_law_and_stores_it(tmp_path, capsys):
+    """``--set contact_law=hertz`` runs the hertz law and keys its trials apart from durian's."""
+    from cohesive_hopper.campaigns.store import ResultStore
+
+    argv = ["sweep", "--grid", "g_s=0.03", "--trials", "1", "--workers", "1", "--backend"]
+    argv += ["numpy", "--no-progress", "--set", "n=6", "--set", "numerics.dt=2.0"]
+    argv += ["--set", "solver=jacobi", "--set", "max_time=20"]
+    for law in ("hertz", "durian"):
+        store = tmp_path / law
+        assert main([*argv, "--set", f"contact_law={law}", "--store", str(store)]) == 0
+        (row,) = list(ResultStore(store).trials())
+        assert row.params["interactions"].get("contact_law", "durian") == law
+        assert ("contact_law" in row.params["interactions"]) == (law == "hertz")

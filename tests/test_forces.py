@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from cohesive_hopper.engine import forces
+from cohesive_hopper.model import laws
 from cohesive_hopper.model.params import Interactions
 
 INTER = Interactions(phi_c=2e-4)
@@ -108,3 +109,60 @@ def test_lens_volume_monte_carlo(r, p, q):
     err = box * math.sqrt(frac * (1 - frac) / n)
     v = forces.lens_volume(np.array(r), p, q)
     assert abs(est - v) < 4 * err + 1e-12
+
+
+def test_hertz_force_is_the_three_halves_power_of_the_overlap():
+    """F = f0 (1 - d / (R_i + R_j))^(3/2) along the centre line, zero beyond contact; at the
+    same overlap the Durian force (alpha = 2) is f0 (1 - d / (R_i + R_j))."""
+    rsum = np.array([2.0, 1.97, 2.05])
+    for delta in (1e-3, 0.01, 0.1, 0.5):
+        r = rsum * (1.0 - delta)
+        np.testing.assert_allclose(laws.hertz_force(r, rsum, 10.0), 10.0 * delta**1.5, rtol=1e-11)
+        np.testing.assert_allclose(laws.contact_force(r, rsum, 10.0), 10.0 * delta, rtol=1e-11)
+    assert (laws.hertz_force(rsum * (1 + np.array([0.0, 1e-12, 0.3])), rsum, 10.0) == 0).all()
+    assert float(laws.hertz_force(0.0, 2.0, 10.0)) == 10.0  # full overlap
+
+
+@pytest.mark.parametrize("ri,rj", [(1.0, 1.0), (0.97, 1.03)])
+def test_hertz_force_is_minus_energy_gradient(ri, rj):
+    rsum = ri + rj
+    r = np.linspace(0.8 * rsum, rsum + 0.05, 2001)
+    r = r[np.abs(r - rsum) > 1e-4]
+    f = laws.hertz_force(r, rsum, INTER.f0)
+    num = central_diff(lambda x: forces.hertz_energy(x, rsum, INTER.f0), r)
+    np.testing.assert_allclose(f, num, rtol=1e-6, atol=1e-9)
+    # continuous at contact, with zero stiffness there
+    eps = 1e-8
+    assert abs(laws.hertz_force(np.array(rsum - eps), rsum, INTER.f0)) < 1e-10
+    assert forces.hertz_energy(np.array(rsum + eps), rsum, INTER.f0) == 0
+
+
+def test_hertz_pair_forces_over_the_list_equal_a_brute_force_sum():
+    """The numpy backend's forces over its Verlet list, hertz minus durian, equal the O(N^2) sum
+    of the two laws' difference over every pair of the trial."""
+    from cohesive_hopper import make_simulator, presets
+
+    p = presets.paper(n=40, w_over_d=3.0, phi_c=2e-4, g_s=0.03)
+    sim_d = make_simulator(p, "numpy")
+    sim_h = make_simulator(p.updated(contact_law="hertz"), "numpy")
+    s = sim_d.init([3, 4])
+    rng = np.random.default_rng(1)
+    # squeeze the packing so that many pairs overlap
+    pos = s.pos * np.array([0.93, 0.93]) + 0.02 * rng.standard_normal(s.pos.shape)
+    s = s.replace(pos=pos)
+    pairs = sim_d.pair_list(s)
+    args = (pos, s.radius, s.alive, s.floor, s.g, pairs)
+    diff = sim_h.forces(*args)[0] - sim_d.forces(*args)[0]
+    k, n, _ = pos.shape
+    brute = np.zeros((k, n, 2))
+    for t in range(k):
+        d = pos[t][:, None, :] - pos[t][None, :, :]
+        r = np.sqrt(np.sum(d * d, axis=-1))
+        rsum = s.radius[t][:, None] + s.radius[t][None, :]
+        np.fill_diagonal(r, np.inf)
+        df = laws.hertz_force(r, rsum, p.interactions.f0) - laws.contact_force(
+            r, rsum, p.interactions.f0
+        )
+        brute[t] = np.sum((df / r)[..., None] * d, axis=1)
+    assert np.count_nonzero(np.abs(brute) > 1e-3) > 20  # the scene has overlaps
+    np.testing.assert_allclose(diff.reshape(k, n, 2), brute, rtol=1e-9, atol=1e-12)

@@ -23,6 +23,8 @@ RPAIR = np.concatenate([RNG.uniform(0.5, 2.5, N - 4), [2.0, 2.092, 1e-320, 0.0]]
 S = np.concatenate([RNG.uniform(0.0, 1.3, N - 3), [1.0, 0.005, 1.092]])
 CASES = {
     "contact_force": (RPAIR, R1 + R2, 10.0),
+    "hertz_force": (RPAIR, R1 + R2, 10.0),
+    "contact_repulsion": (RPAIR, R1 + R2, 10.0, laws.HERTZ),
     "lens_volume_derivative": (RPAIR, R1 + 0.046, R2 + 0.046),
     "depletion_force": (RPAIR, R1, R2, 0.046, 300.0),
     "pair_force": (RPAIR, R1, R2, 10.0, 0.046, 300.0),
@@ -105,3 +107,19 @@ def test_each_law_is_exactly_zero_beyond_its_stated_range():
     assert np.all(laws.wall_depletion_force(np.nextafter(wedge, 0.0), R1, a, P) < 0.0)
     for law in (laws.wall_repulsion_durian, laws.wall_repulsion_linear):
         assert np.all(law(R1, R1, 10.0, 0.01) == 0.0)
+
+
+def test_pair_force_of_each_contact_law_three_ways():
+    """The pair force with each contact law's code: arrays, floats and compiled agree, bit
+    for bit, and the contact part is that law."""
+    nb = pytest.importorskip("cohesive_hopper.engine.backends.numba_backend")
+    for name, code in laws.CONTACT_LAW_CODES.items():
+        args = (RPAIR, R1, R2, 10.0, 0.046, 300.0, code)
+        lifted = laws.pair_force(*args)
+        one = np.array([float(laws.pair_force(*_scalar_args(args, i))) for i in range(N)])
+        compiled = np.array([nb._LAWS["pair_force"](*_scalar_args(args, i)) for i in range(N)])
+        np.testing.assert_array_equal(lifted, one)
+        np.testing.assert_array_equal(lifted, compiled)
+        law = laws.hertz_force if name == "hertz" else laws.contact_force
+        contact = laws.pair_force(RPAIR, R1, R2, 10.0, 0.046, 0.0, code)
+        np.testing.assert_array_equal(contact, law(RPAIR, R1 + R2, 10.0))

@@ -247,3 +247,18 @@ def test_state_replace_is_a_shallow_copy_that_refuses_unknown_fields(discharging
         st.replace(gravity=g)
     with pytest.raises(AttributeError):
         new.g = g  # still frozen
+
+
+def test_hertz_trajectory_matches_reference(discharging_state):
+    """contact_law = "hertz" on both backends: 100 steps from a discharging state agree to
+    1e-9 relative, and differ from the durian trajectory (the law is the one applied)."""
+    p = _scene(solver="jacobi", integrator="rk4", contact_law="hertz")
+    s0 = discharging_state.replace(pairs=None)
+    a = make_simulator(p, "numpy").advance(s0, 100)
+    b = make_simulator(p, "numba").advance(s0, 100)
+    scale = np.max(np.abs(a.pos))
+    assert np.max(np.abs(a.pos - b.pos)) <= 1e-9 * scale
+    np.testing.assert_array_equal(a.exited, b.exited)
+    np.testing.assert_array_equal(a.alive, b.alive)
+    durian = make_simulator(_scene(solver="jacobi", integrator="rk4"), "numba").advance(s0, 100)
+    assert np.max(np.abs(durian.pos - b.pos)) > 1e-6 * scale

@@ -260,3 +260,10 @@ def test_clog_probability_is_compatible_at_cohesive_points(w_over_d, phi_c, key)
     for be in ("numpy", "pymunk-batched"):
         k[be] = sum(r.clogged for r in run_trials(p, seeds, batch_size=8, backend=be))
     assert two_proportion_p(k["pymunk-batched"], 24, k["numpy"], 24) > 0.01, k
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_a_soft_contact_law_is_refused_naming_it(mode):
+    p = presets.paper(n=4).updated(contact_law="hertz")
+    with pytest.raises(ValueError, match="contact_law 'durian' only.*contact_law='hertz'"):
+        pb.PymunkSimulator(p, attraction=mode)

@@ -80,6 +80,10 @@ def test_a_parameter_at_its_default_keeps_the_stored_keys():
         d = p.to_dict()
         assert "contact_law" not in d["interactions"]
         assert Params.from_dict(d) == p
+        h = p.updated(contact_law="hertz")
+        assert h.to_dict()["interactions"]["contact_law"] == "hertz"
+        assert Params.from_dict(h.to_dict()) == h
+        assert point_key(h) != key  # hertz trials are never mixed with durian ones
 
 
 @pytest.mark.parametrize("kind", ["text", "truncated_sqlite", "foreign_sqlite", "other_schema"])

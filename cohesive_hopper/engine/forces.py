@@ -45,6 +45,13 @@ def repulsion_energy(r: np.ndarray, rsum: np.ndarray, f0: float) -> np.ndarray:
     return np.where(r < rsum, 0.5 * f0 * (rsum - r) ** 2 / rsum, 0.0)
 
 
+def hertz_energy(r: np.ndarray, rsum: np.ndarray, f0: float) -> np.ndarray:
+    """U = (2/5) f0 (R_i + R_j) (1 - r / (R_i + R_j))^(5/2) for r < R_i + R_j, else 0 (the
+    energy of :func:`~cohesive_hopper.model.laws.hertz_force`)."""
+    o = np.maximum(1.0 - r / rsum, 0.0)
+    return np.where(r < rsum, 0.4 * f0 * rsum * o**2.5, 0.0)
+
+
 def lens_volume(r: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Overlap volume of two spheres of radii p, q at centre distance r.
 

@@ -1,8 +1,8 @@
 """The force laws of the model, each written once.
 
 Every function here is a plain function of distances and radii built only from arithmetic and
-the elementwise operations :func:`where`, :func:`maximum`, :func:`minimum` and :func:`absolute`
-(NumPy's ufuncs, which also take Python floats). So one text serves three callers:
+the elementwise operations :func:`where`, :func:`maximum`, :func:`minimum`, :func:`absolute` and
+:func:`sqrt` (NumPy's ufuncs, which also take Python floats). So one text serves three callers:
 
 * the NumPy reference evaluates them on whole pair lists at once (arrays broadcast elementwise);
 * the compiled backend compiles these same functions for scalars
@@ -21,6 +21,9 @@ length^2].
 
 References:
     D. J. Durian, Phys. Rev. Lett. 75, 4780 (1995), doi:10.1103/PhysRevLett.75.4780 (bubble model).
+    H. Hertz, J. reine angew. Math. 92, 156 (1882), doi:10.1515/crll.1882.92.156; C. S. O'Hern,
+    L. E. Silbert, A. J. Liu, S. R. Nagel, Phys. Rev. E 68, 011306 (2003),
+    doi:10.1103/PhysRevE.68.011306 (the soft-sphere family, alpha = 2 and 5/2).
     S. Asakura, F. Oosawa, J. Chem. Phys. 22, 1255 (1954), doi:10.1063/1.1740347 (depletion).
     J. C. Crocker et al., Phys. Rev. Lett. 82, 4352 (1999), doi:10.1103/PhysRevLett.82.4352
     (overlap-volume free energy, valid for overlapping spheres).
@@ -39,7 +42,9 @@ Real = Any  # a float, or an array of floats broadcast elementwise
 WALL_LAW_CODES = {"durian": 0, "linear": 1}
 #: the contact laws by name (``Interactions.contact_law``), each a member of the soft-sphere
 #: family F = f0 (1 - r / (R_i + R_j))^(alpha - 1); the code is what :func:`pair_force` takes
-CONTACT_LAW_CODES = {"durian": 0}
+CONTACT_LAW_CODES = {"durian": 0, "hertz": 1}
+#: the code of the Hertz law (a constant of the compiled kernel)
+HERTZ = CONTACT_LAW_CODES["hertz"]
 
 # the elementwise operations the laws are written with (the compiled backend rebinds these
 # names to scalar functions of the same values)
@@ -47,6 +52,7 @@ where = np.where
 maximum = np.maximum
 minimum = np.minimum
 absolute = np.abs
+sqrt = np.sqrt
 
 
 def contact_force(r: Real, rsum: Real, f0: float) -> Real:
@@ -56,6 +62,18 @@ def contact_force(r: Real, rsum: Real, f0: float) -> Real:
     F_ij = f0 (1/r - 1/(R_i + R_j)) (r_i - r_j). Continuous at contact.
     """
     return where(r < rsum, f0 * (1.0 - r / rsum), 0.0)
+
+
+def hertz_force(r: Real, rsum: Real, f0: float) -> Real:
+    """Hertzian contact repulsion along the separation [force].
+
+    F = f0 (1 - r / (R_i + R_j))^(3/2) for r < R_i + R_j, else 0: the alpha = 5/2 member of the
+    soft-sphere family U = f0 (R_i + R_j) / alpha (1 - r / (R_i + R_j))^alpha, whose alpha = 2
+    member is the Durian force (:func:`contact_force`). Continuous at contact, where its
+    stiffness is zero (it grows as the overlap to the 1/2).
+    """
+    o = maximum(1.0 - r / rsum, 0.0)
+    return where(r < rsum, f0 * (o * sqrt(o)), 0.0)
 
 
 def lens_volume_derivative(r: Real, p: Real, q: Real) -> Real:
@@ -94,6 +112,8 @@ def contact_repulsion(r: Real, rsum: Real, f0: float, law: int) -> Real:
 
     ``law`` is one number for every pair, the choice the simulator made when it was built.
     """
+    if law == HERTZ:
+        return hertz_force(r, rsum, f0)
     return contact_force(r, rsum, f0)
 
 

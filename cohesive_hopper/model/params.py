@@ -117,8 +117,11 @@ class Interactions:
             soft-sphere family F = f0 (1 - r / (R_i + R_j))^(alpha - 1) along the centre line,
             by name (:data:`CONTACT_LAWS`, the laws of
             :data:`cohesive_hopper.model.laws.CONTACT_LAW_CODES`); ``"durian"`` (alpha = 2,
-            Durian's bubble model) is the paper's. Left out of :meth:`Params.to_dict` while it
-            is the default, so the stored keys of earlier runs stay valid.
+            Durian's bubble model) is the paper's; ``"hertz"`` (alpha = 5/2) gives
+            F = f0 (1 - r / (R_i + R_j))^(3/2). The depletion calibrations and the cohesive
+            length (F_c at the equilibrium overlap) are read with the Durian law, whatever this
+            is. Left out of :meth:`Params.to_dict` while it is the default, so the stored keys
+            of earlier runs stay valid.
         calibration: name of the depletion calibration (a, kT and the reading of F_c) in
             :data:`cohesive_hopper.model.cohesion.CALIBRATIONS`, or ``"custom"`` for any other
             a, kT. A named calibration fixes a and kT: other values are refused, so a stored trial's
