@@ -1,6 +1,7 @@
 """Speed of two source trees of this project, compared burst by burst in one run.
 
     python benchmarks/ab_speed.py --a TREE_A --b TREE_B [--reps 30] step SOLVER K BACKEND STEPS
+    python benchmarks/ab_speed.py --a TREE_A --b TREE_B [--reps 30] discharge SOLVER K BACKEND STEPS
     python benchmarks/ab_speed.py --a TREE_A --b TREE_B [--reps 30] env STEPS
     python benchmarks/ab_speed.py --a TREE_A --b TREE_B [--reps 30] envvec STEPS
 
@@ -18,6 +19,8 @@ Workloads (numba on one thread):
 * ``step SOLVER K BACKEND STEPS``: ``advance`` by STEPS steps of K trials of the standard scene
   (w/d = 3, phi_c = 1e-4, g_s = 0.01) after 20 steps; ``N``, ``INTEG`` and ``DT`` (in t0) from
   the environment (default 190, rk4, 0.1);
+* ``discharge SOLVER K BACKEND STEPS``: the same from a discharging state (1,500 steps of
+  settling, then 600 with the exit open: some droplets are gone, the others are packed);
 * ``env STEPS``: STEPS random steps of ``CohesiveHopper-v1`` (resets included);
 * ``envvec STEPS``: STEPS random steps of its native vector env of 16.
 """
@@ -37,7 +40,9 @@ from pathlib import Path
 def worker(args: list[str]) -> None:
     """Build the workload from the code on ``sys.path``, then time it once per stdin line."""
     kind = args[0]
-    if kind == "step":
+    if kind in ("step", "discharge"):
+        import numpy as np
+
         from cohesive_hopper import make_simulator, presets, trial_seed
 
         solver, k, backend, steps = args[1], int(args[2]), args[3], int(args[4])
@@ -52,6 +57,9 @@ def worker(args: list[str]) -> None:
         )
         sim = make_simulator(p, backend)
         s0 = sim.advance(sim.init([trial_seed(1, i) for i in range(k)]), 20)
+        if kind == "discharge":  # settled, then discharging: droplets gone, the rest packed
+            s0 = sim.advance(s0, 1500)
+            s0 = sim.advance(sim.open_exit(s0, np.ones(k, bool)), 600)
 
         def run() -> None:
             sim.advance(s0, steps)
@@ -109,7 +117,9 @@ def main() -> None:
     ap.add_argument("--a", type=Path, required=True, help="source tree A (before)")
     ap.add_argument("--b", type=Path, required=True, help="source tree B (after)")
     ap.add_argument("--reps", type=int, default=30, help="paired bursts")
-    ap.add_argument("workload", nargs="+", help="step SOLVER K BACKEND STEPS | env N | envvec N")
+    ap.add_argument(
+        "workload", nargs="+", help="step|discharge SOLVER K BACKEND STEPS | env N | envvec N"
+    )
     a = ap.parse_args()
     for side in (a.a, a.b):
         if not (side / "cohesive_hopper").is_dir() or not (side / "envs").is_dir():
