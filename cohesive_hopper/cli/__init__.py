@@ -99,10 +99,8 @@ def _size(text: str) -> tuple[int, int]:
     return w, h
 
 
-def build_parser() -> argparse.ArgumentParser:
-    ap = ArgumentParser(prog="cohesive-hopper", description=__doc__)
-    ap.add_argument("--debug", action="store_true", help="show the traceback of any error")
-    sub = ap.add_subparsers(dest="command", required=True)
+def _add_trial(sub: Any) -> None:
+    """The ``trial`` command: trials of the protocol, their outcome printed."""
     t = sub.add_parser("trial", help="run trials of the hopper protocol and print their outcome")
     t.add_argument("--preset", default="paper", help="parameter preset (default: paper)")
     t.add_argument("--w-over-d", type=float, default=3.0, help="opening over diameter w/d")
@@ -124,6 +122,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--json", default=None, help="write the results to this JSON file")
     t.set_defaults(func=cmd_trial)
 
+
+def _add_reproduce(sub: Any) -> None:
+    """The ``reproduce`` command: one of the paper's figures, or P_c(N)."""
     r = sub.add_parser(
         "reproduce",
         help="run, fit and report one of the paper's figures (fig2, fig3, supp, all), or P_c(N) "
@@ -163,6 +164,9 @@ def build_parser() -> argparse.ArgumentParser:
     _executor_args(r, preset=None)
     r.set_defaults(func=cmd_reproduce)
 
+
+def _add_store_commands(sub: Any) -> None:
+    """The ``sweep`` and ``export`` commands: a grid into a store, a store to CSV."""
     s = sub.add_parser("sweep", help="run a parameter grid into a result store")
     s.add_argument(
         "--grid",
@@ -183,6 +187,9 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("csv", help="CSV file to write")
     e.set_defaults(func=cmd_export)
 
+
+def _add_play(sub: Any) -> None:
+    """The ``play`` command: the interactive hopper."""
     pl = sub.add_parser(
         "play",
         help="the interactive hopper: tilt it and tune cohesion live "
@@ -241,6 +248,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="no window (SDL dummy video driver), e.g. with --frames",
     )
     pl.set_defaults(func=cmd_play)
+
+
+def _add_calibrate(sub: Any) -> None:
+    """The ``calibrate`` command: the depletion range a and kT fitted."""
     c = sub.add_parser(
         "calibrate", help="fit the depletion range a and kT to Supp. Tables 1 and 2 (resumable)"
     )
@@ -270,6 +281,14 @@ def build_parser() -> argparse.ArgumentParser:
     _executor_args(c, preset="fast")
     c.set_defaults(func=cmd_calibrate)
 
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command line: trial, reproduce, sweep, export, play and calibrate."""
+    ap = ArgumentParser(prog="cohesive-hopper", description=__doc__)
+    ap.add_argument("--debug", action="store_true", help="show the traceback of any error")
+    sub = ap.add_subparsers(dest="command", required=True)
+    for add in (_add_trial, _add_reproduce, _add_store_commands, _add_play, _add_calibrate):
+        add(sub)
     for sp in sub.choices.values():  # --debug after the command as well as before it
         sp.add_argument(
             "--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS
