@@ -191,7 +191,7 @@ def _move(x, xn, v, fused, b0, h, alive, exited, exit_time, ref, path, event):  
     return gone, big, far, jump
 
 
-@inline_njit
+@njit
 def _run(spec, tables, d, pi, pj, npairs, clock, n_steps, out_f, out_i):  # pragma: no cover
     """``n_steps`` steps of the droplets ``d`` of one trial, in place, from its list (pi, pj)
     [npairs] (-1: none) and its ``clock`` (floor closed, running, step h, time, step count);
@@ -303,7 +303,7 @@ def _run(spec, tables, d, pi, pj, npairs, clock, n_steps, out_f, out_i):  # prag
     return npairs
 
 
-@inline_njit
+@njit
 def _pack(d, pi, pj, npairs):  # pragma: no cover - compiled
     """The living droplets of ``d`` in arrays of their own, in their order: (their indices in
     ``d``, the packed droplets); the list (pi, pj) [npairs] is renumbered in place (a list holds
@@ -348,7 +348,7 @@ def _pack(d, pi, pj, npairs):  # pragma: no cover - compiled
     return idx, p
 
 
-@inline_njit
+@njit
 def _unpack(d, p, idx, pi, pj, npairs):  # pragma: no cover - compiled
     """The packed droplets ``p`` back into their slots ``idx`` of ``d`` (removed ones untouched,
     paths added), the list (pi, pj) [npairs] renumbered back."""
