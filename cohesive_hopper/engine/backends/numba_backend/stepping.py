@@ -201,7 +201,11 @@ def _run(spec, tables, d, pi, pj, npairs, clock, n_steps, out_f, out_i):  # prag
 
     The records are taken apart here, once per call, and the step's parts get the arrays they
     use: a record passed in the step loop costs a reference count taken and dropped per array
-    of it, per pass (the kernel on records passed down was 0.87-0.92 as fast at 40 droplets)."""
+    of it, per pass (the kernel on records passed down was 0.87-0.92 as fast at 40 droplets).
+    Called once per trial and call, it is compiled on its own rather than inlined (inlined with
+    the packing, the first compilation took twice as long), and it allocates its scratch itself
+    (from a function of its own, the compiled step does not see the arrays as new, and a
+    40-droplet step ran at 0.86)."""
     x, vel, rad, alive, exited, exit_time, weight, ref, path = d
     ta, tb, te, wa, wb, wn = tables
     floor, run, h, tk, steps = clock
