@@ -226,6 +226,8 @@ def _run(spec, tables, d, pi, pj, npairs, clock, n_steps, out_f, out_i):  # prag
     # the next step's list check run in one pass over the droplets, with the same arithmetic
     fused = S == 1 and not adaptive
     open_ = (not floor) and run  # the exit is open in a running trial
+    walls = (wa, wb, wn)
+    lim = 0.25 * skin * skin  # (the list check of _needs_rebuild: moved beyond skin / 2)
     stale = npairs >= 0 and _needs_rebuild(x, alive, ref, skin)
     # the wall segments near each droplet, refreshed with the list: between two builds every
     # droplet stays within skin / 2 of ref at the start of a step
@@ -247,7 +249,6 @@ def _run(spec, tables, d, pi, pj, npairs, clock, n_steps, out_f, out_i):  # prag
                 use_mask = _stage_point(x, ks, ta, st, h, xs, alive, ref, skin)
                 xst = xs
             nc = _pair_sums(spec, xst, rad, pi, pj, npairs, acc, ci, cj, w)
-            walls = (wa, wb, wn)
             _forces(
                 spec,
                 xst,
@@ -281,7 +282,7 @@ def _run(spec, tables, d, pi, pj, npairs, clock, n_steps, out_f, out_i):  # prag
         gone, big, far, jump = _move(
             x, xn, v, fused, tb[0], h, alive, exited, exit_time, ref, path, event
         )
-        stale = far > 0.25 * skin * skin
+        stale = far > lim
         if adaptive:  # (a rejected attempt restarts from the last accepted velocities)
             vel[:, :] = v
         last_speed = big / h_used if h_used > 0 else 0.0
